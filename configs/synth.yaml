@@ -1,0 +1,33 @@
+# python -m pickplace.data.synth — the built-in synthetic workspace (the paper's setup, NOTES.md).
+# Writes a YOLO-layout dataset: data.yaml, images/<split>/, labels/<split>/, meta/<split>.json.
+defaults:
+  - _self_
+  - override hydra/job_logging: stdout   # log to the terminal only: a dataset run leaves no log files
+
+out: data/synthetic          # dataset root; written to a temp folder, then swapped in whole
+seed: 0                      # same seed and settings -> byte-identical labels and meta
+n_train: 312                 # split 'train': single parts on white, half CAP half RES (paper: 312)
+n_scenes: 32                 # split 'scenes': cluttered test scenes (paper: 32)
+n_scene_objects: 448         # CAP + RES objects over all scenes, >= 1 per scene (paper: 448)
+touch_share: 0.1             # share of scene objects placed touching or overlapping a neighbour
+distractors_per_scene: 0     # transistors/diodes added per scene, class OTHER (id 2), not counted above
+workspace_cm: [30.0, 20.0]   # scene workspace width, height in cm (eq. 1-2 turn it into pixels)
+train_size_cm: [5.0, 3.75]   # training photo width, height in cm
+gap_cm: 0.15                 # least gap between bodies that are not meant to touch
+px_per_cm: 37.79527559055118 # one calibrated scale, 96/2.54 (the paper's 37.875 is a typo)
+
+look:                        # how parts and photos look
+  size_spread: 0.15          # every part scaled by U(1 - s, 1 + s)
+  lead_len_cm: [0.3, 1.2]    # lead length beyond the body, uniform in [min, max]
+  lead_w_cm: 0.05            # lead thickness (0.5 mm wire)
+  blue_resistor_share: 0.4   # share of blue 5-band (1 %) resistors; the rest beige 4-band
+  shadow: 0.35               # darkening under a part's soft shadow, 0 = none
+  lighting: 0.12             # strength of the lighting gradient across the frame
+  noise: [1.5, 3.5]          # sensor noise sigma range, grey levels
+  blur: [0.35, 0.8]          # Gaussian blur sigma range, px
+  jpeg_quality: [80, 95]     # JPEG quality range
+
+hydra:
+  output_subdir: null        # no .hydra folder: the dataset's meta records its settings
+  run:
+    dir: .                   # nothing is written outside `out`

@@ -1,0 +1,1 @@
+"""Datasets: the synthetic workspace renderer, the YOLO layout, crops and folds."""

@@ -1,0 +1,85 @@
+"""`python -m pickplace.data.preview root=DIR out=DIR`: dataset pictures for a person to look at.
+
+A montage of training images and one scene with its body boxes, labels and centres in cm.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+from omegaconf import DictConfig
+
+from pickplace.cli import UserError, hydra_main
+
+COLOURS = {"CAP": (40, 40, 220), "RES": (200, 110, 20), "OTHER": (40, 160, 40)}
+
+
+def montage(images: list[np.ndarray], cols: int, cell: tuple[int, int], pad: int = 4) -> np.ndarray:
+    """Tile images (each fitted into `cell` = (w, h)) into a grid on grey."""
+    rows = -(-len(images) // cols)
+    cw, ch = cell
+    out = np.full((rows * (ch + pad) + pad, cols * (cw + pad) + pad, 3), 90, np.uint8)
+    for i, img in enumerate(images):
+        s = min(cw / img.shape[1], ch / img.shape[0])
+        im = cv2.resize(
+            img, (int(img.shape[1] * s), int(img.shape[0] * s)), interpolation=cv2.INTER_AREA
+        )
+        r, c = divmod(i, cols)
+        y, x = pad + r * (ch + pad), pad + c * (cw + pad)
+        out[y : y + im.shape[0], x : x + im.shape[1]] = im
+    return out
+
+
+def annotate(img: np.ndarray, objects: list[dict], scale: float = 1.0) -> np.ndarray:
+    """Draw body boxes, labels and cm centres (as given by meta) on a copy of `img`."""
+    out = (
+        cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
+        if scale != 1
+        else img.copy()
+    )
+    for o in objects:
+        x, y, w, h = (v * scale for v in o["bbox"])
+        col = COLOURS.get(o["label"], (0, 0, 0))
+        cv2.rectangle(out, (int(x), int(y)), (int(x + w), int(y + h)), col, 1, cv2.LINE_AA)
+        cx, cy = o["center_cm"]
+        cv2.putText(
+            out,
+            f"{o['label']} {cx:.1f},{cy:.1f}",
+            (int(x), int(y) - 3),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.35 * max(scale, 1),
+            col,
+            1,
+            cv2.LINE_AA,
+        )
+    return out
+
+
+def run(cfg: DictConfig) -> None:
+    root, out = Path(cfg.root), Path(cfg.out)
+    try:
+        train = json.loads((root / "meta" / "train.json").read_text())
+        scenes = json.loads((root / "meta" / "scenes.json").read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise UserError(f"{root}: cannot read its meta ({e})") from None
+    out.mkdir(parents=True, exist_ok=True)
+    tiles = [cv2.imread(str(root / "images" / "train" / r["file"])) for r in train["images"][:32]]
+    if tiles:
+        cell = (tiles[0].shape[1], tiles[0].shape[0])
+        cv2.imwrite(str(out / "train_montage.png"), montage(tiles, 8, cell))
+    if scenes["images"]:
+        rec = scenes["images"][int(cfg.scene) % len(scenes["images"])]
+        img = cv2.imread(str(root / "images" / "scenes" / rec["file"]))
+        cv2.imwrite(str(out / "scene_annotated.png"), annotate(img, rec["objects"]))
+    print(f"preview: wrote {out}/train_montage.png and {out}/scene_annotated.png")
+
+
+def main() -> None:
+    hydra_main("preview", run, "preview")
+
+
+if __name__ == "__main__":
+    main()

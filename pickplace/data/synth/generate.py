@@ -1,0 +1,222 @@
+"""Assemble the synthetic dataset: splits, labels, meta, and an atomic write to disk."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pickplace.data.synth.scene import (
+    CLASS_IDS,
+    Look,
+    compose,
+    place_scene,
+    place_single,
+    sample_part,
+)
+from pickplace.data.yolo import data_yaml_text, format_label
+
+NAMES = list(CLASS_IDS)  # CAP = 0, RES = 1, OTHER = 2 (distractors)
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """What to make; see configs/synth.yaml for the meaning of every field."""
+
+    seed: int = 0
+    n_train: int = 312
+    n_scenes: int = 32
+    n_scene_objects: int = 448
+    touch_share: float = 0.1
+    distractors_per_scene: int = 0
+    workspace_cm: tuple[float, float] = (30.0, 20.0)
+    train_size_cm: tuple[float, float] = (5.0, 3.75)
+    gap_cm: float = 0.15
+    look: Look = Look(px_per_cm=96 / 2.54)
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first setting that cannot make a dataset."""
+        for name in ("n_train", "n_scenes", "n_scene_objects", "distractors_per_scene"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name}={v!r}: must be a whole number >= 0")
+        if self.n_scenes and self.n_scene_objects < self.n_scenes:
+            raise ValueError(
+                f"n_scene_objects={self.n_scene_objects}: need at least one per scene "
+                f"(n_scenes={self.n_scenes})"
+            )
+        if not 0 <= self.touch_share <= 1:
+            raise ValueError(f"touch_share={self.touch_share}: must lie in [0, 1]")
+        for name in ("workspace_cm", "train_size_cm"):
+            v = getattr(self, name)
+            if len(v) != 2 or min(v) <= 0:
+                raise ValueError(f"{name}={list(v)}: needs two sizes > 0 (width, height in cm)")
+        if self.look.px_per_cm <= 0:
+            raise ValueError(f"px_per_cm={self.look.px_per_cm}: must be > 0")
+        lo, hi = self.look.lead_len_cm
+        if not 0 <= lo <= hi:
+            raise ValueError(f"lead_len_cm={[lo, hi]}: needs 0 <= min <= max")
+        if not 0 <= self.look.size_spread < 1:
+            raise ValueError(f"size_spread={self.look.size_spread}: must lie in [0, 1)")
+
+
+def _size_px(size_cm, px_per_cm: float) -> tuple[int, int]:
+    """Eq. 1-2: the workspace in pixels (width, height)."""
+    w, h = (max(int(round(px_per_cm * s)), 1) for s in size_cm)
+    return w, h
+
+
+def _record(name: str, img: np.ndarray, parts, boxes, touching, px_per_cm: float, extra=None):
+    objs = []
+    for i, (p, box) in enumerate(zip(parts, boxes, strict=True)):
+        objs.append(
+            {
+                "label": p.label,
+                "class_id": CLASS_IDS[p.label],
+                "kind": p.kind,
+                "bbox": box,
+                "center_px": [round(p.cx, 4), round(p.cy, 4)],
+                "center_cm": [round(p.cx / px_per_cm, 5), round(p.cy / px_per_cm, 5)],
+                "angle_deg": round(float(np.degrees(p.angle)) % 180, 3),
+                "touching": bool(touching[i]) if touching else False,
+            }
+        )
+    h, w = img.shape[:2]
+    return {"file": name, "width": w, "height": h, "objects": objs, **(extra or {})}
+
+
+def make_train(cfg: SynthConfig, rng_seeds) -> list[tuple[str, np.ndarray, dict, int]]:
+    """Single parts on white, half capacitors and half resistors (the paper's 312 photos)."""
+    look = cfg.look
+    w, h = _size_px(cfg.train_size_cm, look.px_per_cm)
+    labels = ["CAP" if i % 2 == 0 else "RES" for i in range(cfg.n_train)]
+    out = []
+    for i, (label, ss) in enumerate(zip(labels, rng_seeds, strict=True)):
+        rng = np.random.default_rng(ss)
+        p = sample_part(rng, label, look)
+        if 2 * 0.5 * np.hypot(p.length, p.width) + 4 > min(w, h):
+            raise ValueError(f"train_size_cm={list(cfg.train_size_cm)}: too small to hold one part")
+        spot = place_single(rng, p, h, w)
+        img, boxes = compose(rng, [p], h, w, look)
+        q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
+        out.append(
+            (
+                f"train_{i:04d}",
+                img,
+                _record(
+                    f"train_{i:04d}.jpg", img, [p], boxes, None, look.px_per_cm, {"position": spot}
+                ),
+                q,
+            )
+        )
+    return out
+
+
+def make_scenes(cfg: SynthConfig, rng_seeds, counts) -> list[tuple[str, np.ndarray, dict, int]]:
+    """Cluttered scenes with mixed classes, some parts touching, optional distractors."""
+    look = cfg.look
+    w, h = _size_px(cfg.workspace_cm, look.px_per_cm)
+    out = []
+    for i, (n, ss) in enumerate(zip(counts, rng_seeds, strict=True)):
+        rng = np.random.default_rng(ss)
+        cap_share = rng.uniform(0.2, 0.8)
+        labels = ["CAP" if rng.random() < cap_share else "RES" for _ in range(n)]
+        labels += ["OTHER"] * cfg.distractors_per_scene
+        parts = [sample_part(rng, lab, look) for lab in labels]
+        order = rng.permutation(len(parts))  # distractors mixed into the drawing order
+        parts = [parts[k] for k in order]
+        touching = place_scene(rng, parts, h, w, cfg.touch_share, cfg.gap_cm * look.px_per_cm)
+        img, boxes = compose(rng, parts, h, w, look)
+        q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
+        name = f"scene_{i:03d}"
+        out.append(
+            (name, img, _record(f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm), q)
+        )
+    return out
+
+
+def scene_counts(rng: np.random.Generator, n_scenes: int, n_objects: int) -> list[int]:
+    """Objects per scene: every scene holds one or more, sizes uneven as in the paper's Table 2."""
+    if n_scenes == 0:
+        return []
+    weights = rng.dirichlet(np.full(n_scenes, 2.0))
+    return list(1 + rng.multinomial(n_objects - n_scenes, weights))
+
+
+def build(cfg: SynthConfig) -> dict[str, list]:
+    """Render every split in memory: {split: [(stem, image, record, jpeg_quality)]}."""
+    cfg.validate()
+    root = np.random.SeedSequence(cfg.seed)
+    s_train, s_scenes, s_counts = root.spawn(3)
+    counts = scene_counts(np.random.default_rng(s_counts), cfg.n_scenes, cfg.n_scene_objects)
+    return {
+        "train": make_train(cfg, s_train.spawn(cfg.n_train)),
+        "scenes": make_scenes(cfg, s_scenes.spawn(cfg.n_scenes), counts),
+    }
+
+
+def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
+    """Write the dataset under a temporary sibling folder, then swap it into place.
+
+    A failure at any point leaves `out` as it was: either the old dataset or nothing.
+    """
+    out = Path(out).resolve()
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+    except OSError as e:
+        raise PermissionError(f"out={out}: cannot write there ({e.strerror})") from None
+    try:
+        look = cfg.look
+        for split, items in splits.items():
+            (tmp / "images" / split).mkdir(parents=True)
+            (tmp / "labels" / split).mkdir(parents=True)
+            for stem, img, rec, q in items:
+                ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, q])
+                if not ok:
+                    raise RuntimeError(f"JPEG encoding failed for {stem}")
+                (tmp / "images" / split / f"{stem}.jpg").write_bytes(buf.tobytes())
+                lines = [
+                    format_label(o["class_id"], o["bbox"], rec["width"], rec["height"])
+                    for o in rec["objects"]
+                ]
+                (tmp / "labels" / split / f"{stem}.txt").write_text(
+                    "".join(x + "\n" for x in lines)
+                )
+        (tmp / "meta").mkdir()
+        for split, items in splits.items():
+            size = cfg.train_size_cm if split == "train" else cfg.workspace_cm
+            meta = {
+                "split": split,
+                "seed": cfg.seed,
+                "px_per_cm": look.px_per_cm,
+                "workspace_cm": list(size),
+                "classes": NAMES,
+                "images": [rec for _, _, rec, _ in items],
+            }
+            (tmp / "meta" / f"{split}.json").write_text(json.dumps(meta, indent=1) + "\n")
+        (tmp / "data.yaml").write_text(
+            data_yaml_text(
+                NAMES,
+                list(splits),
+                "pickplace synthetic workspace; boxes cover part bodies, not leads",
+            )
+        )
+        old = None
+        if out.exists():
+            old = parent / f".{out.name}.old-{os.getpid()}"
+            out.rename(old)
+        tmp.rename(out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out

@@ -1,0 +1,232 @@
+"""Sampling and composing synthetic workspaces: single-part training photos and cluttered scenes.
+
+Everything random comes from the `numpy.random.Generator` passed in, one per image, so a dataset
+is a pure function of its seed and settings (and images can be made in any order or in parallel).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from pickplace.data.synth.parts import (
+    BAND_COLOURS,
+    LEAD_BGR,
+    Part,
+    local_grid,
+    render_local,
+    window,
+)
+
+CLASS_IDS = {"CAP": 0, "RES": 1, "OTHER": 2}
+
+
+@dataclass(frozen=True)
+class Look:
+    """How parts and photos look: sizes in cm and the photo's degradations."""
+
+    px_per_cm: float
+    size_spread: float = 0.15  # each part scaled by U(1 - s, 1 + s)
+    lead_len_cm: tuple[float, float] = (0.3, 1.2)
+    lead_w_cm: float = 0.05
+    blue_resistor_share: float = 0.4
+    shadow: float = 0.35  # darkening under a part, 0 = none
+    lighting: float = 0.12  # strength of the lighting gradient across the frame
+    noise: tuple[float, float] = (1.5, 3.5)  # sensor noise sigma, grey levels
+    blur: tuple[float, float] = (0.35, 0.8)  # Gaussian blur sigma, px
+    jpeg_quality: tuple[int, int] = (80, 95)
+
+
+def _jitter(rng: np.random.Generator, bgr, amount: float = 18.0) -> np.ndarray:
+    return np.clip(np.asarray(bgr, np.float32) + rng.uniform(-amount, amount, 3), 0, 255)
+
+
+def sample_part(rng: np.random.Generator, label: str, look: Look) -> Part:
+    """A random part of class `label` (CAP, RES or OTHER) at the origin, sizes in px."""
+    s = look.px_per_cm * rng.uniform(1 - look.size_spread, 1 + look.size_spread)
+    u = rng.uniform
+    if label == "RES":
+        kind = "resistor"
+        length, width = u(0.6, 0.95) * s, u(0.22, 0.32) * s
+        blue = rng.random() < look.blue_resistor_share
+        body = _jitter(rng, (175, 120, 55) if blue else (140, 188, 215))
+        digits = rng.integers(0, 10, size=3 + int(blue))  # 4 bands beige, 5 bands blue (1 %)
+        tol = 1 if blue else 10  # brown 1 % or gold 5 %
+        bands = [_jitter(rng, BAND_COLOURS[k], 8) for k in [*digits, tol]]
+        colours = np.vstack([body, *bands])
+    elif label == "CAP":
+        kind = rng.choice(
+            ["electrolytic_lying", "electrolytic_standing", "ceramic"], p=[0.5, 0.2, 0.3]
+        )
+        if kind == "ceramic":
+            d = u(0.4, 0.75) * s
+            length, width = d, d * u(0.8, 0.95)
+            body = (40, 120, 215) if rng.random() < 0.6 else (45, 85, 150)
+            colours = np.vstack([_jitter(rng, body)])
+        else:
+            d = u(0.45, 0.7) * s
+            length, width = (u(0.65, 1.1) * s, d) if kind == "electrolytic_lying" else (d, d)
+            sleeve = [(70, 35, 20), (35, 35, 35), (90, 50, 25)][rng.integers(3)]
+            colours = np.vstack(
+                [
+                    _jitter(rng, sleeve, 10),
+                    _jitter(rng, (200, 196, 188), 10),
+                    _jitter(rng, (170, 170, 175), 10),
+                ]
+            )
+    elif label == "OTHER":
+        kind = str(rng.choice(["transistor", "diode"]))
+        if kind == "transistor":
+            length, width = u(0.4, 0.5) * s, u(0.35, 0.45) * s
+            colours = np.vstack([_jitter(rng, (32, 32, 32), 6)])
+        else:
+            length, width = u(0.35, 0.55) * s, u(0.16, 0.24) * s
+            glass = rng.random() < 0.4
+            colours = np.vstack(
+                [
+                    _jitter(rng, (70, 140, 200) if glass else (30, 30, 30), 8),
+                    _jitter(rng, (30, 30, 30) if glass else (190, 190, 190), 8),
+                ]
+            )
+    else:
+        raise ValueError(f"unknown label {label!r}")
+    return Part(
+        kind=str(kind),
+        cx=0.0,
+        cy=0.0,
+        angle=float(u(0, np.pi)),
+        length=float(length),
+        width=float(width),
+        lead_len=float(u(*look.lead_len_cm) * look.px_per_cm),
+        lead_w=float(look.lead_w_cm * look.px_per_cm),
+        colours=colours.astype(np.float32),
+        lead_bend=float(u(-0.08, 0.08)),
+    )
+
+
+def body_radius(p: Part) -> float:
+    """Half the body's diagonal: a circle that holds the body at any angle."""
+    return 0.5 * float(np.hypot(p.length, p.width))
+
+
+def background(rng: np.random.Generator, height: int, width: int) -> np.ndarray:
+    """A white sheet with faint low-frequency texture, float32 BGR."""
+    base = _jitter(rng, (244, 245, 242), 4)
+    tex = rng.normal(0, 1, (max(height // 24, 2), max(width // 24, 2))).astype(np.float32)
+    tex = cv2.resize(tex, (width, height), interpolation=cv2.INTER_CUBIC)
+    img = np.empty((height, width, 3), np.float32)
+    img[:] = base
+    return img + 2.0 * tex[..., None]
+
+
+def compose(rng: np.random.Generator, parts: list[Part], height: int, width: int, look: Look):
+    """Draw `parts` (already placed) on a sheet; return (uint8 BGR image, body boxes)."""
+    img = background(rng, height, width)
+    shadow = np.zeros((height, width), np.float32)
+    drawn = []
+    for p in parts:
+        win = window(p, height, width)
+        if win is None:
+            raise ValueError("a part lies outside the image")
+        u, v = local_grid(p, *win)
+        sd, bgr, lead_sd = render_local(p, u, v)
+        a_body = np.clip(0.5 - sd, 0, 1)
+        a_lead = np.clip(0.5 - lead_sd, 0, 1)
+        shadow[win] = np.maximum(shadow[win], np.maximum(a_body, a_lead))
+        drawn.append((win, a_body, bgr, a_lead))
+    # Soft shadows: one light for the whole frame, cast down-right of every part.
+    ang = rng.uniform(0, 2 * np.pi)
+    off = rng.uniform(1.5, 3.5)
+    m = np.float32([[1, 0, off * np.cos(ang)], [0, 1, off * np.sin(ang)]])
+    shadow = cv2.warpAffine(shadow, m, (width, height))
+    shadow = cv2.GaussianBlur(shadow, (0, 0), 2.5)
+    img *= (1 - look.shadow * shadow)[..., None]
+    boxes = []
+    for win, a_body, bgr, a_lead in drawn:
+        tile = img[win]
+        tile += (LEAD_BGR - tile) * a_lead[..., None]
+        tile += (bgr - tile) * a_body[..., None]
+        ys, xs = np.nonzero(a_body >= 0.5)
+        x0, y0 = win[1].start + xs.min(), win[0].start + ys.min()
+        boxes.append([int(x0), int(y0), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)])
+    return _degrade(rng, img, look), boxes
+
+
+def _degrade(rng: np.random.Generator, img: np.ndarray, look: Look) -> np.ndarray:
+    """Lighting gradient, slight blur, sensor noise, JPEG-ready uint8."""
+    h, w = img.shape[:2]
+    ang = rng.uniform(0, 2 * np.pi)
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    ramp = (xx / w - 0.5) * np.cos(ang) + (yy / h - 0.5) * np.sin(ang)
+    img *= (1 - look.lighting * rng.uniform(0.3, 1.0) * ramp)[..., None]
+    img = cv2.GaussianBlur(img, (0, 0), rng.uniform(*look.blur))
+    img += rng.normal(0, rng.uniform(*look.noise), img.shape).astype(np.float32)
+    return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+
+
+def place_single(rng: np.random.Generator, p: Part, height: int, width: int) -> str:
+    """Put one part at the centre or in a corner of a training photo, as the paper's 312 photos."""
+    spot = str(rng.choice(["centre", "top-left", "top-right", "bottom-left", "bottom-right"]))
+    r = body_radius(p) + 2
+    fx = {"centre": 0.5, "top-left": 0.0, "bottom-left": 0.0}.get(spot, 1.0)
+    fy = {"centre": 0.5, "top-left": 0.0, "top-right": 0.0}.get(spot, 1.0)
+    span_x, span_y = max(width - 2 * r, 0), max(height - 2 * r, 0)
+    jx, jy = rng.uniform(-0.12, 0.12, 2) if spot == "centre" else rng.uniform(0, 0.15, 2)
+    p.cx = r + span_x * float(np.clip(fx + (jx if fx < 1 else -jx), 0, 1))
+    p.cy = r + span_y * float(np.clip(fy + (jy if fy < 1 else -jy), 0, 1))
+    return spot
+
+
+def place_scene(
+    rng: np.random.Generator,
+    parts: list[Part],
+    height: int,
+    width: int,
+    touch_share: float,
+    gap_px: float,
+    tries: int = 400,
+) -> list[bool]:
+    """Scatter parts so bodies stay apart, except a `touch_share` placed against a neighbour.
+
+    Returns, per part, whether it touches or overlaps another body. Leads may cross anything,
+    as they do on a real bench.
+    """
+    touching = [False] * len(parts)
+    placed: list[int] = []
+    for i, p in enumerate(parts):
+        r = body_radius(p)
+        want_touch = bool(placed) and rng.random() < touch_share
+        for _ in range(tries):
+            partner = None
+            if want_touch:
+                partner = int(rng.choice(placed))
+                q = parts[partner]
+                # Mean radii, so elongated bodies end up touching or slightly overlapping.
+                d = (0.25 * (p.length + p.width) + 0.25 * (q.length + q.width)) * rng.uniform(
+                    0.8, 1.0
+                )
+                a = rng.uniform(0, 2 * np.pi)
+                p.cx, p.cy = q.cx + d * np.cos(a), q.cy + d * np.sin(a)
+            else:
+                p.cx, p.cy = rng.uniform(r + 1, width - r - 1), rng.uniform(r + 1, height - r - 1)
+            if not (r + 1 <= p.cx <= width - r - 1 and r + 1 <= p.cy <= height - r - 1):
+                continue
+            clear = all(
+                j == partner
+                or np.hypot(p.cx - parts[j].cx, p.cy - parts[j].cy)
+                > r + body_radius(parts[j]) + gap_px
+                for j in placed
+            )
+            if clear:
+                break
+        else:
+            raise ValueError(
+                f"could not place {len(parts)} parts in a {width}x{height} px workspace: "
+                "use fewer objects per scene or a larger workspace_cm"
+            )
+        if partner is not None:
+            touching[i] = touching[partner] = True
+        placed.append(i)
+    return touching

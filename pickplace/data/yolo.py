@@ -1,0 +1,93 @@
+"""Read and write the Ultralytics YOLO dataset layout.
+
+`data.yaml` (`path`, one key per split, `names`), `images/<split>/`, and `labels/<split>/<stem>.txt`
+with one `class cx cy w h` line per box, normalised to [0, 1].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
+
+
+@dataclass(frozen=True)
+class Box:
+    """One labelled box in pixels: class id and `[xmin, ymin, w, h]` (floats, as labelled)."""
+
+    cls: int
+    bbox: tuple[float, float, float, float]
+
+
+def format_label(cls: int, bbox, width: int, height: int) -> str:
+    """A label line for a pixel box `[xmin, ymin, w, h]` in an image of `width` x `height`."""
+    x, y, w, h = bbox
+    cx, cy = (x + w / 2) / width, (y + h / 2) / height
+    return f"{cls} {cx:.6f} {cy:.6f} {w / width:.6f} {h / height:.6f}"
+
+
+def parse_labels(text: str, width: int, height: int, source: str = "labels") -> list[Box]:
+    """Parse a label file's text into pixel boxes; a malformed line raises ValueError naming it."""
+    boxes = []
+    for n, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        parts = line.split()
+        try:
+            if len(parts) != 5:
+                raise ValueError
+            cls = int(parts[0])
+            cx, cy, w, h = (float(v) for v in parts[1:])
+        except ValueError:
+            raise ValueError(
+                f"{source}:{n}: expected 'class cx cy w h', got {line.strip()!r}"
+            ) from None
+        if cls < 0 or not all(0.0 <= v <= 1.0 for v in (cx, cy, w, h)):
+            raise ValueError(f"{source}:{n}: values out of range in {line.strip()!r}")
+        boxes.append(Box(cls, ((cx - w / 2) * width, (cy - h / 2) * height, w * width, h * height)))
+    return boxes
+
+
+def read_data_yaml(root: Path) -> dict:
+    """The dataset's `data.yaml` with `names` as a list; a clear error when it is missing or odd."""
+    path = Path(root) / "data.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no data.yaml (is {root} a YOLO dataset root?)")
+    try:
+        meta = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise ValueError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
+    names = meta.get("names")
+    if isinstance(names, dict):
+        names = [names[k] for k in sorted(names)]
+    if not isinstance(names, list) or not names:
+        raise ValueError(f"{path}: 'names' must list the class names")
+    meta["names"] = [str(n) for n in names]
+    return meta
+
+
+def split_images(root: Path, split: str) -> list[Path]:
+    """Image files of a split, sorted by name."""
+    folder = Path(root) / "images" / split
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder}: no such split folder")
+    return sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+
+
+def label_path(root: Path, split: str, image: Path) -> Path:
+    return Path(root) / "labels" / split / f"{Path(image).stem}.txt"
+
+
+def data_yaml_text(names: list[str], splits: list[str], comment: str = "") -> str:
+    """`data.yaml` for a dataset whose root is the folder holding it."""
+    head = f"# {comment}\n" if comment else ""
+    body = {
+        "path": ".",
+        **{s: f"images/{s}" for s in splits},
+        "nc": len(names),
+        "names": {i: n for i, n in enumerate(names)},
+    }
+    return head + yaml.safe_dump(body, sort_keys=False)

@@ -1,0 +1,41 @@
+"""Shared test helpers: compose the project's Hydra configs as an entry point would."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+
+from pickplace.cli import CONFIG_DIR
+
+ROOT = Path(__file__).resolve().parent.parent
+PARTSCOUNTER = ROOT.parent / "shared" / "data" / "partscounter"
+
+
+def compose_cfg(name: str, overrides: list[str] | None = None) -> DictConfig:
+    """The config `python -m ...` would run with these overrides (Hydra's Compose API)."""
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose(name, overrides=overrides or [], return_hydra_config=True)
+
+
+def run_module(module: str, *args: str, cwd: Path | None = None, timeout: float = 300):
+    """Run `python -m module args...` as a user would; returns the CompletedProcess."""
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    return subprocess.run(
+        [sys.executable, "-m", module, *args],
+        cwd=cwd or ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+@pytest.fixture
+def compose_config():
+    return compose_cfg

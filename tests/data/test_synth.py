@@ -1,0 +1,203 @@
+"""The built-in synthetic workspace: determinism, counts, boxes on bodies, centres in cm."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from pickplace.data.synth import build, write
+from pickplace.data.synth.__main__ import config_from
+from pickplace.data.synth.parts import Part, local_grid, render_local
+from pickplace.data.synth.scene import Look, sample_part
+from pickplace.data.yolo import parse_labels, read_data_yaml
+from tests.conftest import compose_cfg, run_module
+
+SMALL = ["n_train=12", "n_scenes=3", "n_scene_objects=30", "distractors_per_scene=2"]
+
+
+@pytest.fixture(scope="module")
+def default_dataset(tmp_path_factory) -> Path:
+    """The default dataset, made once through the real entry point."""
+    out = tmp_path_factory.mktemp("synth") / "ds"
+    r = run_module("pickplace.data.synth", f"out={out}")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def _files(root: Path, pattern: str) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.glob(pattern))}
+
+
+def test_same_seed_gives_identical_labels_and_meta(tmp_path):
+    cfg = config_from(compose_cfg("synth", SMALL + ["seed=7"]))
+    a = write(cfg, build(cfg), tmp_path / "a")
+    b = write(cfg, build(cfg), tmp_path / "b")
+    for pattern in ("labels/*/*.txt", "meta/*.json", "data.yaml"):
+        fa, fb = _files(a, pattern), _files(b, pattern)
+        assert fa and fa == fb, pattern
+    other = config_from(compose_cfg("synth", SMALL + ["seed=8"]))
+    c = write(other, build(other), tmp_path / "c")
+    assert _files(a, "meta/*.json") != _files(c, "meta/*.json")
+
+
+def test_default_counts_and_class_balance(default_dataset):
+    meta = read_data_yaml(default_dataset)
+    assert meta["names"] == ["CAP", "RES", "OTHER"]
+    train = json.loads((default_dataset / "meta" / "train.json").read_text())
+    scenes = json.loads((default_dataset / "meta" / "scenes.json").read_text())
+    labels = [r["objects"][0]["label"] for r in train["images"]]
+    assert len(labels) == 312 and labels.count("CAP") == 156 and labels.count("RES") == 156
+    assert all(len(r["objects"]) == 1 for r in train["images"])
+    assert len(scenes["images"]) == 32
+    objs = [o for r in scenes["images"] for o in r["objects"]]
+    assert len(objs) == 448 and all(len(r["objects"]) >= 1 for r in scenes["images"])
+    share = sum(o["label"] == "CAP" for o in objs) / len(objs)
+    assert 0.25 < share < 0.75  # mixed classes
+    assert 0.05 < np.mean([o["touching"] for o in objs]) < 0.4
+    positions = {r["position"] for r in train["images"]}
+    assert positions == {"centre", "top-left", "top-right", "bottom-left", "bottom-right"}
+    for split, n in (("train", 312), ("scenes", 32)):
+        assert len(list((default_dataset / "images" / split).glob("*.jpg"))) == n
+        assert len(list((default_dataset / "labels" / split).glob("*.txt"))) == n
+
+
+def test_labels_match_meta_and_boxes_lie_inside(default_dataset):
+    for split in ("train", "scenes"):
+        meta = json.loads((default_dataset / "meta" / f"{split}.json").read_text())
+        for rec in meta["images"]:
+            w, h = rec["width"], rec["height"]
+            stem = Path(rec["file"]).stem
+            text = (default_dataset / "labels" / split / f"{stem}.txt").read_text()
+            boxes = parse_labels(text, w, h)
+            assert [b.cls for b in boxes] == [o["class_id"] for o in rec["objects"]]
+            for b, o in zip(boxes, rec["objects"], strict=True):
+                x, y, bw, bh = o["bbox"]
+                assert 0 <= x and 0 <= y and x + bw <= w and y + bh <= h and bw > 0 and bh > 0
+                assert np.allclose(b.bbox, o["bbox"], atol=1e-3 * max(w, h))
+
+
+def test_centres_in_cm_match_pixels_at_the_scale(default_dataset):
+    meta = json.loads((default_dataset / "meta" / "scenes.json").read_text())
+    s = meta["px_per_cm"]
+    assert s == pytest.approx(96 / 2.54)
+    errs = []
+    for rec in meta["images"]:
+        for o in rec["objects"]:
+            x, y, w, h = o["bbox"]
+            assert np.allclose(np.array(o["center_cm"]) * s, o["center_px"], atol=1e-3)
+            errs.append(np.subtract(o["center_px"], (x + w / 2, y + h / 2)))
+    errs = np.abs(np.array(errs))
+    assert errs.max() <= 1.0  # eq. 10-11 box centre vs exact centre: within a pixel
+    assert np.median(errs) <= 0.5
+    w_cm, h_cm = meta["workspace_cm"]
+    assert (meta["images"][0]["width"], meta["images"][0]["height"]) == (
+        round(w_cm * s),
+        round(h_cm * s),
+    )
+
+
+def _analytic_extent(p: Part) -> tuple[float, float, float, float]:
+    """The body's extent from its shape at 8x the pixel density: an independent box."""
+    r = int(np.ceil(np.hypot(p.length, p.width))) + 2
+    f = 8
+    y, x = (np.mgrid[-r * f : r * f, -r * f : r * f].astype(np.float32) + 0.5) / f
+    ca, sa = np.cos(p.angle), np.sin(p.angle)
+    sd, _, _ = render_local(p, x * ca + y * sa, -x * sa + y * ca)
+    ys, xs = np.nonzero(sd < 0)
+    return (x[0, xs.min()], y[ys.min(), 0], x[0, xs.max()], y[ys.max(), 0])
+
+
+@pytest.mark.parametrize("label", ["CAP", "RES", "OTHER"])
+def test_box_covers_the_body_not_the_leads(label):
+    from pickplace.data.synth.scene import compose
+
+    look = Look(px_per_cm=96 / 2.54, lead_len_cm=(1.0, 1.0))
+    rng = np.random.default_rng(3)
+    for _ in range(12):
+        p = sample_part(rng, label, look)
+        p.cx, p.cy = 60.3 + rng.random(), 61.7 + rng.random()
+        img, (box,) = compose(rng, [p], 124, 124, look)
+        x0, y0, x1, y1 = _analytic_extent(p)
+        x, y, w, h = box
+        # The pixel box holds the body's true extent to within a pixel on every side ...
+        assert abs(x - (p.cx + x0)) <= 1.01 and abs(x + w - (p.cx + x1)) <= 1.01
+        assert abs(y - (p.cy + y0)) <= 1.01 and abs(y + h - (p.cy + y1)) <= 1.01
+        # ... is much smaller than body + leads, and in the picture it sits on the body.
+        assert max(w, h) < np.hypot(p.length, p.width) + 2
+        inside = img[y : y + h, x : x + w].astype(float)
+        sheet = np.median(img.reshape(-1, 3), axis=0)
+        dev = np.abs(inside - sheet).max(axis=2)
+        assert np.mean(dev > 25) > 0.3  # a thin body at 45 degrees fills a third of its box
+        assert (
+            dev[h // 2 - 1 : h // 2 + 2, w // 2 - 1 : w // 2 + 2].mean() > 25
+        )  # body at the centre
+
+
+def test_distractors_are_a_class_of_their_own(tmp_path):
+    cfg = config_from(compose_cfg("synth", SMALL))
+    splits = build(cfg)
+    objs = [o for _, _, r, _ in splits["scenes"] for o in r["objects"]]
+    others = [o for o in objs if o["label"] == "OTHER"]
+    assert len(others) == 2 * 3 and {o["class_id"] for o in others} == {2}
+    assert len(objs) - len(others) == 30
+
+
+def test_local_grid_puts_pixel_centres_at_half_integers():
+    p = Part("standing", 10.0, 20.0, 0.0, 4, 4, 0, 1, np.zeros((3, 3), np.float32))
+    u, v = local_grid(p, slice(20, 21), slice(10, 11))
+    assert (u[0, 0], v[0, 0]) == (0.5, 0.5)
+
+
+@pytest.mark.parametrize(
+    "override, culprit",
+    [
+        ("n_train=-1", "n_train"),
+        ("workspace_cm=[0,20]", "workspace_cm"),
+        ("px_per_cm=0", "px_per_cm"),
+        ("no_such_option=1", "no_such_option"),
+        ("n_scene_objects=5000", "could not place"),
+    ],
+)
+def test_bad_input_is_one_line_and_leaves_nothing(tmp_path, override, culprit):
+    out = tmp_path / "ds"
+    r = run_module("pickplace.data.synth", f"out={out}", "n_train=4", "n_scenes=1", override)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and culprit in lines[0], r.stderr
+    assert "Traceback" not in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unwritable_out_is_reported(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    r = run_module(
+        "pickplace.data.synth", f"out={blocker}/ds", "n_train=2", "n_scenes=1", "n_scene_objects=1"
+    )
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "out=" in r.stderr and blocker.read_text() == "not a folder"
+
+
+def test_failed_write_keeps_the_old_dataset(tmp_path, monkeypatch):
+    cfg = config_from(compose_cfg("synth", SMALL))
+    out = write(cfg, build(cfg), tmp_path / "ds")
+    before = _files(out, "meta/*.json")
+    calls = {"n": 0}
+    real = cv2.imencode
+
+    def flaky(*a, **k):
+        calls["n"] += 1
+        if calls["n"] > 5:
+            raise OSError("disk full")
+        return real(*a, **k)
+
+    monkeypatch.setattr(cv2, "imencode", flaky)
+    other = config_from(compose_cfg("synth", SMALL + ["seed=99"]))
+    with pytest.raises(OSError):
+        write(other, build(other), out)
+    assert _files(out, "meta/*.json") == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]
