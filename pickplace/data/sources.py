@@ -1,0 +1,65 @@
+"""Where input images come from: one file, a folder, or a YOLO dataset root; and named datasets."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from pickplace.data.yolo import IMAGE_SUFFIXES, read_data_yaml, split_images
+
+REPO = Path(__file__).resolve().parents[2]
+HINTS = {
+    "synthetic": "run `make data` to make it",
+    "partscounter": "it is read from ../shared/data/partscounter beside the repo, not shipped",
+}
+
+
+def resolve_root(root: str | Path, name: str = "yolo") -> Path:
+    """A dataset root that exists: relative paths are tried against the working dir, then the repo.
+
+    The built-in synthetic dataset is made on first use (about 4 s) so a fresh clone just works.
+    """
+    p = Path(root).expanduser()
+    for cand in [p] if p.is_absolute() else [Path.cwd() / p, REPO / p]:
+        if (cand / "data.yaml").is_file():
+            return cand
+    if name == "synthetic":
+        from pickplace.data.synth import SynthConfig, build, write
+
+        target = p if p.is_absolute() else Path.cwd() / p
+        print(
+            f"data: {root} is missing; making the default synthetic dataset there", file=sys.stderr
+        )
+        return write(SynthConfig(), build(SynthConfig()), target)
+    hint = HINTS.get(name, "point data.root= at a YOLO dataset root (a folder with data.yaml)")
+    raise FileNotFoundError(f"data={name}: no dataset at {root} ({hint})")
+
+
+def list_source(
+    source: str | Path, split: str | None = None
+) -> tuple[list[Path], Path | None, str | None]:
+    """Images named by `source`: (files, YOLO root or None, split or None).
+
+    A file is itself; a folder with `data.yaml` is a YOLO root whose `split` (default: `scenes` if
+    present, else the first split it lists) is read; any other folder gives its image files.
+    """
+    src = Path(source).expanduser()
+    if src.is_file():
+        return [src], None, None
+    if not src.is_dir():
+        raise FileNotFoundError(f"source={source}: no such file or folder")
+    if (src / "data.yaml").is_file():
+        meta = read_data_yaml(src)
+        splits = [k for k in ("train", "val", "test", "scenes") if isinstance(meta.get(k), str)]
+        splits += [
+            k
+            for k, v in meta.items()
+            if isinstance(v, str) and k.startswith("scene") and k not in splits
+        ]
+        if split is None:
+            split = "scenes" if "scenes" in splits else (splits[0] if splits else "train")
+        return split_images(src, split), src, split
+    files = sorted(p for p in src.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
+    if not files:
+        raise FileNotFoundError(f"source={source}: no images in this folder")
+    return files, None, None

@@ -1,0 +1,117 @@
+"""The detections JSONL contract (design.md), shared by extract, predict, evaluate and deploy.
+
+One line per image: `{"image": str, "width": int, "height": int, "detections": [{"label": str|null,
+"score": float|null, "bbox": [xmin, ymin, w, h], "center_px": [x, y], "center_cm": [x, y]}]}`, in
+pixels of the image as given. `label` and `score` are null until a classifier has run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+COLOURS = {"CAP": (40, 40, 220), "RES": (200, 110, 20), None: (0, 160, 0)}
+
+
+def detection(bbox, center_px, center_cm, label: str | None = None, score: float | None = None):
+    """One detection as the contract spells it (plain floats/ints, JSON-ready)."""
+    return {
+        "label": label,
+        "score": None if score is None else round(float(score), 6),
+        "bbox": [int(v) for v in bbox],
+        "center_px": [round(float(v), 3) for v in center_px],
+        "center_cm": [round(float(v), 4) for v in center_cm],
+    }
+
+
+def write_jsonl(path: str | Path, records: Iterable[dict[str, Any]]) -> Path:
+    """Write records one per line to a temp file beside `path`, then rename it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            for r in records:
+                f.write(json.dumps(r) + "\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _check(rec: Any, where: str) -> dict:
+    if not isinstance(rec, dict) or not isinstance(rec.get("image"), str):
+        raise ValueError(f"{where}: expected an object with an 'image' string")
+    for k in ("width", "height"):
+        if not isinstance(rec.get(k), int) or rec[k] <= 0:
+            raise ValueError(f"{where}: '{k}' must be a positive integer")
+    dets = rec.get("detections")
+    if not isinstance(dets, list):
+        raise ValueError(f"{where}: 'detections' must be a list")
+    for j, d in enumerate(dets):
+        ok = isinstance(d, dict) and all(
+            isinstance(d.get(k), list)
+            and len(d[k]) == n
+            and all(isinstance(v, int | float) for v in d[k])
+            for k, n in (("bbox", 4), ("center_px", 2), ("center_cm", 2))
+        )
+        ok = ok and (d.get("label") is None or isinstance(d["label"], str))
+        ok = ok and (d.get("score") is None or isinstance(d["score"], int | float))
+        if not ok:
+            raise ValueError(f"{where}: detection {j} does not follow the contract")
+    return rec
+
+
+def read_jsonl(path: str | Path) -> list[dict]:
+    """Read and validate a detections file; a malformed line raises ValueError naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such detections file")
+    out = []
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{path}:{n}: not JSON ({e.msg})") from None
+        out.append(_check(rec, f"{path}:{n}"))
+    return out
+
+
+def draw(bgr: np.ndarray, dets: list[dict]) -> np.ndarray:
+    """A copy of the image with boxes, labels, scores and centres in cm."""
+    out = bgr.copy()
+    thick = max(1, round(max(out.shape[:2]) / 800))
+    for d in dets:
+        x, y, w, h = d["bbox"]
+        col = COLOURS.get(d.get("label"), (0, 160, 0))
+        cv2.rectangle(out, (x, y), (x + w - 1, y + h - 1), col, thick, cv2.LINE_AA)
+        cx, cy = d["center_px"]
+        cv2.drawMarker(out, (round(cx), round(cy)), col, cv2.MARKER_CROSS, 6, 1)
+        text = f"{d['center_cm'][0]:.1f},{d['center_cm'][1]:.1f}cm"
+        if d.get("label"):
+            text = (
+                f"{d['label']} {d['score']:.2f} " + text
+                if d.get("score") is not None
+                else f"{d['label']} " + text
+            )
+        cv2.putText(
+            out,
+            text,
+            (x, max(y - 3, 8)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.35 * thick,
+            col,
+            thick,
+            cv2.LINE_AA,
+        )
+    return out

@@ -1,0 +1,84 @@
+"""The paper's feature-extraction score: is each labelled object found exactly once?
+
+An object counts as found when exactly one detection's centre lies inside its body box (the
+paper's "FE accuracy" = objects found / objects present). A detection is correct when it is that one
+detection for some object; so precision = objects found / detections.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FrameMatch:
+    """How one frame's detections fall on its labelled boxes."""
+
+    hits: np.ndarray  # (n_boxes,) number of detection centres inside each box
+    owner: np.ndarray  # (n_dets,) index of the box a detection is the one hit of, or -1
+    center_err: np.ndarray  # (n_found,) px distance from the box centre to its one detection
+
+    @property
+    def found(self) -> int:
+        return int(np.sum(self.hits == 1))
+
+
+def centres_in_boxes(boxes: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """(n_boxes, n_dets) bool: detection centre inside box `[x, y, w, h]` (edges included)."""
+    b = np.asarray(boxes, np.float64).reshape(-1, 4)
+    c = np.asarray(centres, np.float64).reshape(-1, 2)
+    x, y = c[None, :, 0], c[None, :, 1]
+    return (
+        (x >= b[:, None, 0])
+        & (x <= b[:, None, 0] + b[:, None, 2])
+        & (y >= b[:, None, 1])
+        & (y <= b[:, None, 1] + b[:, None, 3])
+    )
+
+
+def match_frame(boxes, centres) -> FrameMatch:
+    """Match one frame: labelled body boxes (n, 4) against detection centres (m, 2)."""
+    inside = centres_in_boxes(boxes, centres)
+    hits = inside.sum(axis=1)
+    owner = np.full(inside.shape[1], -1, int)
+    errs = []
+    b = np.asarray(boxes, np.float64).reshape(-1, 4)
+    c = np.asarray(centres, np.float64).reshape(-1, 2)
+    for i in np.nonzero(hits == 1)[0]:
+        j = int(np.nonzero(inside[i])[0][0])
+        owner[j] = i
+        errs.append(np.hypot(*(c[j] - (b[i, :2] + b[i, 2:] / 2))))
+    return FrameMatch(hits=hits, owner=owner, center_err=np.asarray(errs, np.float64))
+
+
+@dataclass(frozen=True)
+class FEScore:
+    """Totals over frames."""
+
+    objects: int
+    detections: int
+    found: int
+    center_err: np.ndarray  # per found object, in the unit the caller measured in
+
+    @property
+    def recall(self) -> float:
+        return self.found / self.objects if self.objects else float("nan")
+
+    @property
+    def precision(self) -> float:
+        return self.found / self.detections if self.detections else float("nan")
+
+
+def score(
+    frames: list[FrameMatch], detections: list[int], scale: list[float] | None = None
+) -> FEScore:
+    """Sum frame matches; `scale` (per frame) turns centre errors from px into another unit."""
+    errs = [f.center_err / (scale[k] if scale else 1.0) for k, f in enumerate(frames)]
+    return FEScore(
+        objects=sum(len(f.hits) for f in frames),
+        detections=sum(detections),
+        found=sum(f.found for f in frames),
+        center_err=np.concatenate(errs) if errs else np.zeros(0),
+    )

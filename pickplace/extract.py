@@ -1,0 +1,108 @@
+"""`python -m pickplace.extract source=IMAGE|FOLDER|YOLO_ROOT [split=] extractor=paper|robust
+out=FILE.jsonl [save_images=true] [debug=true]`: find every object; detections JSONL, labels null.
+
+`debug=true` also saves the stage pictures of the paper's Figs. 3-8 (gray, binary, edges, dilated,
+filled, boxes; the robust extractor's own stages) for one image (`debug_image=` index).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import cv2
+from omegaconf import DictConfig, OmegaConf
+
+from pickplace.cli import UserError, hydra_main
+from pickplace.data.sources import list_source
+from pickplace.detections import detection, draw, write_jsonl
+from pickplace.vision.extractors import make_extractor
+from pickplace.vision.image import read_image
+from pickplace.vision.locate import WorkspaceSpec, locate
+
+
+def workspace_spec(cfg: DictConfig) -> WorkspaceSpec:
+    """The workspace settings of a composed config, validated."""
+    w = OmegaConf.to_container(cfg, resolve=True)
+    try:
+        return WorkspaceSpec(
+            px_per_cm=float(w["px_per_cm"]),
+            size_cm=None if w.get("size_cm") is None else tuple(float(v) for v in w["size_cm"]),
+            corners_px=None
+            if w.get("corners_px") is None
+            else tuple(tuple(float(v) for v in c) for c in w["corners_px"]),
+        )
+    except (TypeError, ValueError) as e:
+        raise UserError(str(e)) from None
+
+
+def extractor_from(cfg: DictConfig, px_per_cm: float):
+    try:
+        return make_extractor(OmegaConf.to_container(cfg, resolve=True), px_per_cm)
+    except (TypeError, ValueError) as e:
+        raise UserError(f"extractor: {e}") from None
+
+
+def save_debug(stages: dict, folder: Path) -> list[Path]:
+    """Stage pictures as numbered PNGs, in pipeline order."""
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for k, (name, img) in enumerate(stages.items(), 1):
+        p = folder / f"{k:02d}_{name}.png"
+        im = img.astype("uint8") * 255 if img.dtype == bool else img
+        cv2.imwrite(str(p), im)
+        paths.append(p)
+    return paths
+
+
+def run(cfg: DictConfig) -> None:
+    if cfg.source is None:
+        raise UserError("source=IMAGE|FOLDER|YOLO_ROOT is required")
+    ws = workspace_spec(cfg.workspace)
+    ex = extractor_from(cfg.extractor, ws.px_per_cm)
+    files, _, split = list_source(cfg.source, cfg.split)
+    out = Path(cfg.out)
+    img_dir = out.with_name(out.stem + "_images")
+    records, skipped, t_run = [], [], 0.0
+    for i, path in enumerate(files):
+        try:
+            bgr = read_image(path)
+        except ValueError as e:
+            if len(files) == 1:
+                raise UserError(str(e)) from None
+            print(f"extract: skipped {e}", file=sys.stderr)
+            skipped.append(str(path))
+            continue
+        t0 = time.perf_counter()
+        found = locate(bgr, ex, ws)
+        t_run += time.perf_counter() - t0
+        dets = [detection(o.blob.bbox, o.center_px, o.center_cm) for o in found]
+        h, w = bgr.shape[:2]
+        records.append({"image": str(path), "width": w, "height": h, "detections": dets})
+        if cfg.save_images:
+            img_dir.mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(img_dir / f"{Path(path).stem}.jpg"), draw(bgr, dets))
+        if cfg.debug and i == int(cfg.debug_image):
+            _, stages = ex.debug(bgr)
+            dbg = out.with_name(out.stem + "_debug")
+            save_debug(stages, dbg)
+            print(f"extract: stage pictures of {path} in {dbg}/")
+    if not records:
+        raise UserError(f"source={cfg.source}: no image could be read")
+    write_jsonl(out, records)
+    n = sum(len(r["detections"]) for r in records)
+    where = f" (split {split})" if split else ""
+    print(
+        f"extract: {len(records)} images{where}, {n} objects, extractor {ex.name}, "
+        f"{1000 * t_run / len(records):.1f} ms/image -> {out}"
+        + (f"; skipped {len(skipped)} unreadable file(s)" if skipped else "")
+    )
+
+
+def main() -> None:
+    hydra_main("extract", run, "extract")
+
+
+if __name__ == "__main__":
+    main()

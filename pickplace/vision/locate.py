@@ -1,0 +1,84 @@
+"""From a camera frame to object boxes in frame pixels and centres in workspace centimetres.
+
+Three ways to tie the frame to the workspace (configs/workspace/):
+- `px_per_cm` only: the frame is the workspace at that scale (eq. 12: cm = px / px_per_cm);
+- `size_cm` too: the paper's eq. 1-2 — the frame is first resized to the workspace's size in
+  pixels, objects are found there, and boxes are mapped back to the frame as given;
+- `corners_px` (TL, TR, BR, BL of the workspace in the frame): a homography maps frame pixels
+  to cm, so a camera need not look straight down.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pickplace.vision.extractors import Extractor
+from pickplace.vision.types import Blob
+from pickplace.vision.workspace import PX_PER_CM_96DPI, Workspace
+
+
+@dataclass(frozen=True)
+class Located:
+    """One object: its blob in frame pixels, the eq. 10-11 centre, and that centre in cm."""
+
+    blob: Blob
+    center_px: tuple[float, float]
+    center_cm: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class WorkspaceSpec:
+    """How frame pixels relate to the workspace; see the module docstring."""
+
+    px_per_cm: float = PX_PER_CM_96DPI
+    size_cm: tuple[float, float] | None = None
+    corners_px: tuple[tuple[float, float], ...] | None = None
+
+    def __post_init__(self) -> None:
+        if not self.px_per_cm > 0:
+            raise ValueError(f"workspace.px_per_cm={self.px_per_cm}: must be > 0")
+        if self.corners_px is not None and self.size_cm is None:
+            raise ValueError(
+                "workspace.corners_px needs workspace.size_cm (the corners' span in cm)"
+            )
+        if self.size_cm is not None:
+            Workspace(tuple(self.size_cm), self.px_per_cm)  # validates the size
+        if self.corners_px is not None:
+            Workspace.from_corners(self.corners_px, tuple(self.size_cm), self.px_per_cm)
+
+    def to_dict(self) -> dict:
+        return {
+            "px_per_cm": self.px_per_cm,
+            "size_cm": None if self.size_cm is None else list(self.size_cm),
+            "corners_px": None if self.corners_px is None else [list(c) for c in self.corners_px],
+        }
+
+
+def _scaled(blob: Blob, sx: float, sy: float) -> Blob:
+    x, y, w, h = blob.bbox
+    x0, y0 = int(round(x * sx)), int(round(y * sy))
+    x1, y1 = int(round((x + w) * sx)), int(round((y + h) * sy))
+    return Blob((x0, y0, max(x1 - x0, 1), max(y1 - y0, 1)), blob.area, None)
+
+
+def locate(bgr: np.ndarray, extractor: Extractor, ws: WorkspaceSpec) -> list[Located]:
+    """Find the objects in a frame and say where they are, in frame pixels and workspace cm."""
+    if ws.corners_px is not None:
+        w = Workspace.from_corners(ws.corners_px, tuple(ws.size_cm), ws.px_per_cm)
+        blobs = extractor(bgr)
+        return [Located(b, b.center, tuple(w.px_to_cm(b.center))) for b in blobs]
+    if ws.size_cm is not None:
+        w = Workspace(tuple(ws.size_cm), ws.px_per_cm)
+        fitted = w.fit(bgr)
+        sx, sy = bgr.shape[1] / fitted.shape[1], bgr.shape[0] / fitted.shape[0]
+        out = []
+        for b in extractor(fitted):
+            cx, cy = b.center
+            out.append(Located(_scaled(b, sx, sy), (cx * sx, cy * sy), tuple(w.px_to_cm((cx, cy)))))
+        return out
+    return [
+        Located(b, b.center, (b.center[0] / ws.px_per_cm, b.center[1] / ws.px_per_cm))
+        for b in extractor(bgr)
+    ]

@@ -1,0 +1,35 @@
+"""The FE accuracy rule on hand-made frames."""
+
+import numpy as np
+
+from pickplace.evaluation.match import match_frame, score
+
+BOXES = np.array([[10, 10, 20, 10], [50, 50, 10, 30], [100, 0, 5, 5]])
+
+
+def test_found_means_exactly_one_centre_inside():
+    # box 0: one detection (found); box 1: two (merged/split -> not found); box 2: none (missed);
+    # plus one false detection far away.
+    dets = np.array([[20, 15], [55, 60], [55, 70], [300, 300]])
+    m = match_frame(BOXES, dets)
+    assert m.hits.tolist() == [1, 2, 0]
+    assert m.found == 1
+    assert m.owner.tolist() == [0, -1, -1, -1]
+    assert np.allclose(m.center_err, [0.0])
+    s = score([m], [len(dets)])
+    assert (s.objects, s.detections, s.found) == (3, 4, 1)
+    assert s.recall == 1 / 3 and s.precision == 1 / 4
+
+
+def test_edges_count_as_inside_and_errors_scale():
+    m = match_frame(BOXES[:1], np.array([[30, 20]]))  # the box's far corner
+    assert m.found == 1 and np.isclose(m.center_err[0], np.hypot(10, 5))
+    s = score([m, m], [1, 1], scale=[2.0, 4.0])
+    assert s.recall == 1.0 and np.allclose(s.center_err, [np.hypot(10, 5) / 2, np.hypot(10, 5) / 4])
+
+
+def test_empty_frames():
+    m = match_frame(np.zeros((0, 4)), np.zeros((0, 2)))
+    assert m.found == 0 and len(m.owner) == 0
+    s = score([m], [0])
+    assert np.isnan(s.recall) and np.isnan(s.precision)

@@ -1,0 +1,72 @@
+"""The detections JSONL contract: written atomically, read back with clear errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pickplace.detections import detection, draw, read_jsonl, write_jsonl
+
+
+def _rec(**over):
+    d = detection((10, 20, 30, 40), (25.0, 40.0), (0.6614, 1.0583), "CAP", 0.93)
+    return {"image": "a.jpg", "width": 100, "height": 80, "detections": [d], **over}
+
+
+def test_round_trip_and_types(tmp_path):
+    p = write_jsonl(tmp_path / "sub" / "d.jsonl", [_rec(), _rec(image="b.jpg", detections=[])])
+    lines = p.read_text().splitlines()
+    assert len(lines) == 2 and json.loads(lines[0])["detections"][0] == {
+        "label": "CAP",
+        "score": 0.93,
+        "bbox": [10, 20, 30, 40],
+        "center_px": [25.0, 40.0],
+        "center_cm": [0.6614, 1.0583],
+    }
+    assert read_jsonl(p)[1]["image"] == "b.jpg"
+    assert [f.name for f in p.parent.iterdir()] == ["d.jsonl"]  # no temp file left
+
+
+def test_label_and_score_may_be_null(tmp_path):
+    d = detection((1, 2, 3, 4), (2.5, 4.0), (0.1, 0.2))
+    assert d["label"] is None and d["score"] is None
+    p = write_jsonl(tmp_path / "d.jsonl", [_rec(detections=[d])])
+    assert read_jsonl(p)[0]["detections"][0]["label"] is None
+
+
+@pytest.mark.parametrize(
+    "line, what",
+    [
+        ("{not json", "not JSON"),
+        ('{"image": "a", "width": 0, "height": 5, "detections": []}', "'width'"),
+        ('{"image": "a", "width": 5, "height": 5}', "'detections'"),
+        (
+            '{"image": "a", "width": 5, "height": 5, "detections": [{"bbox": [1, 2]}]}',
+            "detection 0",
+        ),
+    ],
+)
+def test_malformed_lines_name_file_and_line(tmp_path, line, what):
+    p = tmp_path / "bad.jsonl"
+    p.write_text(json.dumps(_rec()) + "\n" + line + "\n")
+    with pytest.raises(ValueError) as e:
+        read_jsonl(p)
+    assert f"{p}:2" in str(e.value) and what in str(e.value)
+
+
+def test_failed_write_leaves_old_file(tmp_path):
+    p = write_jsonl(tmp_path / "d.jsonl", [_rec()])
+
+    def boom():
+        yield _rec()
+        raise RuntimeError("stop")
+
+    with pytest.raises(RuntimeError):
+        write_jsonl(p, boom())
+    assert len(read_jsonl(p)) == 1 and len(list(tmp_path.iterdir())) == 1
+
+
+def test_draw_marks_the_box():
+    img = np.full((80, 100, 3), 255, np.uint8)
+    out = draw(img, _rec()["detections"])
+    assert (out[20, 10:40] != 255).any() and (img == 255).all()
