@@ -36,7 +36,7 @@ def _precheck(config_name: str, overrides: list[str]) -> str | None:
         with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
             compose(config_name, overrides=overrides, return_hydra_config=True)
     except Exception as e:  # Hydra raises several types; all mean the same to a user
-        msg = " ".join(str(e).split())
+        msg = " ".join(str(e).split()).split(" Config search path")[0]
         key = next(
             (o.split("=")[0] for o in overrides if o.split("=")[0].lstrip("+~") in msg), None
         )

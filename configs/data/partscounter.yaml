@@ -1,0 +1,10 @@
+# Real 1280x720 photos of a parts tray (../shared/data/partscounter; not shipped, never copied).
+name: partscounter             # logged with every run; picks the hint when the root is missing
+root: ../shared/data/partscounter  # YOLO dataset root beside the repo
+split: train                   # its only split
+scene_split: train             # the same frames are the scenes (each labelled for ONE class, see README)
+classes: [CAP, RES]            # classifier outputs in order
+crops: labels                  # label boxes: the frames are cluttered, one blob per box is not given
+px_per_cm: 55.0                # estimated from body sizes in these frames (see README)
+group_by: run                  # near-duplicate frames of one capture run never straddle folds
+run_gap_s: 60                  # a pause longer than this between frames starts a new capture run

@@ -1,0 +1,5 @@
+# L-BFGS with a strong-Wolfe line search (torch.optim.LBFGS), full batch.
+name: lbfgs
+iters: 500           # iterations per pass
+passes: 1            # restarts from the found weights (history cleared)
+history: 20          # curvature pairs kept

@@ -1,0 +1,37 @@
+# python -m pickplace.train model=mlp hidden=25 — k-fold CV, then a final model on all the data.
+# Sweep Table 1: python -m pickplace.train -m hidden=25,30,40,50,70 preprocess=resize,center
+defaults:
+  - data: synthetic          # synthetic | partscounter | yolo (data.root=PATH)
+  - preprocess: resize       # resize (Model 1) | center (Model 2)
+  - model: mlp               # mlp (the paper) | cnn
+  - optim: gd                # gd (the paper) | cg | lbfgs | adam
+  - extractor: paper         # cuts the crops when data.crops=extractor
+  - override hydra/job_logging: stdout  # the run folder holds metrics.json and TensorBoard events
+  - _self_
+
+hidden: 25                   # hidden units of the MLP (the paper's best: 25)
+lam: 1.0                     # the cost's lambda (eq. 8); ex4's value, the paper gives none
+folds: 5                     # k of the k-fold cross-validation (paper: 5)
+seed: 0                      # folds, initial weights and mini-batches all follow it
+final_model: true            # also train on all the data with these settings -> model.pt
+device: auto                 # auto (GPU when present, else CPU) | cpu | cuda
+dtype: float32               # float32 | float64 (the batched trainer's equality tests use float64)
+log_every: 100               # steps between TensorBoard points
+batch_sweep: true            # in a -m sweep, train every hidden size and preprocess of the sweep at once
+cache_dir: data/cache        # crops cached here, under a key of every setting that shapes them
+progress: true               # a progress bar on the terminal
+
+hydra:
+  job:
+    chdir: false             # never run inside the output folder: paths stay as the user typed them
+    config:
+      override_dirname:      # sweep job folders are named by the swept settings, not by paths
+        exclude_keys: [data.root, cache_dir, progress, device, log_every, hydra.sweep.dir]
+  run:
+    dir: experiments/runs/${now:%Y-%m-%d_%H-%M-%S}_${data.name}_${model.name}_h${hidden}
+  sweep:
+    dir: experiments/sweeps/${now:%Y-%m-%d_%H-%M-%S}   # pin it to rerun a killed sweep in place
+    subdir: ${hydra.job.override_dirname}
+  callbacks:
+    table:
+      _target_: pickplace.training.sweep.TableCallback   # writes table1.csv / .md after a sweep

@@ -1,0 +1,68 @@
+"""The training crops a config asks for, as tensors, with the groups folds must keep whole."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from pickplace.cli import UserError
+from pickplace.data.crops import CropSet, CropSpec, load
+from pickplace.data.folds import capture_runs
+from pickplace.data.sources import resolve_root
+
+
+@dataclass
+class TrainData:
+    x: torch.Tensor  # (n, 1, size, size) float32 in [0, 1]
+    y: torch.Tensor  # (n,) int64 class index
+    classes: list[str]
+    groups: np.ndarray | None  # (n,) capture run of each crop, or None
+    crops: CropSet
+    root: Path
+    spec: CropSpec
+
+
+def crop_spec(cfg: DictConfig, preprocess: str | None = None) -> CropSpec:
+    """The CropSpec of a train config (optionally with another preprocessing, for sweeps)."""
+    root = resolve_root(cfg.data.root, cfg.data.name)
+    return CropSpec(
+        root=str(root),
+        split=str(cfg.data.split),
+        classes=tuple(cfg.data.classes),
+        crops=str(cfg.data.crops),
+        extractor=OmegaConf.to_container(cfg.extractor, resolve=True),
+        preprocess=preprocess or str(cfg.preprocess.method),
+        size=int(cfg.preprocess.size),
+        px_per_cm=float(cfg.data.px_per_cm),
+    )
+
+
+def load_train_data(cfg: DictConfig, preprocess: str | None = None) -> TrainData:
+    """Crops for training; a dataset that cannot train a classifier is a user error."""
+    try:
+        spec = crop_spec(cfg, preprocess)
+        cs = load(spec, cfg.cache_dir, log=sys.stderr)
+    except (ValueError, FileNotFoundError) as e:
+        raise UserError(str(e)) from None
+    name = cfg.data.name
+    if len(cs.y) == 0:
+        raise UserError(
+            f"data={name}: no training crops in {spec.root} split {spec.split} ({cs.stats})"
+        )
+    present = np.unique(cs.y)
+    if len(present) < 2:
+        only = cs.classes[int(present[0])]
+        raise UserError(f"data={name}: every crop is {only}; a classifier needs two classes")
+    groups = None
+    if cfg.data.group_by == "run":
+        runs = capture_runs(cs.files, float(cfg.data.run_gap_s))
+        groups = runs[cs.image]
+    elif cfg.data.group_by != "none":
+        raise UserError(f"data.group_by={cfg.data.group_by!r}: choose none or run")
+    x = torch.from_numpy(cs.x).unsqueeze(1)
+    return TrainData(x, torch.from_numpy(cs.y), cs.classes, groups, cs, Path(spec.root), spec)

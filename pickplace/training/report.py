@@ -1,0 +1,146 @@
+"""What a run leaves in its folder: metrics.json, model.pt and TensorBoard events.
+
+Everything is written to a temporary file and renamed, so a killed run never leaves a half file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from pickplace.training.data import TrainData
+from pickplace.training.kfold import ConfigResult
+
+
+def atomic_write(path: Path, write) -> Path:
+    """Call `write(file_object)` on a temp file beside `path`, then rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def confusion(y_true: np.ndarray, y_pred: np.ndarray, k: int) -> np.ndarray:
+    """k x k counts, rows = truth, columns = prediction."""
+    cm = np.zeros((k, k), np.int64)
+    np.add.at(cm, (y_true, y_pred), 1)
+    return cm
+
+
+def metrics(cfg: DictConfig, res: ConfigResult, data: TrainData) -> dict[str, Any]:
+    """The run's metrics.json: CV accuracy (mean, std, per fold), timing, the resolved config."""
+    y = data.y.numpy()[res.val_index]
+    cm = confusion(y, res.val_pred, len(data.classes))
+    return {
+        "cv_accuracy_mean": res.mean,
+        "cv_accuracy_std": res.std,
+        "fold_accuracy": res.fold_acc,
+        "train_seconds": res.seconds / max(res.batched_with, 1),
+        "batch": {"configs": res.batched_with, "seconds": res.seconds},
+        "classes": data.classes,
+        "confusion": cm.tolist(),
+        "n_crops": int(len(data.y)),
+        "crop_stats": data.crops.stats,
+        "final_train_accuracy": res.final_history[-1]["train_acc"] if res.final_history else None,
+        "config": OmegaConf.to_container(cfg, resolve=True),
+    }
+
+
+def save_checkpoint(
+    path: Path, cfg: DictConfig, res: ConfigResult, data: TrainData, m: dict
+) -> Path:
+    """model.pt: a plain dict (weights, config, classes, metrics), as in torchvision references."""
+    ckpt = {
+        "model": cfg.model.name,
+        "state_dict": res.final_state,
+        "hidden": res.hidden,
+        "input_size": int(cfg.preprocess.size),
+        "preprocess": {"method": res.preprocess, "size": int(cfg.preprocess.size)},
+        "classes": data.classes,
+        "config": OmegaConf.to_container(cfg, resolve=True),
+        "metrics": {k: v for k, v in m.items() if k != "config"},
+    }
+    return atomic_write(path, lambda f: torch.save(ckpt, f))
+
+
+def write_metrics(path: Path, m: dict) -> Path:
+    return atomic_write(path, lambda f: f.write((json.dumps(m, indent=1) + "\n").encode()))
+
+
+def tensorboard(
+    run_dir: Path, cfg: DictConfig, res: ConfigResult, data: TrainData, m: dict
+) -> None:
+    """Loss and accuracy per fold per step, hparams with the final metrics, the confusion matrix
+    and a grid of misclassified crops."""
+    from torch.utils.tensorboard import SummaryWriter
+    from torch.utils.tensorboard.summary import hparams
+
+    w = SummaryWriter(str(run_dir))
+    try:
+        for f, hist in enumerate(res.histories):
+            for r in hist:
+                for key in ("loss", "train_acc", "val_acc"):
+                    if key in r:
+                        w.add_scalar(f"fold{f}/{key}", r[key], r["step"])
+        for r in res.final_history:
+            w.add_scalar("final/loss", r["loss"], r["step"])
+            w.add_scalar("final/train_acc", r["train_acc"], r["step"])
+        hp = {
+            "model": cfg.model.name,
+            "optim": cfg.optim.name,
+            "preprocess": res.preprocess,
+            "hidden": res.hidden,
+            "lam": float(cfg.lam),
+            "data": cfg.data.name,
+            "folds": int(cfg.folds),
+            "seed": int(cfg.seed),
+        }
+        final = {"hparam/cv_accuracy_mean": res.mean, "hparam/cv_accuracy_std": res.std}
+        # Written into this run's own file (add_hparams would open a new subfolder per call).
+        for s in hparams(hp, final):
+            w.file_writer.add_summary(s)
+        for k, v in final.items():
+            w.add_scalar(k, v, 0)
+        w.add_figure("confusion_matrix", _confusion_figure(np.array(m["confusion"]), data.classes))
+        wrong = res.val_index[res.val_pred != data.y.numpy()[res.val_index]]
+        if len(wrong):
+            import torchvision
+
+            grid = torchvision.utils.make_grid(data.x[wrong[:64]], nrow=8, padding=2, pad_value=0.5)
+            w.add_image("misclassified", grid, 0)
+        w.add_text("config", "```\n" + OmegaConf.to_yaml(cfg) + "\n```", 0)
+    finally:
+        w.close()
+
+
+def _confusion_figure(cm: np.ndarray, classes: list[str]):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(3.2, 3.2), dpi=100)
+    ax.imshow(cm, cmap="Blues")
+    for (i, j), v in np.ndenumerate(cm):
+        ax.text(
+            j, i, str(v), ha="center", va="center", color="white" if v > cm.max() / 2 else "black"
+        )
+    ax.set_xticks(range(len(classes)), classes)
+    ax.set_yticks(range(len(classes)), classes)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("true")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,158 @@
+"""Per-model training for what the batched GD does not cover: cg, lbfgs, adam, and the CNN.
+
+All minimise the paper's cost (eq. 7-8) of the model's logits. Each returns its history as rows
+`{"step", "loss", "train_acc", "val_acc"}` like the batched trainer, so logging treats both alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import scipy.optimize
+import torch
+
+from pickplace.models.cost import paper_cost
+
+Log = Callable[[dict], None]
+
+
+def _row(step: int, model, x, y, lam, val) -> dict:
+    with torch.no_grad():
+        z = model(x)
+        r = {
+            "step": step,
+            "loss": float(paper_cost(z, y, model.non_bias_weights(), lam)),
+            "train_acc": float((z.argmax(1) == y).double().mean()),
+        }
+        if val is not None:
+            r["val_acc"] = float((model(val[0]).argmax(1) == val[1]).double().mean())
+    return r
+
+
+def fit_gd(
+    model,
+    x,
+    y,
+    lam: float,
+    lr: float,
+    iters: int,
+    log_every: int,
+    val=None,
+    on_log: Log | None = None,
+) -> list[dict]:
+    """Plain full-batch gradient descent, one model (used for the CNN with optim=gd)."""
+    opt = torch.optim.SGD(model.parameters(), lr=lr)
+    hist = []
+    for t in range(iters):
+        if log_every and t % log_every == 0:
+            hist.append(_row(t, model, x, y, lam, val))
+            on_log and on_log(hist[-1])
+        opt.zero_grad(set_to_none=True)
+        paper_cost(model(x), y, model.non_bias_weights(), lam).backward()
+        opt.step()
+    hist.append(_row(iters, model, x, y, lam, val))
+    on_log and on_log(hist[-1])
+    return hist
+
+
+def fit_cg(model, x, y, lam: float, iters: int, val=None, on_log: Log | None = None) -> list[dict]:
+    """ex4's fmincg role: Polak-Ribiere conjugate gradients with a Wolfe line search (SciPy's CG).
+
+    SciPy's `minimize(method='CG')` is the same algorithm family, well kept and tested; our part is
+    only the cost and its gradient, which come from torch autograd in float64.
+    """
+    params = list(model.parameters())
+    sizes = [p.numel() for p in params]
+    dtype = params[0].dtype
+    hist: list[dict] = []
+
+    def assign(v: np.ndarray) -> None:
+        with torch.no_grad():
+            for p, chunk in zip(params, np.split(v, np.cumsum(sizes)[:-1]), strict=True):
+                p.copy_(torch.from_numpy(chunk).view(p.shape).to(dtype))
+
+    def fun(v: np.ndarray):
+        assign(v)
+        model.zero_grad(set_to_none=True)
+        j = paper_cost(model(x), y, model.non_bias_weights(), lam)
+        j.backward()
+        g = np.concatenate([p.grad.detach().double().cpu().numpy().ravel() for p in params])
+        return float(j), g
+
+    step = [0]
+
+    def callback(v: np.ndarray) -> None:
+        step[0] += 1
+        if step[0] % 10 == 0:
+            assign(v)
+            hist.append(_row(step[0], model, x, y, lam, val))
+            on_log and on_log(hist[-1])
+
+    v0 = np.concatenate([p.detach().double().cpu().numpy().ravel() for p in params])
+    res = scipy.optimize.minimize(
+        fun, v0, jac=True, method="CG", callback=callback, options={"maxiter": iters, "gtol": 1e-9}
+    )
+    assign(res.x)
+    hist.append(_row(step[0], model, x, y, lam, val))
+    on_log and on_log(hist[-1])
+    return hist
+
+
+def fit_lbfgs(
+    model, x, y, lam: float, iters: int, history: int, val=None, on_log: Log | None = None
+) -> list[dict]:
+    """Full-batch L-BFGS with a strong-Wolfe line search (torch.optim.LBFGS)."""
+    opt = torch.optim.LBFGS(
+        model.parameters(), max_iter=1, history_size=history, line_search_fn="strong_wolfe"
+    )
+
+    def closure():
+        opt.zero_grad(set_to_none=True)
+        j = paper_cost(model(x), y, model.non_bias_weights(), lam)
+        j.backward()
+        return j
+
+    hist = []
+    for t in range(iters):
+        if t % 10 == 0:
+            hist.append(_row(t, model, x, y, lam, val))
+            on_log and on_log(hist[-1])
+        opt.step(closure)
+    hist.append(_row(iters, model, x, y, lam, val))
+    on_log and on_log(hist[-1])
+    return hist
+
+
+def fit_adam(
+    model,
+    x,
+    y,
+    lam: float,
+    lr: float,
+    epochs: int,
+    batch_size: int,
+    seed: int,
+    val=None,
+    on_log: Log | None = None,
+) -> list[dict]:
+    """Mini-batch Adam on the paper's cost (its lambda scaled per batch, as eq. 8 per m)."""
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    g = torch.Generator().manual_seed(seed)
+    n = len(y)
+    hist = []
+    for ep in range(epochs):
+        if ep % max(epochs // 50, 1) == 0:
+            hist.append(_row(ep, model, x, y, lam, val))
+            on_log and on_log(hist[-1])
+        for idx in torch.randperm(n, generator=g).split(batch_size):
+            opt.zero_grad(set_to_none=True)
+            xb, yb = x[idx.to(x.device)], y[idx.to(y.device)]
+            # lambda * b/n makes the batch penalty lambda/(2n)|W|^2: each batch's gradient then
+            # estimates the gradient of the full-data cost eq. 7-8.
+            j = paper_cost(model(xb), yb, model.non_bias_weights(), lam * len(idx) / n)
+            j.backward()
+            opt.step()
+    hist.append(_row(epochs, model, x, y, lam, val))
+    on_log and on_log(hist[-1])
+    return hist

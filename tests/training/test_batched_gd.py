@@ -1,0 +1,66 @@
+"""The batched Gram-matrix GD equals the plain per-model loop."""
+
+import numpy as np
+import torch
+
+from pickplace.training.batched_gd import Job, ex4_init, train_gd
+from pickplace.training.reference import gd_one
+
+
+def _data(n=40, d=16, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    x = torch.rand(n, d, generator=g, dtype=torch.float64)
+    y = (x[:, :4].sum(1) > 2).long()
+    return x, y
+
+
+def test_batched_equals_per_model_loop_float64():
+    x1, y1 = _data(seed=0)
+    x2, y2 = _data(seed=1)
+    rng = np.random.default_rng(0)
+    perm = rng.permutation(40)
+    folds = [np.sort(perm[:30]), np.sort(perm[10:])]  # two folds of different rows
+    jobs = [
+        Job(data=d, train=f, hidden=h, seed=s)
+        for s, (d, f, h) in enumerate(
+            [
+                (0, folds[0], 3),
+                (0, folds[0], 5),
+                (0, folds[1], 4),
+                (1, folds[0], 5),
+                (1, np.sort(perm[:25]), 2),
+            ]
+        )
+    ]
+    res = train_gd(
+        [x1, x2], [y1, y2], jobs, n_out=2, lam=0.7, lr=0.5, iters=300, dtype=torch.float64
+    )
+    for job, r in zip(jobs, res, strict=True):
+        xs, ys = (x1, y1) if job.data == 0 else (x2, y2)
+        t1, t2 = ex4_init(job, 16, 2)
+        ref = gd_one(xs[job.train], ys[job.train], t1, t2, lam=0.7, lr=0.5, iters=300)
+        assert torch.allclose(r.theta1, ref.theta1.detach(), atol=1e-10, rtol=0)
+        assert torch.allclose(r.theta2, ref.theta2.detach(), atol=1e-10, rtol=0)
+        assert not torch.allclose(r.theta1, t1)  # it did train
+
+
+def test_logged_loss_and_val_accuracy_match_direct_computation():
+    from pickplace.models.cost import paper_cost
+    from pickplace.models.mlp import MLP
+
+    x, y = _data(n=50)
+    tr, va = np.arange(40), np.arange(40, 50)
+    job = Job(data=0, train=tr, hidden=6, seed=3, val=va)
+    res = train_gd(
+        [x], [y], [job], n_out=2, lam=1.0, lr=1.0, iters=200, log_every=50, dtype=torch.float64
+    )[0]
+    assert [h["step"] for h in res.history] == [0, 50, 100, 150, 200]
+    net = MLP(16, 6, 2).double()
+    with torch.no_grad():
+        net.theta1.copy_(res.theta1)
+        net.theta2.copy_(res.theta2)
+    final = res.history[-1]
+    loss = paper_cost(net(x[tr]), y[tr], net.non_bias_weights(), 1.0).item()
+    assert abs(final["loss"] - loss) < 1e-10
+    assert final["val_acc"] == (net(x[va]).argmax(1) == y[va]).double().mean().item()
+    assert res.history[0]["loss"] > final["loss"]

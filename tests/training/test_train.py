@@ -1,0 +1,131 @@
+"""python -m pickplace.train end to end on a tiny dataset: outputs, sweeps, resilience."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from pickplace.data.synth import SynthConfig, build, write
+from tests.conftest import compose_cfg, run_module
+
+BASE = ["log_every=50", "data.crops=labels", "progress=false"]
+FAST = ["optim.iters=150", "optim.passes=1", *BASE]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    cfg = SynthConfig(n_train=40, n_scenes=0, n_scene_objects=0)
+    return write(cfg, build(cfg), tmp_path_factory.mktemp("train") / "ds")
+
+
+def _train(tmp_path, tiny, *args, name="run", base=FAST):
+    run = tmp_path / name
+    r = run_module("pickplace.train", f"data.root={tiny}", f"hydra.run.dir={run}",
+                   f"cache_dir={tmp_path}/cache", *base, *args)
+    return r, run
+
+
+def test_a_run_folder_holds_metrics_checkpoint_and_events(tmp_path, tiny):
+    r, run = _train(tmp_path, tiny, "hidden=6", "folds=4")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((run / "metrics.json").read_text())
+    assert len(m["fold_accuracy"]) == 4
+    assert m["cv_accuracy_mean"] == pytest.approx(np.mean(m["fold_accuracy"]))
+    assert m["cv_accuracy_std"] == pytest.approx(np.std(m["fold_accuracy"]))
+    assert m["train_seconds"] > 0 and m["config"]["hidden"] == 6 and m["n_crops"] == 40
+    assert m["cv_accuracy_mean"] > 0.6
+    assert np.sum(m["confusion"]) == 40
+    ck = torch.load(run / "model.pt", weights_only=False)
+    assert ck["classes"] == ["CAP", "RES"] and ck["state_dict"]["theta1"].shape == (6, 401)
+    assert ck["preprocess"] == {"method": "resize", "size": 20}
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ea = EventAccumulator(str(run), size_guidance={"images": 0, "scalars": 0})
+    ea.Reload()
+    tags = ea.Tags()
+    assert {"fold0/loss", "fold3/val_acc", "fold2/train_acc", "final/loss"} <= set(tags["scalars"])
+    assert [e.step for e in ea.Scalars("fold0/loss")] == [0, 50, 100, 150]
+    losses = [e.value for e in ea.Scalars("fold0/loss")]
+    assert losses[-1] < losses[0]
+    assert "confusion_matrix" in tags["images"]
+    assert ea.Scalars("hparam/cv_accuracy_mean")[0].value == pytest.approx(m["cv_accuracy_mean"])
+
+
+def test_rerun_of_a_finished_run_is_skipped(tmp_path, tiny):
+    r, run = _train(tmp_path, tiny, "hidden=4")
+    assert r.returncode == 0
+    before = (run / "metrics.json").read_bytes()
+    r2, _ = _train(tmp_path, tiny, "hidden=4")
+    assert r2.returncode == 0 and "already finished" in r2.stdout
+    assert (run / "metrics.json").read_bytes() == before
+
+
+def test_sweep_batches_the_grid_and_writes_table1(tmp_path, tiny):
+    sweep = tmp_path / "sweep"
+    r = run_module("pickplace.train", "-m", "hidden=3,5", "preprocess=resize,center",
+                   f"data.root={tiny}", f"hydra.sweep.dir={sweep}", f"cache_dir={tmp_path}/c",
+                   *FAST)
+    assert r.returncode == 0, r.stderr
+    metrics = sorted(sweep.glob("*/metrics.json"))
+    assert len(metrics) == 4
+    ms = [json.loads(p.read_text()) for p in metrics]
+    assert all(m["batch"]["configs"] == 4 for m in ms)
+    rows = (sweep / "table1.csv").read_text().splitlines()
+    assert len(rows) == 5 and rows[0].startswith("data,model_no")
+    assert "99.33" in (sweep / "table1.md").read_text()  # the paper's figures beside ours
+    # A batched job equals the same configuration trained alone.
+    one = next(m for m in ms if m["config"]["hidden"] == 5
+               and m["config"]["preprocess"]["method"] == "center")
+    r1, run = _train(tmp_path, tiny, "hidden=5", "preprocess=center", name="alone")
+    alone = json.loads((run / "metrics.json").read_text())
+    assert alone["fold_accuracy"] == one["fold_accuracy"]
+    # A rerun of the same sweep folder skips every finished job.
+    r2 = run_module("pickplace.train", "-m", "hidden=3,5", "preprocess=resize,center",
+                    f"data.root={tiny}", f"hydra.sweep.dir={sweep}", f"cache_dir={tmp_path}/c",
+                    *FAST)
+    assert r2.returncode == 0 and r2.stdout.count("already finished") == 4
+
+
+@pytest.mark.parametrize("args, culprit", [
+    (["optim.lr=inf"], "NaN"),
+    (["data.classes=[CAP]"], "two classes"),
+    (["folds=1"], "folds=1"),
+    (["optim=nope"], "optim"),
+])
+def test_bad_training_inputs_fail_in_one_line(tmp_path, tiny, args, culprit):
+    r, run = _train(tmp_path, tiny, *args)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and culprit in r.stderr, r.stderr
+    assert not (run / "model.pt").exists()
+
+
+def test_an_empty_dataset_is_a_clear_error(tmp_path):
+    cfg = SynthConfig(n_train=0, n_scenes=1, n_scene_objects=1)
+    root = write(cfg, build(cfg), tmp_path / "empty")
+    r, _ = _train(tmp_path, root)
+    assert r.returncode == 2 and "no training crops" in r.stderr
+
+
+@pytest.mark.parametrize("model, optim", [("mlp", "cg"), ("mlp", "lbfgs"), ("mlp", "adam"),
+                                          ("cnn", "adam")])
+def test_other_models_and_optimisers_train(tmp_path, tiny, model, optim):
+    extra = {"cg": ["optim.iters=30"], "lbfgs": ["optim.iters=20"],
+             "adam": ["optim.epochs=15"]}[optim]
+    r, run = _train(tmp_path, tiny, f"model={model}", f"optim={optim}", "hidden=5", "folds=3",
+                    *extra, base=BASE)
+    assert r.returncode == 0, r.stderr
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["cv_accuracy_mean"] > 0.6 and len(m["fold_accuracy"]) == 3
+
+
+def test_every_config_group_composes():
+    for over in (["data=partscounter"], ["data=yolo", "data.root=/x"], ["preprocess=center"],
+                 ["model=cnn"], ["optim=cg"], ["optim=lbfgs"], ["optim=adam"],
+                 ["hydra/launcher=joblib_local"], ["hydra/launcher=slurm"]):
+        cfg = compose_cfg("train", over)
+        assert cfg.folds == 5 and cfg.hidden == 25
+    slurm = compose_cfg("train", ["hydra/launcher=slurm"]).hydra.launcher
+    assert slurm._target_.endswith("SlurmLauncher") and slurm.timeout_min == 60
+    joblib = compose_cfg("train", ["hydra/launcher=joblib_local"]).hydra.launcher
+    assert joblib._target_.endswith("JoblibLauncher") and joblib.n_jobs == 2
