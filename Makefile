@@ -3,7 +3,7 @@ PY      := .venv/bin/python
 VENV    := .venv/.installed
 PYFLAGS ?=
 
-.PHONY: install demo test lint data bench clean
+.PHONY: install demo test lint data train table1 extract bench tb clean
 
 install: $(VENV)
 
@@ -29,8 +29,37 @@ data: $(VENV)
 	$(PY) -m pickplace.data.synth $(PYFLAGS)
 	$(PY) -m pickplace.data.preview root=data/synthetic out=data/synthetic/preview
 
+# One training run on the built-in default: 5-fold CV + a final model (experiments/runs/...).
+train: $(VENV)
+	$(PY) -m pickplace.train model=mlp hidden=25 $(PYFLAGS)
+
+# Table 1: 10 configurations x 5 folds, on the synthetic default and on partscounter (when present).
+# Fixed sweep folders, so a killed run resumes; the tables are copied to experiments/results/.
+TABLE1 := -m hidden=25,30,40,50,70 preprocess=resize,center
+table1: $(VENV)
+	$(PY) -m pickplace.train $(TABLE1) hydra.sweep.dir=experiments/table1/synthetic progress=false
+	cp experiments/table1/synthetic/table1.md experiments/results/table1_synthetic.md
+	cp experiments/table1/synthetic/table1.csv experiments/results/table1_synthetic.csv
+	@if [ -d ../shared/data/partscounter ]; then \
+	  $(PY) -m pickplace.train $(TABLE1) data=partscounter hydra.sweep.dir=experiments/table1/partscounter progress=false && \
+	  cp experiments/table1/partscounter/table1.md experiments/results/table1_partscounter.md && \
+	  cp experiments/table1/partscounter/table1.csv experiments/results/table1_partscounter.csv; \
+	else echo "table1: ../shared/data/partscounter absent; skipped the real-photo table"; fi
+
+# Detections JSONL for the synthetic scenes, with annotated images and the paper's stage pictures.
+extract: $(VENV)
+	$(PY) -m pickplace.extract source=data/synthetic extractor=robust out=experiments/extract/scenes.jsonl save_images=true debug=true
+
+# Every speed and accuracy claim of the README, each printed side by side with its baseline.
 bench: $(VENV)
 	$(PY) benchmarks/synth.py
+	$(PY) benchmarks/canny_agreement.py
+	$(PY) benchmarks/extract.py
+	$(PY) benchmarks/extract_accuracy.py --extractor both --dataset both
+	$(PY) benchmarks/train.py
+
+tb: $(VENV)
+	$(PY) -m tensorboard.main --logdir experiments --bind_all
 
 clean:
-	rm -rf data/synthetic experiments/runs outputs multirun .pytest_cache .ruff_cache
+	rm -rf data/synthetic data/cache experiments/runs experiments/sweeps experiments/extract outputs multirun .pytest_cache .ruff_cache

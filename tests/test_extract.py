@@ -1,4 +1,4 @@
-"""python -m pickplace.extract: the JSONL contract, stage pictures, bad files reported and skipped."""
+"""python -m pickplace.extract: the JSONL contract, stage pictures, bad files skipped."""
 
 import json
 

@@ -5,6 +5,6 @@ split: train                   # its only split
 scene_split: train             # the same frames are the scenes (each labelled for ONE class, see README)
 classes: [CAP, RES]            # classifier outputs in order
 crops: labels                  # label boxes: the frames are cluttered, one blob per box is not given
-px_per_cm: 55.0                # estimated from body sizes in these frames (see README)
+px_per_cm: 40.0                # estimated from body sizes in these frames (see README)
 group_by: run                  # near-duplicate frames of one capture run never straddle folds
 run_gap_s: 60                  # a pause longer than this between frames starts a new capture run

@@ -1,0 +1,108 @@
+"""Settings of the `robust` extractor (pickplace/vision/robust.py), one field per stage setting,
+and the preset for the real partscounter photos.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+WORKSPACES = ("auto", "full", "none")
+FOREGROUNDS = ("contrast", "edges", "both")
+SPLITS = ("dents", "necks", "none")
+
+
+@dataclass(frozen=True)
+class RobustConfig:
+    """One field per stage setting; lengths in cm, so one setting serves any camera distance."""
+
+    # Process at this fraction of the frame: 4x fewer pixels at 0.5, and a 2.3 mm resistor body
+    # is still ~4 px wide at 38 px/cm, wider than the lead opening below.
+    work_scale: float = 0.5
+    # 1. workspace. "auto": find the bright tray (a frame that is all workspace, as the
+    # synthetic sheet, comes back whole); "full": the frame is the workspace and its border the
+    # workspace edge; "none": no workspace at all, so no edge rejection either.
+    workspace: str = "auto"
+    # Workspace pixels reach this fraction of the frame's bright level (its brightest 10 %):
+    # the tray under uneven light stays above it, the desk and skin fall below. It is also the
+    # floor under the background estimate, so a dark thing too wide for it is still dark.
+    workspace_rel: float = 0.75
+    # Shrink the tray's outline by this much: drops a moulded wall that looks like parts.
+    workspace_margin_cm: float = 0.0
+    # Close the tray's outline across gaps this wide: parts lying across it.
+    workspace_close_cm: float = 1.5
+    # A bright region covering this share of the frame means the frame IS the workspace.
+    workspace_full_share: float = 0.9
+    # 2. foreground. "contrast": darker than the surface or colourful; "edges": Canny, closed
+    # and filled (the paper's idea); "both": their union.
+    foreground: str = "contrast"
+    # The background closing's diameter: wider than any body, so bodies vanish from it.
+    background_cm: float = 1.5
+    # Faint: this much darker than the local surface (relative) is part of something.
+    dark_rel: float = 0.15
+    # Core: this much darker is surely body; shadows and the tray's texture never get there.
+    # A faint region holding a core is trimmed to near its cores. <= dark_rel: no cores.
+    core_dark_rel: float = 0.4
+    # ... trimmed to within this distance of its cores (about a soft shadow's width).
+    core_reach_cm: float = 0.1
+    # Colour counts as core: this many grey levels more colourful (max - min of B, G, R) than
+    # the surface's median. Catches beige resistors and orange ceramics that are barely
+    # darker; shadows and leads are grey. <= 0 turns colour off.
+    chroma_above: float = 12.0
+    # "edges": close the Canny outlines across gaps this wide before filling them.
+    edge_close_cm: float = 0.1
+    # 3. leads. Opening diameter: wider than a lead (0.5 mm wire, blurred to ~1 mm) and
+    # narrower than the thinnest body (a 1/4 W resistor, 2.3 mm).
+    lead_open_cm: float = 0.12
+    # Then a closing this wide rejoins a body cut by a light band, stripe or glint.
+    join_cm: float = 0.2
+    # 4. split. "dents": cut inward from the outline's deepest dent; "necks": distance-
+    # transform markers + watershed at narrow necks; "none": blobs stay whole.
+    split: str = "dents"
+    # Only blobs this large are tried (the smallest pair of touching resistors is ~0.3). A core
+    # up to this size is one body's, so its convex hull counts as body (a can's light top).
+    split_min_area_cm2: float = 0.25
+    # "dents": a dent this deep means two bodies; one body's outline noise stays under it.
+    split_dent_cm: float = 0.16
+    # ... or two facing dents, each half that deep, together this deep (a pair's waist).
+    split_waist_cm: float = 0.2
+    # ... and each piece it leaves is at least this convex (area / hull area): a cut that
+    # leaves shards was the dent of one odd-shaped body (a can's ring around its light top).
+    split_solidity: float = 0.6
+    # "necks": the neck is at most this fraction of the thinner body's width ...
+    split_neck: float = 0.7
+    # ... and each body's half-width at least this.
+    split_min_radius_cm: float = 0.08
+    # 5. filter, in cm: a 1/4 W resistor body is ~0.15 cm^2, a lying 5 x 11 mm can ~0.55.
+    min_area_cm2: float = 0.05
+    max_area_cm2: float = 2.5
+    min_side_cm: float = 0.15
+    max_side_cm: float = 2.0
+    # ... and no longer than this many times its width (rotated box): a strip along the tray's
+    # wall is a wall. A 1/4 W resistor body is under 3:1. <= 0: no limit.
+    max_aspect: float = 5.0
+    # A blob too big for the filter gets a second lead opening this many times wider (<= 1: no).
+    reopen: float = 2.0
+    # Drop blobs touching the workspace edge (parts cut by a hand or the frame). Off by
+    # default: a part cut by the edge still has most of its body, and its centre is near.
+    reject_edge: bool = False
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("workspace", WORKSPACES), ("foreground", FOREGROUNDS),
+                              ("split", SPLITS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name}={getattr(self, name)!r}: choose one of {list(allowed)}")
+        if not 0 < self.work_scale <= 1:
+            raise ValueError(f"work_scale={self.work_scale}: must lie in (0, 1]")
+        if self.min_area_cm2 > self.max_area_cm2 or self.min_side_cm > self.max_side_cm:
+            raise ValueError("size filter: a minimum exceeds its maximum")
+
+
+# partscounter (1280x720 phone video looking down at a tray): the found bodies' rotated boxes
+# have median long sides of 43 px for the lying 5 x 11 mm cans (39 px/cm) and 28 px for the
+# 6.3 mm resistor bodies (44 px/cm); blur and shadow widen the short sides, so those were not
+# used. ~40 px/cm, good to about 10 %.
+PARTSCOUNTER_PX_PER_CM = 40.0
+# The defaults were chosen on the synthetic scenes and on partscounter together (there is no
+# hold-out), and serve both; the preset names them for this data so that a later change to
+# either stays visible.
+ROBUST_PARTSCOUNTER = RobustConfig()
