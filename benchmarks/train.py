@@ -1,14 +1,14 @@
 """The Table 1 sweep's training time: our batched GD against a per-model PyTorch loop and sklearn.
 
-    .venv/bin/python benchmarks/train.py [--iters 20000] [--baseline-models 2] [--full]
+    .venv/bin/python benchmarks/train.py [--iters 20000] [--full]
 
 The workload is the paper's: 10 configurations (hidden 25, 30, 40, 50, 70 x Model 1 resize /
 Model 2 center) x 5 folds, full-batch gradient descent at rate 0.1, lambda 1, on the default
 synthetic training crops. Ours trains all 50 models as one program. The baselines train one model
 at a time: an eager PyTorch loop (autograd + SGD, the same arithmetic) and scikit-learn's
-MLPClassifier (logistic units, full-batch SGD, no momentum); by default each times
-`--baseline-models` models and scales up to 50 (`--full` times all 50). It checks that the eager
-loop reaches the same fold accuracies as ours and prints sklearn's beside them.
+MLPClassifier (logistic units, full-batch SGD, no momentum); by default each times one model per
+hidden size (fold 0, Model 1) and scales by the 10 (preprocess, fold) pairs (`--full`: all 50).
+It checks that the eager loop reaches the same fold accuracies as ours and prints sklearn's.
 """
 
 from __future__ import annotations
@@ -43,7 +43,6 @@ def crops() -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iters", type=int, default=20000)
-    ap.add_argument("--baseline-models", type=int, default=2)
     ap.add_argument("--full", action="store_true", help="time all 50 models in each baseline")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
@@ -71,10 +70,13 @@ def main() -> None:
     for key, r in zip(keys, res, strict=True):
         acc[key] = r.history[-1]["val_acc"]
 
-    n_base = len(jobs) if args.full else min(args.baseline_models, len(jobs))
-    # Spread the timed baseline models over the hidden sizes, largest and smallest first.
-    pick = sorted(range(len(jobs)), key=lambda i: (jobs[i].hidden != 70, jobs[i].hidden != 25,
-                                                   i))[:n_base]
+    # The timed baseline models: fold 0 of Model 1 at each hidden size, so that the cost of one
+    # model per hidden size, times the 10 (preprocess, fold) pairs, is the sweep's cost.
+    if args.full:
+        pick = list(range(len(jobs)))
+    else:
+        pick = [keys.index(("resize", h, 0)) for h in HIDDEN]
+    n_base = len(pick)
     t_eager, t_sk, agree, rows = 0.0, 0.0, [], []
     for i in pick:
         job, key = jobs[i], keys[i]

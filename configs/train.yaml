@@ -5,7 +5,7 @@ defaults:
   - preprocess: resize       # resize (Model 1) | center (Model 2)
   - model: mlp               # mlp (the paper) | cnn
   - optim: gd                # gd (the paper) | cg | lbfgs | adam
-  - extractor: paper         # cuts the crops when data.crops=extractor
+  - extractor: robust        # cuts the crops when data.crops=extractor (paper: 96.9 % CV, robust 99.0 %)
   - override hydra/job_logging: stdout  # the run folder holds metrics.json and TensorBoard events
   - _self_
 

@@ -40,7 +40,7 @@ class CropSpec:
     split: str = "train"
     classes: tuple[str, ...] = ("CAP", "RES")
     crops: str = "extractor"  # "extractor" | "labels"
-    extractor: Mapping[str, Any] = field(default_factory=lambda: {"name": "paper"})
+    extractor: Mapping[str, Any] = field(default_factory=lambda: {"name": "robust"})
     preprocess: str = "resize"  # "resize" (Model 1) | "center" (Model 2)
     size: int = 20
     px_per_cm: float = 96 / 2.54

@@ -74,7 +74,27 @@ def run(cfg: DictConfig) -> None:
         rec = scenes["images"][int(cfg.scene) % len(scenes["images"])]
         img = cv2.imread(str(root / "images" / "scenes" / rec["file"]))
         cv2.imwrite(str(out / "scene_annotated.png"), annotate(img, rec["objects"]))
-    print(f"preview: wrote {out}/train_montage.png and {out}/scene_annotated.png")
+        for name in cfg.stages:
+            cv2.imwrite(str(out / f"stages_{name}.png"), stage_montage(img, name, scenes))
+    print(
+        f"preview: wrote {out}/train_montage.png, scene_annotated.png and the stage pictures "
+        f"of {', '.join(cfg.stages) or 'no extractor'}"
+    )
+
+
+def stage_montage(img: np.ndarray, name: str, meta: dict) -> np.ndarray:
+    """Every stage of an extractor on one scene, tiled with its name (the paper's Figs. 3-8)."""
+    from pickplace.vision.extractors import make_extractor
+
+    _, stages = make_extractor({"name": name}, float(meta["px_per_cm"])).debug(img)
+    tiles = []
+    for title, st in stages.items():
+        t = st.astype(np.uint8) * 255 if st.dtype == bool else st
+        t = cv2.cvtColor(t, cv2.COLOR_GRAY2BGR) if t.ndim == 2 else t
+        t = cv2.resize(t, (img.shape[1] // 2, img.shape[0] // 2), interpolation=cv2.INTER_AREA)
+        cv2.putText(t, title, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (0, 0, 255), 2, cv2.LINE_AA)
+        tiles.append(t)
+    return montage(tiles, 3, (img.shape[1] // 2, img.shape[0] // 2))
 
 
 def main() -> None:

@@ -1,0 +1,19 @@
+# python -m pickplace.predict — classified detections JSONL with an export folder (no torch).
+defaults:
+  - extractor: null          # null: the extractor the model was trained with (from the export)
+  - workspace: null          # null: the export's workspace scale; or e.g. workspace=partscounter
+  - _self_
+  - override hydra/job_logging: stdout   # terminal only
+
+weights: null                # an export folder (model.onnx + pickplace.json): required
+source: null                 # an image, a folder of images, or a YOLO dataset root: required
+split: null                  # for a YOLO root: the split to read (default: scenes, else the first)
+detector: pipeline           # pipeline: extract, then classify | labels: classify the label boxes
+out: experiments/predict/detections.jsonl   # the JSONL written (atomically, when all is done)
+save_images: false           # also write annotated copies (boxes, labels, scores, cm) to <out stem>_images/
+threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
+
+hydra:
+  output_subdir: null        # no .hydra folder
+  run:
+    dir: .                   # nothing written but `out` and its siblings

@@ -1,0 +1,119 @@
+"""`python -m pickplace.predict weights=DIR source=IMAGE|FOLDER|YOLO_ROOT [split=NAME]
+[detector=pipeline|labels] [extractor=...] out=FILE.jsonl [save_images=true]`
+
+Classified detections in the JSONL contract, with onnxruntime, numpy and OpenCV only: this module
+and everything it imports stay clear of torch, so it runs on a small robot PC.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import cv2
+from omegaconf import DictConfig, OmegaConf
+
+from pickplace.cli import UserError, hydra_main
+from pickplace.data.sources import list_source
+from pickplace.data.yolo import label_path, parse_labels
+from pickplace.detections import draw, write_jsonl
+from pickplace.runtime.bundle import BundleError, load_bundle
+from pickplace.runtime.predictor import Predictor
+from pickplace.vision.image import read_image
+
+
+def predictor_from(cfg: DictConfig) -> Predictor:
+    if cfg.weights is None:
+        raise UserError("weights=DIR (an export folder from pickplace.export) is required")
+    try:
+        bundle = load_bundle(cfg.weights, int(cfg.threads))
+        ex = OmegaConf.to_container(cfg.extractor, resolve=True) if cfg.get("extractor") else None
+        ws = OmegaConf.to_container(cfg.workspace, resolve=True) if cfg.get("workspace") else None
+        return Predictor(bundle, ex, ws)
+    except (BundleError, ValueError, TypeError) as e:
+        raise UserError(str(e)) from None
+
+
+def _label_boxes(
+    root: Path, split: str, path: Path, w: int, h: int, classes: list[str], names: list[str]
+) -> list[tuple[int, int, int, int]]:
+    lp = label_path(root, split, path)
+    if not lp.is_file():
+        return []
+    boxes = []
+    for b in parse_labels(lp.read_text(), w, h, str(lp)):
+        if b.cls < len(names) and names[b.cls] in classes:
+            x, y, bw, bh = b.bbox
+            x0, y0 = max(int(x), 0), max(int(y), 0)
+            boxes.append(
+                (
+                    x0,
+                    y0,
+                    max(min(int(round(x + bw)), w) - x0, 1),
+                    max(min(int(round(y + bh)), h) - y0, 1),
+                )
+            )
+    return boxes
+
+
+def run(cfg: DictConfig) -> None:
+    if cfg.source is None:
+        raise UserError("source=IMAGE|FOLDER|YOLO_ROOT is required")
+    t_start = time.perf_counter()
+    pred = predictor_from(cfg)
+    files, root, split = list_source(cfg.source, cfg.split)
+    if cfg.detector not in ("pipeline", "labels"):
+        raise UserError(f"detector={cfg.detector!r}: choose pipeline or labels")
+    names = None
+    if cfg.detector == "labels":
+        if root is None:
+            raise UserError("detector=labels needs source= to be a YOLO dataset root")
+        from pickplace.data.yolo import read_data_yaml
+
+        names = read_data_yaml(root)["names"]
+    out = Path(cfg.out)
+    img_dir = out.with_name(out.stem + "_images")
+    records, skipped, per_frame, first = [], 0, [], None
+    for path in files:
+        try:
+            bgr = read_image(path)
+            h, w = bgr.shape[:2]
+            t0 = time.perf_counter()
+            if names is None:
+                dets = pred.frame(bgr)
+            else:
+                dets = pred.boxes(
+                    bgr, _label_boxes(root, split, path, w, h, pred.bundle.classes, names)
+                )
+            per_frame.append(time.perf_counter() - t0)
+            first = first or time.perf_counter() - t_start
+        except ValueError as e:
+            if len(files) == 1:
+                raise UserError(str(e)) from None
+            print(f"predict: skipped {e}", file=sys.stderr)
+            skipped += 1
+            continue
+        records.append({"image": str(path), "width": w, "height": h, "detections": dets})
+        if cfg.save_images:
+            img_dir.mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(img_dir / f"{Path(path).stem}.jpg"), draw(bgr, dets))
+    if not records:
+        raise UserError(f"source={cfg.source}: no image could be read")
+    write_jsonl(out, records)
+    n = sum(len(r["detections"]) for r in records)
+    per_frame.sort()
+    med = 1000 * per_frame[len(per_frame) // 2]
+    print(
+        f"predict: {len(records)} images, {n} detections ({cfg.detector}), first result "
+        f"{first:.2f} s after start, median {med:.1f} ms/frame -> {out}"
+        + (f"; skipped {skipped} unreadable file(s)" if skipped else "")
+    )
+
+
+def main() -> None:
+    hydra_main("predict", run, "predict")
+
+
+if __name__ == "__main__":
+    main()
