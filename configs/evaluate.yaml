@@ -1,0 +1,20 @@
+# python -m pickplace.evaluate — the paper's Table 2 and per-class precision/recall for a JSONL.
+defaults:
+  - _self_
+  - override hydra/job_logging: stdout   # terminal only
+
+predictions: null           # detections JSONL from pickplace.predict (or extract): required
+source: null                # the YOLO dataset root whose labels are the truth: required
+split: null                 # the split scored (default: scenes if the dataset has it, else the first)
+out: null                   # output folder (default: <predictions stem>_eval/ beside the JSONL)
+classes: [CAP, RES]         # classes scored; the first is the paper's "capacitor", the rest not
+partial: auto               # none: every frame labels every class | prefix: by labelled_classes |
+                            # auto: prefix when every image name starts with a key below, else none
+labelled_classes:           # image name prefix -> the classes such frames label (partscounter)
+  "3_": [CAP]               # 3_* frames box every capacitor and no resistor
+  "1_": [RES]               # 1_* frames box every resistor and no capacitor
+
+hydra:
+  output_subdir: null       # no .hydra folder: the command line says it all
+  run:
+    dir: .                  # nothing written but `out`

@@ -1,0 +1,81 @@
+"""`python -m pickplace.evaluate predictions=FILE.jsonl source=YOLO_ROOT [split=NAME] [out=DIR]
+[classes=[CAP,RES]] [partial=auto|none|prefix]`: the paper's Table 2 for a detections file.
+
+Writes `table2.md`, `metrics.json` and `table2.png` to `out` (default `<stem>_eval/` beside the
+predictions). Scoring lives in `pickplace.evaluation.table2`; this file only wires it to Hydra.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from pickplace.cli import UserError, hydra_main
+from pickplace.data.sources import list_source
+from pickplace.detections import read_jsonl
+from pickplace.evaluation.table2 import evaluate_split, pct, summarize, write_outputs
+
+
+def options(cfg: DictConfig) -> tuple[list[str], dict[str, list[str]]]:
+    """`classes` and `labelled_classes` as plain lists, validated."""
+    classes = OmegaConf.to_container(cfg.classes, resolve=True) if cfg.classes else None
+    if not isinstance(classes, list) or not all(isinstance(c, str) for c in classes):
+        raise UserError(f"classes={cfg.classes}: give a list of class names, e.g. [CAP,RES]")
+    mapping = OmegaConf.to_container(cfg.labelled_classes, resolve=True) or {}
+    if not isinstance(mapping, dict) or not all(isinstance(v, list) for v in mapping.values()):
+        raise UserError("labelled_classes: map image name prefixes to lists of classes")
+    return classes, {str(k): v for k, v in mapping.items()}
+
+
+def summary(m: dict, out: Path) -> str:
+    p = m["paper"]
+    per = ", ".join(
+        f"{c} P {pct(v['precision'])} R {pct(v['recall'])}" for c, v in m["per_class"].items()
+    )
+    return (
+        f"evaluate: {m['images']} images, {m['objects']} objects, {m['found']} found, "
+        f"{m['detections']} detections ({m['false_detections']} false); partial {m['partial']}\n"
+        f"  FE accuracy {pct(m['fe_accuracy'])} (paper {pct(p['text']['fe_accuracy'])}), "
+        f"classifier {pct(m['classifier_accuracy'])}, whole system "
+        f"{pct(m['whole_system_accuracy'])} (paper {pct(p['text']['whole_system_accuracy'])})\n"
+        f"  {per} -> {out}/"
+    )
+
+
+def run(cfg: DictConfig) -> None:
+    if cfg.predictions is None:
+        raise UserError("predictions=FILE.jsonl is required")
+    if cfg.source is None:
+        raise UserError("source=YOLO_ROOT is required")
+    classes, mapping = options(cfg)
+    pred = Path(cfg.predictions)
+    try:
+        records = read_jsonl(pred)
+        _, root, split = list_source(cfg.source, cfg.split)
+        if root is None:
+            raise UserError(f"source={cfg.source}: not a YOLO dataset root (no data.yaml)")
+        ev = evaluate_split(records, root, split, classes, str(cfg.partial), mapping)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    if records and len(ev.missing) == len(ev.scenes):
+        raise UserError(f"{pred}: no line names an image of split {split} in {root}")
+    for w in ev.warnings:
+        print(f"evaluate: warning: {w}", file=sys.stderr)
+    out = Path(cfg.out) if cfg.out else pred.with_name(pred.stem + "_eval")
+    extra = {"predictions": str(pred), "source": str(root), "split": split}
+    m = summarize(ev, extra)
+    try:
+        write_outputs(out, m)
+    except OSError as e:
+        raise UserError(f"out={out}: cannot write there ({e.strerror or e})") from None
+    print(summary(m, out))
+
+
+def main() -> None:
+    hydra_main("evaluate", run, "evaluate")
+
+
+if __name__ == "__main__":
+    main()
