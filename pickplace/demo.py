@@ -1,7 +1,9 @@
 """`make demo`: the main job on the built-in default, end to end, with a short summary at the end.
 
-Each stage runs through its real command line, exactly as a user would type it, so the demo is also
-a smoke test of the commands the README documents.
+synthetic workspace -> train the paper's MLP (5-fold CV + final model) -> export to
+checkpoints/demo -> predict on the synthetic scenes -> evaluate (the paper's Table 2).
+Each stage runs through its real command line, exactly as a user would type it, so the demo is
+also a smoke test of the commands the README documents.
 """
 
 from __future__ import annotations
@@ -13,6 +15,10 @@ import time
 from pathlib import Path
 
 DATA = Path("data/synthetic")
+RUN = Path("experiments/runs/demo")
+EXPORT = Path("checkpoints/demo")
+PRED = Path("experiments/demo/scenes.jsonl")
+EVAL = Path("experiments/demo/scenes_eval")
 
 
 def stage(title: str, *args: str) -> float:
@@ -27,22 +33,34 @@ def stage(title: str, *args: str) -> float:
 
 def main() -> None:
     t0 = time.perf_counter()
-    times = {
+    t = {
         "data": stage("synthetic workspace", "pickplace.data.synth", f"out={DATA}"),
-        "preview": stage(
-            "preview pictures", "pickplace.data.preview", f"root={DATA}", f"out={DATA}/preview"
-        ),
+        "preview": stage("preview pictures", "pickplace.data.preview", f"root={DATA}",
+                         f"out={DATA}/preview"),
+        "train": stage("train (5-fold CV + final model)", "pickplace.train", "model=mlp",
+                       "hidden=25", f"hydra.run.dir={RUN}", "progress=false"),
+        "export": stage("export", "pickplace.export", f"run={RUN}", f"out={EXPORT}"),
+        "predict": stage("predict the scenes", "pickplace.predict", f"weights={EXPORT}",
+                         f"source={DATA}", "split=scenes", f"out={PRED}", "save_images=true"),
+        "evaluate": stage("evaluate (Table 2)", "pickplace.evaluate", f"predictions={PRED}",
+                          f"source={DATA}", "split=scenes", f"out={EVAL}"),
     }
     scenes = json.loads((DATA / "meta" / "scenes.json").read_text())
-    train = json.loads((DATA / "meta" / "train.json").read_text())
     n_obj = sum(len(r["objects"]) for r in scenes["images"])
+    m = json.loads((RUN / "metrics.json").read_text())
+    e = json.loads((EVAL / "metrics.json").read_text())
+    pct = lambda v: f"{100 * v:.1f} %"  # noqa: E731
     print("\n== summary")
-    print(
-        f"  dataset     {DATA}: {len(train['images'])} training photos, "
-        f"{len(scenes['images'])} scenes with {n_obj} objects ({times['data']:.1f} s)"
-    )
-    print(f"  pictures    {DATA}/preview/train_montage.png, {DATA}/preview/scene_annotated.png")
-    print(f"  total       {time.perf_counter() - t0:.1f} s")
+    print(f"  dataset      {DATA}: 312 training photos, {len(scenes['images'])} scenes, "
+          f"{n_obj} objects ({t['data']:.1f} s)")
+    print(f"  classifier   MLP 400-25-2, 5-fold CV {pct(m['cv_accuracy_mean'])} "
+          f"(± {pct(m['cv_accuracy_std'])}; paper 99.33 %) -> {RUN}/ ({t['train']:.1f} s)")
+    print(f"  export       {EXPORT}/model.onnx + pickplace.json ({t['export']:.1f} s)")
+    print(f"  scenes       FE accuracy {pct(e['fe_accuracy'])} (paper 83.6 %), classifier "
+          f"{pct(e['classifier_accuracy'])}, whole system {pct(e['whole_system_accuracy'])} "
+          f"(paper 82.7 %), centre error {e['center_error_cm_median']:.3f} cm")
+    print(f"  outputs      {PRED}, {PRED.parent}/scenes_images/, {EVAL}/table2.md, table2.png")
+    print(f"  total        {time.perf_counter() - t0:.1f} s")
 
 
 if __name__ == "__main__":
