@@ -25,7 +25,6 @@ from torch.utils.data import Dataset
 
 from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
 from pickplace.evaluation.match import centres_in_boxes
-from pickplace.vision.grayscale import rgb2gray
 from pickplace.vision.image import read_image
 from pickplace.vision.preprocess import preprocess
 
@@ -106,7 +105,6 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
         stats["objects"] += len(labels)
         if not labels:
             continue
-        gray = rgb2gray(bgr)
         if ex is not None:
             blobs = ex(bgr)
             centres = np.array([b.center for b in blobs]).reshape(-1, 2)
@@ -121,7 +119,8 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
                     continue
                 box = blobs[int(hit[0])].bbox
             bx, by, bw, bh = box
-            xs.append(preprocess(gray[by : by + bh, bx : bx + bw], spec.preprocess, spec.size))
+            # The crop is made gray by preprocess, pixel by pixel as the frame would be.
+            xs.append(preprocess(bgr[by : by + bh, bx : bx + bw], spec.preprocess, spec.size))
             ys.append(wanted[lab.cls])
             imgs.append(i)
             boxes.append(box)

@@ -14,7 +14,6 @@ import numpy as np
 from pickplace.detections import detection
 from pickplace.runtime.bundle import Bundle
 from pickplace.vision.extractors import make_extractor
-from pickplace.vision.grayscale import rgb2gray
 from pickplace.vision.locate import WorkspaceSpec, locate
 from pickplace.vision.preprocess import preprocess
 
@@ -59,7 +58,7 @@ class Predictor:
     def frame(self, bgr: np.ndarray) -> list[dict]:
         """The detections JSONL entries of one frame."""
         found = locate(bgr, self.extractor, self.ws)
-        labels, scores = self.classify(rgb2gray(bgr), [o.blob.bbox for o in found])
+        labels, scores = self.classify(bgr, [o.blob.bbox for o in found])
         return [
             detection(o.blob.bbox, o.center_px, o.center_cm, lab, s)
             for o, lab, s in zip(found, labels, scores, strict=True)
@@ -67,7 +66,7 @@ class Predictor:
 
     def boxes(self, bgr: np.ndarray, boxes: list[tuple[int, int, int, int]]) -> list[dict]:
         """Classify given boxes (label boxes, `detector=labels`) instead of extracting."""
-        labels, scores = self.classify(rgb2gray(bgr), boxes)
+        labels, scores = self.classify(bgr, boxes)
         out = []
         for b, lab, s in zip(boxes, labels, scores, strict=True):
             c = (b[0] + b[2] / 2, b[1] + b[3] / 2)

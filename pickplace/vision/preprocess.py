@@ -6,6 +6,8 @@ crop at the centre of a white 20x20 sheet, and resizes only a dimension that exc
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from pickplace.vision.grayscale import rgb2gray
@@ -19,6 +21,7 @@ def _cubic(x: np.ndarray) -> np.ndarray:
             + (-0.5 * ax3 + 2.5 * ax2 - 4 * ax + 2) * ((ax > 1) & (ax <= 2)))
 
 
+@lru_cache(maxsize=4096)  # crops repeat their sizes: the weights are computed once per size pair
 def contributions(in_len: int, out_len: int, scale: float, antialias: bool = True,
                   border: str = "clamp") -> tuple[np.ndarray, np.ndarray]:
     """imresize.m `contributions` for the bicubic kernel -> (weights, 0-based indices), out x P.
@@ -51,7 +54,10 @@ def contributions(in_len: int, out_len: int, scale: float, antialias: bool = Tru
         ind = aux[np.mod(ind - 1, aux.size)]
     else:
         raise ValueError(f"imresize: unknown border {border!r} (want 'clamp' or 'mirror')")
-    return w, ind - 1
+    ind = ind - 1
+    w.setflags(write=False)  # shared through the cache
+    ind.setflags(write=False)
+    return w, ind
 
 
 def imresize_bicubic(img: np.ndarray, out_shape: tuple[int, int], antialias: bool = True,

@@ -1,0 +1,114 @@
+"""The deployed path's start-up and per-frame time (targets: first frame within 1.5 s, <= 15 ms
+per 1280x720 frame on one core), beside the same pipeline classifying with torch.
+
+    .venv/bin/python benchmarks/predict.py [--weights checkpoints/demo] [--frames 12] [--starts 5]
+
+Start-up: wall time from spawning a fresh Python to its first frame's detections, for our
+onnxruntime predictor and for one that loads model.pt with torch. Per frame: extraction +
+crops + classification on 1280x720 frames (real partscounter frames when present, and synthetic
+scenes resized), decoding excluded, one thread everywhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from extract import frames  # noqa: E402  (the same frames as the extraction benchmark)
+
+OURS = """
+import sys, cv2
+cv2.setNumThreads(1)
+from pickplace.runtime.bundle import load_bundle
+from pickplace.runtime.predictor import Predictor
+from pickplace.vision.image import read_image
+p = Predictor(load_bundle(sys.argv[1]))
+d = p.frame(read_image(sys.argv[2]))
+print("FIRST", len(d), flush=True)
+"""
+
+TORCH = """
+import sys, json, cv2, torch
+cv2.setNumThreads(1); torch.set_num_threads(1)
+from pickplace.export import build_model, load_checkpoint
+from pickplace.vision.extractors import make_extractor
+from pickplace.vision.grayscale import rgb2gray
+from pickplace.vision.image import read_image
+from pickplace.vision.preprocess import preprocess
+meta = json.load(open(sys.argv[1] + "/pickplace.json"))
+net = build_model(load_checkpoint(meta["source_run"]))
+ex = make_extractor(meta["extractor"], meta["workspace"]["px_per_cm"])
+img = read_image(sys.argv[2]); g = rgb2gray(img)
+import numpy as np
+crops = np.array([preprocess(g[y:y+h, x:x+w], meta["preprocess"]["method"], 20) for x, y, w, h in
+         (b.bbox for b in ex(img))])
+with torch.no_grad():
+    out = torch.sigmoid(net(torch.tensor(crops)[:, None].float()))
+print("FIRST", len(out), flush=True)
+"""
+
+
+def first_frame_seconds(code: str, weights: str, image: str) -> float:
+    t0 = time.perf_counter()
+    p = subprocess.Popen([sys.executable, "-c", code, weights, image], stdout=subprocess.PIPE,
+                         text=True, cwd=ROOT)
+    for line in p.stdout:
+        if line.startswith("FIRST"):
+            dt = time.perf_counter() - t0
+            p.wait()
+            return dt
+    raise SystemExit(f"predict benchmark: the child failed (exit {p.wait()})")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--weights", default=str(ROOT / "checkpoints" / "demo"))
+    ap.add_argument("--frames", type=int, default=12)
+    ap.add_argument("--starts", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    if not (Path(args.weights) / "pickplace.json").is_file():
+        raise SystemExit(f"predict benchmark: no export at {args.weights} (run `make demo`)")
+    cv2.setNumThreads(1)
+    fr = frames(args.frames)
+    with tempfile.TemporaryDirectory() as d:
+        img = str(Path(d) / "frame.png")
+        cv2.imwrite(img, fr[0][1])
+        ours = [first_frame_seconds(OURS, args.weights, img) for _ in range(args.starts)]
+        torch_ = [first_frame_seconds(TORCH, args.weights, img) for _ in range(args.starts)]
+    print(f"start-up to the first frame's detections (median of {args.starts} fresh processes):")
+    print(f"  ours: onnxruntime + numpy + OpenCV   {statistics.median(ours):6.2f} s   (target 1.5 s)")
+    print(f"  same pipeline, torch classifier      {statistics.median(torch_):6.2f} s")
+
+    from pickplace.runtime.bundle import load_bundle
+    from pickplace.runtime.predictor import Predictor
+
+    pred = Predictor(load_bundle(args.weights, threads=1))
+    for kind in sorted({k for k, _ in fr}):
+        imgs = [im for k, im in fr if k == kind]
+        per, n_det = [], []
+        for im in imgs:
+            ts = []
+            for _ in range(args.repeats):
+                t0 = time.perf_counter()
+                dets = pred.frame(im)
+                ts.append(time.perf_counter() - t0)
+            per.append(statistics.median(ts))
+            n_det.append(len(dets))
+        print(f"{kind} frames: {len(imgs)} x 1280x720, one core: median "
+              f"{1000 * statistics.median(per):.1f} ms/frame (extract + classify, "
+              f"{np.median(n_det):.0f} objects/frame; target 15 ms)")
+
+
+if __name__ == "__main__":
+    main()
