@@ -87,7 +87,8 @@ def main() -> None:
         ours = [first_frame_seconds(OURS, args.weights, img) for _ in range(args.starts)]
         torch_ = [first_frame_seconds(TORCH, args.weights, img) for _ in range(args.starts)]
     print(f"start-up to the first frame's detections (median of {args.starts} fresh processes):")
-    print(f"  ours: onnxruntime + numpy + OpenCV   {statistics.median(ours):6.2f} s   (target 1.5 s)")
+    t_ours = statistics.median(ours)
+    print(f"  ours: onnxruntime + numpy + OpenCV   {t_ours:6.2f} s   (target 1.5 s)")
     print(f"  same pipeline, torch classifier      {statistics.median(torch_):6.2f} s")
 
     from pickplace.runtime.bundle import load_bundle

@@ -8,14 +8,14 @@ pixels of the image as given. `label` and `score` are null until a classifier ha
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
+
+from pickplace.atomic import write_file
 
 COLOURS = {"CAP": (40, 40, 220), "RES": (200, 110, 20), None: (0, 160, 0)}
 
@@ -33,18 +33,12 @@ def detection(bbox, center_px, center_cm, label: str | None = None, score: float
 
 def write_jsonl(path: str | Path, records: Iterable[dict[str, Any]]) -> Path:
     """Write records one per line to a temp file beside `path`, then rename it into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            for r in records:
-                f.write(json.dumps(r) + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+
+    def lines(f) -> None:
+        for r in records:
+            f.write((json.dumps(r) + "\n").encode())
+
+    return write_file(path, lines)
 
 
 def _check(rec: Any, where: str) -> dict:

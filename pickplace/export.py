@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shutil
 import subprocess
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -21,6 +19,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
+from pickplace.atomic import build_dir
 from pickplace.cli import UserError, hydra_main
 from pickplace.models import MLP, SmallCNN
 from pickplace.runtime.bundle import FORMAT, META
@@ -124,9 +123,7 @@ def export(run: Path, out: Path, opset: int = 17) -> Path:
     size = int(ck["input_size"])
     probe = torch.rand(16, 1, size, size, generator=torch.Generator().manual_seed(0))
     out = Path(out).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
+    with build_dir(out) as tmp:
         wrapped = _Probs(net).eval()
         onnx_path = tmp / "model.onnx"
         with warnings.catch_warnings():  # the TorchScript-based exporter is deprecated, not gone
@@ -158,17 +155,6 @@ def export(run: Path, out: Path, opset: int = 17) -> Path:
             np.savetxt(tmp / "Theta2.txt", net.theta2.detach().double().numpy(), fmt="%.10e")
         meta = metadata(ck, run, onnx_path, parity)
         (tmp / META).write_text(json.dumps(meta, indent=1) + "\n")
-        old = None
-        if out.exists():
-            old = out.with_name(f".{out.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            out.rename(old)
-        tmp.rename(out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return out
 
 

@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import sys
-import tempfile
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -23,6 +21,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from pickplace.atomic import write_file
 from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
 from pickplace.evaluation.match import centres_in_boxes
 from pickplace.vision.image import read_image
@@ -154,14 +153,11 @@ def load(spec: CropSpec, cache_dir: str | Path | None = "data/cache", log=sys.st
         {"classes": cs.classes, "files": cs.files, "stats": cs.stats, "spec": asdict(spec)},
         default=str,
     )
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=cache.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, x=cs.x, y=cs.y, image=cs.image, box=cs.box, meta=np.array(meta))
-        os.replace(tmp, cache)  # atomic: a killed run never leaves a half-written cache
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    # Atomic: a killed run never leaves a half-written cache entry.
+    write_file(
+        cache,
+        lambda f: np.savez(f, x=cs.x, y=cs.y, image=cs.image, box=cs.box, meta=np.array(meta)),
+    )
     return cs
 
 

@@ -15,14 +15,13 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from pickplace.atomic import write_file
 from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
 from pickplace.evaluation.match import centres_in_boxes, match_frame
 
@@ -454,18 +453,6 @@ def evaluate_split(
 # --- writing ---------------------------------------------------------------------------------
 
 
-def write_atomic(path: Path, data: bytes) -> Path:
-    """Write to a temp file beside `path`, then rename: a reader never sees half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def jsonable(x):
@@ -664,7 +651,7 @@ def write_outputs(out: Path, metrics: dict) -> dict[str, Path]:
     clean = jsonable(metrics)
     text = json.dumps(clean, indent=1) + "\n"
     return {
-        "metrics": write_atomic(out / "metrics.json", text.encode()),
-        "table": write_atomic(out / "table2.md", render_markdown(clean).encode()),
-        "figure": write_atomic(out / "table2.png", plot_png(clean)),
+        "metrics": write_file(out / "metrics.json", text.encode()),
+        "table": write_file(out / "table2.md", render_markdown(clean).encode()),
+        "figure": write_file(out / "table2.png", plot_png(clean)),
     }

@@ -6,8 +6,6 @@ Everything is written to a temporary file and renamed, so a killed run never lea
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -15,22 +13,9 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from pickplace.atomic import write_file
 from pickplace.training.data import TrainData
 from pickplace.training.kfold import ConfigResult
-
-
-def atomic_write(path: Path, write) -> Path:
-    """Call `write(file_object)` on a temp file beside `path`, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def confusion(y_true: np.ndarray, y_pred: np.ndarray, k: int) -> np.ndarray:
@@ -73,11 +58,11 @@ def save_checkpoint(
         "config": OmegaConf.to_container(cfg, resolve=True),
         "metrics": {k: v for k, v in m.items() if k != "config"},
     }
-    return atomic_write(path, lambda f: torch.save(ckpt, f))
+    return write_file(path, lambda f: torch.save(ckpt, f))
 
 
 def write_metrics(path: Path, m: dict) -> Path:
-    return atomic_write(path, lambda f: f.write((json.dumps(m, indent=1) + "\n").encode()))
+    return write_file(path, lambda f: f.write((json.dumps(m, indent=1) + "\n").encode()))
 
 
 def tensorboard(

@@ -22,6 +22,8 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from pickplace.atomic import write_file
+
 # The paper's Table 1 (5-fold CV accuracy, %): model 1 = resize, model 2 = center.
 PAPER_TABLE1 = {
     ("resize", 25): 99.33333,
@@ -99,9 +101,7 @@ def batched_results(cfg: DictConfig, grid, compute) -> dict:
         if path.is_file():
             return torch.load(path, weights_only=False)
         results = compute()
-        from pickplace.training.report import atomic_write
-
-        atomic_write(path, lambda f: torch.save(results, f))
+        write_file(path, lambda f: torch.save(results, f))
         return results
 
 
@@ -195,10 +195,8 @@ def write_table(sweep_dir: Path) -> tuple[Path, Path] | None:
     if not rows:
         return None
     c, m = table(rows)
-    from pickplace.training.report import atomic_write
-
-    a = atomic_write(Path(sweep_dir) / "table1.csv", lambda f: f.write(c.encode()))
-    b = atomic_write(Path(sweep_dir) / "table1.md", lambda f: f.write(m.encode()))
+    a = write_file(Path(sweep_dir) / "table1.csv", lambda f: f.write(c.encode()))
+    b = write_file(Path(sweep_dir) / "table1.md", lambda f: f.write(m.encode()))
     return a, b
 
 

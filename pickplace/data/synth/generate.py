@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from pickplace.atomic import build_dir
 from pickplace.data.synth.scene import (
     CLASS_IDS,
     Look,
@@ -167,14 +166,13 @@ def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
     A failure at any point leaves `out` as it was: either the old dataset or nothing.
     """
     out = Path(out).resolve()
-    parent = out.parent
     try:
-        parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if not os.access(out.parent, os.W_OK):
+            raise PermissionError(13, "Permission denied")
     except OSError as e:
         raise PermissionError(f"out={out}: cannot write there ({e.strerror})") from None
-    try:
-        look = cfg.look
+    with build_dir(out) as tmp:
         for split, items in splits.items():
             (tmp / "images" / split).mkdir(parents=True)
             (tmp / "labels" / split).mkdir(parents=True)
@@ -196,7 +194,7 @@ def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
             meta = {
                 "split": split,
                 "seed": cfg.seed,
-                "px_per_cm": look.px_per_cm,
+                "px_per_cm": cfg.look.px_per_cm,
                 "workspace_cm": list(size),
                 "classes": NAMES,
                 "images": [rec for _, _, rec, _ in items],
@@ -209,14 +207,4 @@ def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
                 "pickplace synthetic workspace; boxes cover part bodies, not leads",
             )
         )
-        old = None
-        if out.exists():
-            old = parent / f".{out.name}.old-{os.getpid()}"
-            out.rename(old)
-        tmp.rename(out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return out
