@@ -6,6 +6,7 @@ defaults:
 predictions: null           # detections JSONL from pickplace.predict (or extract): required
 source: null                # the YOLO dataset root whose labels are the truth: required
 split: null                 # the split scored (default: scenes if the dataset has it, else the first)
+only: null                  # a file of image names (e.g. a run's holdout.txt): score just those
 out: null                   # output folder (default: <predictions stem>_eval/ beside the JSONL)
 classes: [CAP, RES]         # classes scored; the first is the paper's "capacitor", the rest not
 partial: auto               # none: every frame labels every class | prefix: by labelled_classes |

@@ -7,6 +7,7 @@ defaults:
 
 source: null                # an image file, a folder of images, or a YOLO dataset root (required)
 split: null                 # for a YOLO root: the split to read (default: scenes, else the first)
+only: null                  # a file of image names (one per line): process just those
 out: experiments/extract/detections.jsonl   # the JSONL written (atomically, when all is done)
 save_images: false          # also write annotated copies to <out stem>_images/
 debug: false                # also save stage pictures (paper Figs. 3-8) to <out stem>_debug/

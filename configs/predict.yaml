@@ -8,6 +8,7 @@ defaults:
 weights: null                # an export folder (model.onnx + pickplace.json): required
 source: null                 # an image, a folder of images, or a YOLO dataset root: required
 split: null                  # for a YOLO root: the split to read (default: scenes, else the first)
+only: null                   # a file of image names (e.g. a run's holdout.txt): process just those
 detector: pipeline           # pipeline: extract, then classify | labels: classify the label boxes
 out: experiments/predict/detections.jsonl   # the JSONL written (atomically, when all is done)
 save_images: false           # also write annotated copies (boxes, labels, scores, cm) to <out stem>_images/

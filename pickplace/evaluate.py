@@ -13,7 +13,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import UserError, hydra_main
-from pickplace.data.sources import list_source
+from pickplace.data.sources import list_source, read_names
 from pickplace.detections import read_jsonl
 from pickplace.evaluation.table2 import evaluate_split, pct, summarize, write_outputs
 
@@ -56,8 +56,9 @@ def run(cfg: DictConfig) -> None:
         _, root, split = list_source(cfg.source, cfg.split)
         if root is None:
             raise UserError(f"source={cfg.source}: not a YOLO dataset root (no data.yaml)")
-        ev = evaluate_split(records, root, split, classes, str(cfg.partial), mapping)
-    except ValueError as e:
+        only = read_names(cfg.only) if cfg.only else None
+        ev = evaluate_split(records, root, split, classes, str(cfg.partial), mapping, only)
+    except (ValueError, FileNotFoundError) as e:
         raise UserError(str(e)) from None
     if records and len(ev.missing) == len(ev.scenes):
         raise UserError(f"{pred}: no line names an image of split {split} in {root}")

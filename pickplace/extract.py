@@ -15,7 +15,7 @@ import cv2
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import UserError, hydra_main
-from pickplace.data.sources import list_source
+from pickplace.data.sources import keep_only, list_source, read_names
 from pickplace.detections import detection, draw, write_jsonl
 from pickplace.vision.extractors import make_extractor
 from pickplace.vision.image import read_image
@@ -62,6 +62,7 @@ def run(cfg: DictConfig) -> None:
     ws = workspace_spec(cfg.workspace)
     ex = extractor_from(cfg.extractor, ws.px_per_cm)
     files, _, split = list_source(cfg.source, cfg.split)
+    files = keep_only(files, read_names(cfg.only) if cfg.only else None, f"only={cfg.only}")
     out = Path(cfg.out)
     img_dir = out.with_name(out.stem + "_images")
     records, skipped, t_run = [], [], 0.0

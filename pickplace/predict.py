@@ -15,7 +15,7 @@ import cv2
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import UserError, hydra_main
-from pickplace.data.sources import list_source
+from pickplace.data.sources import keep_only, list_source, read_names
 from pickplace.data.yolo import label_path, parse_labels
 from pickplace.detections import draw, write_jsonl
 from pickplace.runtime.bundle import BundleError, load_bundle
@@ -63,6 +63,7 @@ def run(cfg: DictConfig) -> None:
     t_start = time.perf_counter()
     pred = predictor_from(cfg)
     files, root, split = list_source(cfg.source, cfg.split)
+    files = keep_only(files, read_names(cfg.only) if cfg.only else None, f"only={cfg.only}")
     if cfg.detector not in ("pipeline", "labels"):
         raise UserError(f"detector={cfg.detector!r}: choose pipeline or labels")
     names = None

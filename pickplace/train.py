@@ -13,6 +13,7 @@ from pathlib import Path
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from pickplace.atomic import write_file
 from pickplace.cli import hydra_main
 from pickplace.training import report
 from pickplace.training.data import load_train_data
@@ -56,6 +57,8 @@ def run(cfg: DictConfig) -> float:
     d = data[pre]
     m = report.metrics(cfg, res, d)
     report.tensorboard(run_dir, cfg, res, d, m)
+    if d.holdout:  # frames never trained on, for predict/evaluate `only=`
+        write_file(run_dir / "holdout.txt", "".join(n + "\n" for n in d.holdout).encode())
     if cfg.final_model:
         report.save_checkpoint(run_dir / "model.pt", cfg, res, d, m)
     report.write_metrics(run_dir / "metrics.json", m)  # last: its presence means "finished"

@@ -8,3 +8,5 @@ crops: labels                  # label boxes: the frames are cluttered, one blob
 px_per_cm: 40.0                # estimated from body sizes in these frames (see README)
 group_by: run                  # near-duplicate frames of one capture run never straddle folds
 run_gap_s: 60                  # a pause longer than this between frames starts a new capture run
+holdout: 0.0                   # share of images (whole capture runs with group_by=run) kept out of
+                               # training, for predict/evaluate only=<run>/holdout.txt

@@ -8,3 +8,5 @@ crops: extractor               # 'extractor': the extractor's blob per labelled 
 px_per_cm: 37.79527559055118   # the dataset's scale (96/2.54), for extractors that filter by size in cm
 group_by: none                 # folds keep groups whole: none | run (capture runs from frame timestamps)
 run_gap_s: 60                  # with group_by=run: a pause longer than this starts a new capture run
+holdout: 0.0                   # share of images (whole capture runs with group_by=run) kept out of
+                               # training, for predict/evaluate only=<run>/holdout.txt

@@ -8,3 +8,5 @@ crops: labels                  # 'labels' (label boxes) or 'extractor' (the blob
 px_per_cm: 37.79527559055118   # the images' scale, for extractors that filter by size in cm
 group_by: none                 # none | run (capture runs from timestamps in the file names)
 run_gap_s: 60                  # with group_by=run: the pause that starts a new run
+holdout: 0.0                   # share of images (whole capture runs with group_by=run) kept out of
+                               # training, for predict/evaluate only=<run>/holdout.txt

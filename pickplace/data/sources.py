@@ -63,3 +63,22 @@ def list_source(
     if not files:
         raise FileNotFoundError(f"source={source}: no images in this folder")
     return files, None, None
+
+
+def read_names(path: str | Path) -> set[str]:
+    """Image names listed one per line (a run's holdout.txt); `#` starts a comment."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"only={path}: no such list of image names")
+    names = {ln.split("#")[0].strip() for ln in p.read_text().splitlines()}
+    return {n for n in names if n}
+
+
+def keep_only(files: list[Path], names: set[str] | None, what: str = "only") -> list[Path]:
+    """The files named in `names` (by file name or stem); all of them when `names` is None."""
+    if names is None:
+        return files
+    kept = [f for f in files if f.name in names or f.stem in names]
+    if not kept:
+        raise FileNotFoundError(f"{what}: none of its {len(names)} names is in the source")
+    return kept

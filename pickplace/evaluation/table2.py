@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from pickplace.atomic import write_file
+from pickplace.data.sources import keep_only
 from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
 from pickplace.evaluation.match import centres_in_boxes, match_frame
 
@@ -424,14 +425,17 @@ def evaluate_split(
     classes: Sequence[str],
     partial: str = "auto",
     mapping: Mapping[str, Sequence] | None = None,
+    only: set[str] | None = None,
 ) -> Evaluation:
-    """Score predictions records (the JSONL contract) against a YOLO split's labels."""
+    """Score predictions records (the JSONL contract) against a YOLO split's labels.
+
+    `only` (image names or stems) restricts the split, e.g. to a run's held-out frames."""
     root = Path(root)
     names = read_data_yaml(root)["names"]
     bad = [c for c in classes if c not in names]
     if not classes or bad:
         raise ValueError(f"classes={list(classes)}: {bad or 'none'} not in {root}/data.yaml names")
-    images = split_images(root, split)
+    images = keep_only(split_images(root, split), only)
     mode, labelled = resolve_partial([p.name for p in images], classes, partial, mapping or {})
     got, warnings, unknown = match_records(images, records)
     meta = read_meta(root, split)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +25,22 @@ class TrainData:
     crops: CropSet
     root: Path
     spec: CropSpec
+    holdout: list[str] = field(default_factory=list)  # image names kept out of training
+
+
+def holdout_images(files: list[str], runs: np.ndarray, share: float, seed: int) -> set[int]:
+    """Whole capture runs (or single images), drawn by seed until `share` of the images."""
+    if not 0 <= share < 1:
+        raise UserError(f"data.holdout={share}: must lie in [0, 1)")
+    if share == 0:
+        return set()
+    rng = np.random.default_rng(seed + 7919)  # not the folds' stream: a new seed, new holdout
+    out: set[int] = set()
+    for r in rng.permutation(np.unique(runs)):
+        if len(out) >= share * len(files):
+            break
+        out |= set(np.nonzero(runs == r)[0].tolist())
+    return out
 
 
 def crop_spec(cfg: DictConfig, preprocess: str | None = None) -> CropSpec:
@@ -58,11 +74,17 @@ def load_train_data(cfg: DictConfig, preprocess: str | None = None) -> TrainData
     if len(present) < 2:
         only = cs.classes[int(present[0])]
         raise UserError(f"data={name}: every crop is {only}; a classifier needs two classes")
-    groups = None
     if cfg.data.group_by == "run":
         runs = capture_runs(cs.files, float(cfg.data.run_gap_s))
-        groups = runs[cs.image]
-    elif cfg.data.group_by != "none":
+    elif cfg.data.group_by == "none":
+        runs = np.arange(len(cs.files))
+    else:
         raise UserError(f"data.group_by={cfg.data.group_by!r}: choose none or run")
+    held = holdout_images(cs.files, runs, float(cfg.data.get("holdout", 0.0)), int(cfg.seed))
+    keep = np.array([i not in held for i in cs.image], bool)
+    cs = CropSet(cs.x[keep], cs.y[keep], cs.classes, cs.image[keep], cs.box[keep], cs.files,
+                 {**cs.stats, "holdout_images": len(held), "holdout_crops": int((~keep).sum())})
+    groups = runs[cs.image] if cfg.data.group_by == "run" else None
     x = torch.from_numpy(cs.x).unsqueeze(1)
-    return TrainData(x, torch.from_numpy(cs.y), cs.classes, groups, cs, Path(spec.root), spec)
+    return TrainData(x, torch.from_numpy(cs.y), cs.classes, groups, cs, Path(spec.root), spec,
+                     sorted(cs.files[i] for i in held))

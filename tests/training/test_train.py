@@ -129,3 +129,19 @@ def test_every_config_group_composes():
     assert slurm._target_.endswith("SlurmLauncher") and slurm.timeout_min == 60
     joblib = compose_cfg("train", ["hydra/launcher=joblib_local"]).hydra.launcher
     assert joblib._target_.endswith("JoblibLauncher") and joblib.n_jobs == 2
+
+
+def test_holdout_frames_are_kept_out_and_listed(tmp_path, tiny):
+    r, run = _train(tmp_path, tiny, "hidden=4", "data.holdout=0.25", "folds=3")
+    assert r.returncode == 0, r.stderr
+    held = (run / "holdout.txt").read_text().split()
+    m = json.loads((run / "metrics.json").read_text())
+    assert len(held) == 10 and m["crop_stats"]["holdout_crops"] == 10 and m["n_crops"] == 30
+    # The same seed holds out the same frames; predict and evaluate can be pointed at them.
+    r2, run2 = _train(tmp_path, tiny, "hidden=5", "data.holdout=0.25", "folds=3", name="b")
+    assert (run2 / "holdout.txt").read_text().split() == held
+    r3 = run_module("pickplace.extract", f"source={tiny}", "split=train",
+                    f"only={run / 'holdout.txt'}", f"out={tmp_path}/h.jsonl")
+    assert r3.returncode == 0, r3.stderr
+    lines = (tmp_path / "h.jsonl").read_text().splitlines()
+    assert sorted(json.loads(x)["image"].split("/")[-1] for x in lines) == sorted(held)
