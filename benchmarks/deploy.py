@@ -1,0 +1,113 @@
+"""Deploy figures: frame-to-first-command latency (motion excluded, one core) and sorting accuracy.
+
+1. Latency: synthetic 1280x720 frames through the demo export, planned, limits-checked and sent
+   to the simulated controller (time_scale 0, so no motion time): the median time from a frame
+   in hand to its first command written to the port. Target <= 20 ms.
+2. Sorting: `python -m pickplace.deploy` on every synthetic scene with arm=sim; the share of the
+   objects present that the simulator's final state puts into the right bin. Target >= 98 %.
+   The same with ground-truth detections gives the ceiling the arm side allows.
+
+Run: `taskset -c 0 .venv/bin/python benchmarks/deploy.py` (one core, as on the robot PC).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from pickplace.arm.journal import Journal  # noqa: E402
+from pickplace.arm.limits import Limits, check  # noqa: E402
+from pickplace.arm.planner import Heights, Transform, plan  # noqa: E402
+from pickplace.arm.protocols import make_protocol  # noqa: E402
+from pickplace.arm.runner import Runner  # noqa: E402
+from pickplace.arm.transport import Link, open_port  # noqa: E402
+from pickplace.runtime.bundle import load_bundle  # noqa: E402
+from pickplace.runtime.predictor import Predictor  # noqa: E402
+
+DEMO, DATA = ROOT / "checkpoints" / "demo", ROOT / "data" / "synthetic"
+
+
+def latency(n_frames: int = 32) -> float:
+    pred = Predictor(load_bundle(DEMO, 1))
+    scenes = sorted((DATA / "images" / "scenes").glob("*.jpg"))[:n_frames]
+    frames = [cv2.resize(cv2.imread(str(p)), (1280, 720)) for p in scenes]
+    pred.frame(frames[0])  # a first inference allocates: not a live frame
+    tr = Transform((-150.0, 120.0), 0.0, 10.0 * 1134 / 1280)  # the frame was resized
+    bins = {"CAP": (-250.0, 80.0, 40.0), "RES": (250.0, 80.0, 40.0)}
+    lim = Limits((-300, 300), (60, 400), (-5, 200), (60, 420), 3000)
+    tmp = Path(tempfile.mkdtemp())
+    sim = subprocess.Popen([sys.executable, "-m", "pickplace.arm.sim", "--pty", "--state",
+                            str(tmp / "st.json")], stdout=subprocess.PIPE, text=True)
+    link = Link(open_port(sim.stdout.readline().split()[1]))
+    r = Runner(link, make_protocol("grbl"), Journal(tmp / "j.jsonl"), (0, 150, 150),
+               say=lambda s: None)
+    r.connect()
+    out = []
+    try:
+        for k, f in enumerate(frames):
+            t0 = time.perf_counter()
+            dets = pred.frame(f)
+            picks, _ = plan(dets, tr, bins, Heights(80, 30, 2, 60), 3000, 3000)
+            check(picks, lim, r.pos)
+            r.first_move_t = None
+            r.run_job(f"bench{k}", picks[:1])  # one pick: the latency is to its first command
+            out.append(1000 * (r.first_move_t - t0))
+    finally:
+        link.close()
+        sim.terminate()
+        sim.wait(10)
+    return float(np.median(out))
+
+
+def sorting(source: str, extra: list[str]) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        r = subprocess.run([sys.executable, "-m", "pickplace.deploy", f"source={source}",
+                            f"out={tmp}", *extra], cwd=ROOT, capture_output=True, text=True)
+        if r.returncode:
+            raise SystemExit(f"deploy failed: {r.stderr.strip().splitlines()[-1]}")
+        return json.loads((Path(tmp) / "summary.json").read_text())
+
+
+def truth_jsonl(path: Path) -> Path:
+    meta = json.loads((DATA / "meta" / "scenes.json").read_text())
+    with open(path, "w") as f:
+        for im in meta["images"]:
+            dets = [{"label": o["label"], "score": 1.0, "bbox": o["bbox"],
+                     "center_px": o["center_px"], "center_cm": o["center_cm"]}
+                    for o in im["objects"]]
+            f.write(json.dumps({"image": str(DATA / "images" / "scenes" / im["file"]),
+                                "width": im["width"], "height": im["height"],
+                                "detections": dets}) + "\n")
+    return path
+
+
+def main() -> None:
+    if not (DEMO / "model.onnx").is_file():
+        raise SystemExit("benchmarks/deploy.py: run `make demo` first (needs checkpoints/demo)")
+    print(f"cores allowed: {len(os.sched_getaffinity(0))}")
+    ms = latency()
+    print(f"frame to first command (1280x720, demo export, sim, motion excluded): median "
+          f"{ms:.1f} ms (target <= 20 ms)")
+    s = sorting(str(DATA), [f"weights={DEMO}"])
+    print(f"sorting, demo export on {DATA} (arm=sim): {s['sim_right']}/{s['sim_present']} "
+          f"objects in the right bin = {100 * s['sim_right_share']:.1f} % (target >= 98 %); "
+          f"deploy's own median frame to first command {s['first_command_ms_median']:.1f} ms")
+    with tempfile.TemporaryDirectory() as tmp:
+        g = sorting(str(truth_jsonl(Path(tmp) / "truth.jsonl")), [])
+    print(f"sorting, ground-truth detections (the arm side alone): {g['sim_right']}/"
+          f"{g['sim_present']} = {100 * g['sim_right_share']:.1f} %")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,26 @@
+# python -m pickplace.deploy — frame -> detections -> plan -> arm (no torch). See configs/arm/*.yaml.
+defaults:
+  - arm: sim                 # sim (default: the simulated controller on a pty) | grbl | acl | uarm
+  - extractor: null          # null: the extractor the model was trained with (from the export)
+  - workspace: null          # null: the export's workspace scale
+  - _self_
+  - override hydra/job_logging: stdout   # terminal only
+
+weights: null                # an export folder (model.onnx + pickplace.json); not needed for a .jsonl source
+source: null                 # an image, a folder or YOLO root, a camera index (0), a video file, or a
+                             #   detections .jsonl (predict's output): required
+split: null                  # for a YOLO root: the split to read (default: scenes)
+frames: 1                    # camera/video: jobs to run, each on the next frame read after the last job
+min_score: 0.0               # detections scoring below this are left on the table
+dry_run: false               # print the plan and the wire commands; open no port, send nothing
+resume: false                # continue the journal's jobs: a pick journalled done is not repeated
+"yes": false                 # a real port asks for confirmation before the first move; true skips it
+threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
+out: experiments/deploy      # journal.jsonl, bytes.log, sim state files and the summary go here
+scene: auto                  # sim ground truth: auto (meta/<split>.json beside the image), a scene
+                             #   JSON ({"objects": [{id, label, center_cm}]}), or null (none)
+
+hydra:
+  output_subdir: null        # no .hydra folder
+  run:
+    dir: .                   # nothing written but `out`

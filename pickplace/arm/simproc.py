@@ -1,0 +1,117 @@
+"""Start and stop the simulated controller process; build its scene from ground truth."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from pickplace.arm.planner import Transform
+
+
+def scene_objects(truth: Sequence[Mapping], transform: Transform, z: float, prefix: str):
+    """Ground-truth objects (label, center_cm) placed in the arm frame, as the sim wants them."""
+    return [
+        {"id": f"{prefix}#{k}", "label": o.get("label"),
+         "xyz": [*transform.apply(o["center_cm"]), float(z)]}
+        for k, o in enumerate(truth)
+    ]
+
+
+def truth_for(image: str | Path) -> list[dict] | None:
+    """The objects of a synthetic scene image from `<root>/meta/<split>.json`, if there is one."""
+    p = Path(image)
+    meta = p.parent.parent.parent / "meta" / f"{p.parent.name}.json"
+    if not meta.is_file():
+        return None
+    try:
+        d = json.loads(meta.read_text())
+    except (json.JSONDecodeError, OSError):
+        return None
+    for im in d.get("images", []):
+        if im.get("file") == p.name:
+            return [{"label": o["label"], "center_cm": o["center_cm"]} for o in im["objects"]]
+    return None
+
+
+class SimProcess:
+    """`python -m pickplace.arm.sim` as a child process; `url` is where a port opens it."""
+
+    def __init__(self, protocol: str, state: Path, scene: Path | None, arm: Mapping[str, Any]):
+        lim, sim = arm["limits"], arm["sim"]
+        args = [sys.executable, "-m", "pickplace.arm.sim", "--protocol", protocol,
+                "--state", str(state), "--time-scale", str(sim["time_scale"]),
+                "--homing-s", str(sim["homing_s"]),
+                "--limits=" + ",".join(str(v) for v in [*lim["x"], *lim["y"], *lim["z"]]),
+                "--home=" + ",".join(str(v) for v in arm["home"])]
+        if lim.get("reach") is not None:
+            args += ["--reach=" + ",".join(str(v) for v in lim["reach"])]
+        if protocol == "acl":
+            args += ["--max-feed", str(arm["settings"].get("acl", {}).get("max_speed", 6000.0))]
+        if scene is not None:
+            args += ["--scene", str(scene)]
+        if sim.get("transport", "pty") == "socket":
+            args += ["--socket", "0"]
+        else:
+            args += ["--pty"]
+        if sim.get("echo"):
+            args += ["--echo"]
+        for k, v in (sim.get("faults") or {}).items():
+            if v is not None:
+                args += [f"--{k.replace('_', '-')}", str(int(v))]
+        self.state = state
+        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline().split() if self.proc.stdout else []
+        if len(line) != 2 or line[0] not in ("PTY", "SOCKET"):
+            self.stop()
+            raise RuntimeError(f"simulated controller did not start (said {line!r})")
+        self.url = line[1]
+
+    def stop(self) -> dict | None:
+        """Stop the process (it writes its state on the way out) and return that state."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        for _ in range(20):
+            try:
+                return json.loads(self.state.read_text())
+            except (OSError, json.JSONDecodeError):
+                time.sleep(0.05)
+        return None
+
+
+def write_scene(path: Path, objects: list[dict], bins: Mapping, arm: Mapping) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sim = arm["sim"]
+    path.write_text(json.dumps({
+        "objects": objects, "bins": {k: list(v) for k, v in bins.items()},
+        "grip_radius": sim["grip_radius"], "bin_radius": sim["bin_radius"],
+    }))
+    return path
+
+
+def score(state: Mapping, bins: Mapping) -> dict:
+    """Where each object ended up against its true label: right bin, wrong bin, left behind."""
+    right = wrong = left = alone = 0
+    for o in state.get("objects", []):
+        where = o.get("where")
+        if o.get("label") not in bins:
+            alone += where == "table"
+            wrong += where != "table"
+        elif where == f"bin:{o['label']}":
+            right += 1
+        elif str(where).startswith("bin:"):
+            wrong += 1
+        else:
+            left += 1
+    present = sum(1 for o in state.get("objects", []) if o.get("label") in bins)
+    return {"present": present, "right": right, "wrong": wrong, "left": left,
+            "unsorted_left_alone": alone, "counts": state.get("counts", {})}

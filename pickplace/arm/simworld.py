@@ -1,0 +1,132 @@
+"""The simulated arm's physical world: position, motion time, gripper, limits and objects.
+
+Objects lie at their true positions in arm coordinates; closing the gripper low enough within
+`grip_radius` of an object's centre takes the nearest such object; opening drops what is held,
+into a bin when within `bin_radius` of one. Motion is modelled by its duration only: a move's
+target becomes the position at once and `busy_until` says when the motion would have ended.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass
+class World:
+    limits: tuple[float, float, float, float, float, float] = (-400, 400, -400, 400, -50, 400)
+    reach: tuple[float, float] | None = None
+    home: tuple[float, float, float] = (0.0, 150.0, 150.0)
+    objects: list[dict] = field(default_factory=list)
+    bins: dict = field(default_factory=dict)
+    bin_radius: float = 30.0
+    grip_radius: float = 6.0
+    grip_z_tol: float = 5.0
+    time_scale: float = 0.0
+    homing_s: float = 2.0
+    max_feed: float = 6000.0
+    pos: list[float] = field(default_factory=lambda: [0.0, 150.0, 150.0])
+    closed: bool = False
+    homed: bool = False
+    alarm: str | None = None
+    busy_until: float = 0.0
+    commands: list[dict] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+
+    def outside(self, x: float, y: float, z: float) -> str | None:
+        x0, x1, y0, y1, z0, z1 = self.limits
+        for n, v, lo, hi in (("x", x, x0, x1), ("y", y, y0, y1), ("z", z, z0, z1)):
+            if not (lo <= v <= hi):
+                return f"{n}={v:.2f} outside [{lo}, {hi}]"
+        if self.reach is not None:
+            r = math.hypot(x, y)
+            if not (self.reach[0] <= r <= self.reach[1]):
+                return f"r={r:.2f} outside {list(self.reach)}"
+        return None
+
+    def move(self, x, y, z, feed: float | None) -> str | None:
+        """Queue a move (None keeps an axis); an error text if it would leave the limits."""
+        tgt = [self.pos[i] if v is None else float(v) for i, v in enumerate((x, y, z))]
+        bad = self.outside(*tgt)
+        if bad:
+            return bad
+        feed = min(float(feed or self.max_feed), self.max_feed)
+        dist = math.dist(self.pos, tgt)
+        now = time.monotonic()
+        self.busy_until = max(now, self.busy_until) + dist / max(feed, 1e-9) * 60 * self.time_scale
+        self.pos = tgt
+        return None
+
+    def idle_at(self) -> float:
+        return max(self.busy_until, time.monotonic())
+
+    def grip(self, close: bool) -> None:
+        x, y, z = self.pos
+        if close and not self.closed:
+            # the jaws close on the one object nearest their centre; a touching neighbour stays
+            near = [(math.hypot(o["xyz"][0] - x, o["xyz"][1] - y), k)
+                    for k, o in enumerate(self.objects)
+                    if o["where"] == "table" and abs(o["xyz"][2] - z) <= self.grip_z_tol]
+            near = [t for t in near if t[0] <= self.grip_radius]
+            if near:
+                o = self.objects[min(near)[1]]
+                o["where"] = "gripper"
+                self.events.append({"t": time.time(), "grip": o["id"]})
+        if not close and self.closed:
+            for o in self.objects:
+                if o["where"] != "gripper":
+                    continue
+                o["xyz"] = [x, y, o["xyz"][2]]
+                o["where"] = "table"
+                for lab, b in self.bins.items():
+                    if math.hypot(b[0] - x, b[1] - y) <= self.bin_radius:
+                        o["where"] = f"bin:{lab}"
+                self.events.append({"t": time.time(), "drop": o["id"], "where": o["where"]})
+        self.closed = close
+
+    def do_home(self) -> None:
+        self.pos = list(self.home)
+        self.homed, self.alarm = True, None
+
+    def state(self) -> dict:
+        bins: dict = {}
+        for o in self.objects:
+            bins[o["where"]] = bins.get(o["where"], 0) + 1
+        return {
+            "position": self.pos, "gripper": "closed" if self.closed else "open",
+            "homed": self.homed, "alarm": self.alarm, "counts": bins,
+            "objects": self.objects, "bins": self.bins, "commands": self.commands,
+            "events": self.events,
+        }
+
+
+def load_scene(path: str | Path, world: World) -> None:
+    """Objects and bins from a scene JSON ({"objects": [{id,label,xyz}], "bins": {...}})."""
+    d = json.loads(Path(path).read_text())
+    world.objects = [
+        {"id": str(o["id"]), "label": o.get("label"), "xyz": [float(v) for v in o["xyz"]],
+         "where": o.get("where", "table")}
+        for o in d.get("objects", [])
+    ]
+    world.bins = {k: [float(v) for v in b] for k, b in d.get("bins", {}).items()}
+    for k in ("bin_radius", "grip_radius", "grip_z_tol"):
+        if k in d:
+            setattr(world, k, float(d[k]))
+    if "position" in d:  # a previous state file: the world persists, the controller restarts
+        world.pos = [float(v) for v in d["position"]]
+        world.closed = d.get("gripper") == "closed"
+        world.commands = list(d.get("commands", []))
+        world.events = list(d.get("events", []))
+
+
+def save_state(path: str | Path, world: World) -> None:
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(fd, "w") as f:
+        json.dump(world.state(), f)
+    os.replace(tmp, path)

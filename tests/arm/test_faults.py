@@ -1,0 +1,108 @@
+"""Fault injection on the simulated controller process: stop at once, journal matches, resume.
+
+Under every fault: no command after the faulty one except the abort, the journal's commands are
+exactly what the controller recorded, and a resumed job finishes with no pick done twice.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pickplace.arm import journal as jr
+from pickplace.arm.runner import ArmFault
+from tests.arm.conftest import BINS, Sim, detections, picks_for, runner_for
+
+FAULTS = ["fail", "alarm", "garbage", "silent", "disconnect"]
+
+
+def sent_lines(records):
+    return [r["line"] for r in records if r.get("event") == "cmd" and r["state"] == "sent"
+            and not r["line"].startswith("<")]  # real-time bytes (grbl's reset) are no lines
+
+
+def controller_lines(state):
+    return [c["line"] for c in state["commands"] if "n" in c]
+
+
+def run_until_fault(tmp_path, protocol, fault, n):
+    dets = detections(6)
+    picks = picks_for(dets)
+    sim = Sim(tmp_path, protocol, dets, None, f"--{fault}-after", str(n),
+              *(["--echo"] if protocol == "acl" else []))
+    r, link = runner_for(sim, protocol, tmp_path / "j.jsonl")
+    with pytest.raises(ArmFault) as e:
+        r.connect()
+        r.run_job("job", picks)
+    link.close()
+    r.journal.close()
+    return picks, sim, sim.stop(), str(e.value)
+
+
+@pytest.mark.parametrize("protocol", ["grbl", "acl"])
+@pytest.mark.parametrize("fault", FAULTS)
+def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault):
+    picks, sim, state, reason = run_until_fault(tmp_path, protocol, fault, 40)
+    assert "\n" not in reason
+    recs = jr.read(tmp_path / "j.jsonl")
+    sent, got = sent_lines(recs), controller_lines(state)
+    if protocol == "acl" and fault != "disconnect":
+        assert got[-1] == "A"  # ACL's abort is a line of its own
+        got = got[:-1]
+    # the journal holds every command that left; the controller got them all, in order,
+    # except the very last on a disconnect (it never arrived)
+    if fault == "disconnect":
+        assert got == sent[: len(got)] and len(sent) - len(got) == 1
+    else:
+        assert got == sent
+    # nothing after the faulty command but the abort
+    lines = [c for c in state["commands"] if "n" in c]
+    assert [c["line"] for c in lines[len(got):]] in ([], ["A"])
+    tail = state["commands"][state["commands"].index(lines[-1]) + 1 :]
+    assert all("rt" in c for c in tail)  # grbl's abort: feed hold and reset bytes
+    assert any(r.get("event") == "fault" for r in recs)
+    done_before = jr.done_picks(recs, "job")
+    assert 0 < len(done_before) < len(picks)
+
+    # resume: the world persists (the last state), the controller restarts without faults
+    sim2 = Sim(tmp_path, protocol, scene=sim.state)
+    r2, link2 = runner_for(sim2, protocol, tmp_path / "j.jsonl")
+    r2.connect()
+    done = r2.run_job("job", picks, jr.done_picks(jr.read(tmp_path / "j.jsonl"), "job"))
+    link2.close()
+    r2.journal.close()
+    final = sim2.stop()
+    assert {p.id for p in done}.isdisjoint(done_before)
+    recs = jr.read(tmp_path / "j.jsonl")
+    dones = [r["pick"] for r in recs if r.get("state") == "done"]
+    assert sorted(dones) == sorted({p.id for p in picks}), "a pick was done twice or not at all"
+    by_id = {o["id"]: o for o in final["objects"]}
+    assert all(o["where"] == f"bin:{o['label']}" for o in by_id.values()), final["counts"]
+
+
+def test_sim_rejects_moves_outside_its_limits(tmp_path):
+    """The controller's own limits hold too (defence in depth): an alarm, no motion."""
+    from pickplace.arm.protocols import make_protocol
+    from pickplace.arm.protocols.base import Step
+
+    sim = Sim(tmp_path, "grbl", [])
+    r, link = runner_for(sim, "grbl", tmp_path / "j.jsonl")
+    r.connect()
+    with pytest.raises(ArmFault, match="ALARM:2"):
+        r.transact(Step("G1 X999 F1000", ("ok",), "move", 0.5))
+    link.close()
+    state = sim.stop()
+    assert state["alarm"].startswith("soft limit") and state["position"] == [0.0, 150.0, 150.0]
+    assert make_protocol("grbl").abort() == [b"!", b"\x18"]
+
+
+def test_sim_state_json(tmp_path):
+    sim = Sim(tmp_path, "grbl", detections(2))
+    r, link = runner_for(sim, "grbl", tmp_path / "j.jsonl")
+    r.connect()
+    r.run_job("job", picks_for(detections(2)))
+    link.close()
+    state = sim.stop()
+    assert state["homed"] and state["counts"] == {"bin:CAP": 1, "bin:RES": 1}
+    assert json.dumps(state) and set(BINS) == set(state["bins"])

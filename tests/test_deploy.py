@@ -1,0 +1,149 @@
+"""`python -m pickplace.deploy` end to end on the simulated arm, through its real command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import pytest
+from omegaconf import OmegaConf
+
+from pickplace.arm import journal as jr
+from pickplace.arm.limits import check
+from pickplace.arm.planner import Heights, plan
+from pickplace.data.synth import SynthConfig, build, write
+from pickplace.deploy import limits_from, transform_from
+from tests.conftest import ROOT, compose_cfg, run_module
+
+DEMO = ROOT / "checkpoints" / "demo"
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    """One synthetic scene of 8 separate objects and a detections JSONL of its ground truth."""
+    base = tmp_path_factory.mktemp("deploy")
+    cfg = SynthConfig(n_train=0, n_scenes=1, n_scene_objects=8, touch_share=0.0)
+    root = write(cfg, build(cfg), base / "ds")
+    meta = json.loads((root / "meta" / "scenes.json").read_text())
+    im = meta["images"][0]
+    image = root / "images" / "scenes" / im["file"]
+    dets = [{"label": o["label"], "score": 1.0, "bbox": o["bbox"], "center_px": o["center_px"],
+             "center_cm": o["center_cm"]} for o in im["objects"]]
+    jsonl = base / "truth.jsonl"
+    jsonl.write_text(json.dumps({"image": str(image), "width": im["width"],
+                                 "height": im["height"], "detections": dets}) + "\n")
+    return {"root": root, "image": image, "jsonl": jsonl, "n": len(dets), "base": base}
+
+
+def deploy(*args, timeout=120):
+    return run_module("pickplace.deploy", *args, timeout=timeout)
+
+
+def summary(out: Path) -> dict:
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_sorts_the_scene_from_detections(scene, tmp_path):
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}")
+    assert r.returncode == 0, r.stderr
+    s = summary(tmp_path)
+    assert s["sim_present"] == scene["n"] and s["sim_right_share"] >= 0.98
+    assert "-> bin CAP" in r.stdout and "sim:" in r.stdout
+    log = (tmp_path / "bytes.log").read_text()
+    assert " TX " in log and "$H" in log
+
+
+def test_acl_sim(scene, tmp_path):
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "arm.protocol=acl",
+               "arm.sim.echo=true")
+    assert r.returncode == 0, r.stderr
+    assert summary(tmp_path)["sim_right_share"] >= 0.98
+    assert "SETPVC P1" in (tmp_path / "bytes.log").read_text()
+
+
+@pytest.mark.skipif(not (DEMO / "model.onnx").is_file(), reason="no checkpoints/demo (make demo)")
+def test_sorts_the_scene_with_the_demo_export(scene, tmp_path):
+    r = deploy(f"weights={DEMO}", f"source={scene['image']}", f"out={tmp_path}")
+    assert r.returncode == 0, r.stderr
+    assert summary(tmp_path)["sim_right_share"] >= 0.98
+
+
+@pytest.mark.skipif(not (DEMO / "model.onnx").is_file(), reason="no checkpoints/demo (make demo)")
+def test_video_source(scene, tmp_path):
+    img = cv2.imread(str(scene["image"]))
+    video = tmp_path / "cam.avi"
+    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 5,
+                        (img.shape[1], img.shape[0]))
+    for _ in range(3):
+        w.write(img)
+    w.release()
+    truth = tmp_path / "truth.json"
+    meta = json.loads((scene["root"] / "meta" / "scenes.json").read_text())
+    truth.write_text(json.dumps({"objects": meta["images"][0]["objects"]}))
+    r = deploy(f"weights={DEMO}", f"source={video}", f"out={tmp_path}/o", f"scene={truth}",
+               "frames=1")
+    assert r.returncode == 0, r.stderr
+    assert "#frame0" in r.stdout and summary(tmp_path / "o")["sim_right_share"] >= 0.98
+
+
+def test_dry_run_sends_nothing(scene, tmp_path):
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}/o", "dry_run=true")
+    assert r.returncode == 0, r.stderr
+    assert "G4 P0" in r.stdout and "nothing sent" in r.stdout
+    assert not (tmp_path / "o").exists()
+
+
+def test_fault_then_resume(scene, tmp_path):
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "arm.sim.faults.fail_after=45")
+    assert r.returncode == 3
+    err = [x for x in r.stderr.splitlines() if x.startswith("deploy: fault:")]
+    assert len(err) == 1 and "error:20" in err[0] and "resume=true" in err[0]
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "resume=true")
+    assert r.returncode == 0, r.stderr
+    assert "already done" in r.stdout or "were done before" in r.stdout
+    dones = [x["pick"] for x in jr.read(tmp_path / "journal.jsonl") if x.get("state") == "done"]
+    assert len(dones) == len(set(dones)) == scene["n"]
+    assert summary(tmp_path)["sim_right_share"] >= 0.98
+
+
+def test_limits_reject_the_job(scene, tmp_path):
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "arm.limits.y=[60,200]")
+    assert r.returncode == 2
+    assert "pick p0" in r.stderr and "nothing sent" in r.stderr and len(r.stderr.splitlines()) == 1
+
+
+def test_real_port_needs_confirmation(scene, tmp_path):
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "arm=grbl", "arm.port=loop://")
+    assert r.returncode == 2 and "yes=true" in r.stderr
+
+
+@pytest.mark.parametrize("arm", ["sim", "grbl", "acl", "uarm"])
+def test_configs_compose_and_the_workspace_fits(arm):
+    cfg = compose_cfg("deploy", [f"arm={arm}"])
+    a = OmegaConf.to_container(cfg.arm, resolve=True)
+    corners = [{"label": lab, "center_cm": c} for lab in a["bins"]
+               for c in ([0, 0], [30, 0], [0, 20], [30, 20], [15, 10])]
+    picks, _ = plan(corners, transform_from(a["transform"]), a["bins"],
+                    Heights(**a["heights"]), a["speed"], a["speed_cap"])
+    check(picks, limits_from(a), a["home"])
+
+
+def test_real_port_path_over_a_socket(scene, tmp_path):
+    """arm=grbl on a URL (here the simulator behind socket://), confirmation skipped by yes=true."""
+    import subprocess
+    import sys
+
+    sim = subprocess.Popen([sys.executable, "-m", "pickplace.arm.sim", "--protocol", "grbl",
+                            "--socket", "0", "--state", str(tmp_path / "st.json")],
+                           stdout=subprocess.PIPE, text=True)
+    try:
+        url = sim.stdout.readline().split()[1]
+        r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}/o", "arm=grbl",
+                   f"arm.port={url}", "yes=true")
+    finally:
+        sim.terminate()
+        sim.wait(10)
+    assert r.returncode == 0, r.stderr
+    state = json.loads((tmp_path / "st.json").read_text())
+    assert state["homed"] and sum(1 for c in state["commands"] if c.get("line") == "G4 P0") == 8
