@@ -1,7 +1,8 @@
 """`make demo`: the main job on the built-in default, end to end, with a short summary at the end.
 
 synthetic workspace -> train the paper's MLP (5-fold CV + final model) -> export to
-checkpoints/demo -> predict on the synthetic scenes -> evaluate (the paper's Table 2).
+checkpoints/demo -> predict on the synthetic scenes -> evaluate (the paper's Table 2) -> sort
+one scene with the simulated arm over a pty, through the same serial code as a real port.
 Each stage runs through its real command line, exactly as a user would type it, so the demo is
 also a smoke test of the commands the README documents.
 """
@@ -19,6 +20,8 @@ RUN = Path("experiments/runs/demo")
 EXPORT = Path("checkpoints/demo")
 PRED = Path("experiments/demo/scenes.jsonl")
 EVAL = Path("experiments/demo/scenes_eval")
+SCENE = DATA / "images" / "scenes" / "scene_000.jpg"
+SORT = Path("experiments/demo/arm")
 
 
 def stage(title: str, *args: str) -> float:
@@ -44,6 +47,8 @@ def main() -> None:
                          f"source={DATA}", "split=scenes", f"out={PRED}", "save_images=true"),
         "evaluate": stage("evaluate (Table 2)", "pickplace.evaluate", f"predictions={PRED}",
                           f"source={DATA}", "split=scenes", f"out={EVAL}"),
+        "sort": stage("sort a scene with the simulated arm", "pickplace.deploy",
+                      f"weights={EXPORT}", f"source={SCENE}", "arm=sim", f"out={SORT}"),
     }
     scenes = json.loads((DATA / "meta" / "scenes.json").read_text())
     n_obj = sum(len(r["objects"]) for r in scenes["images"])
@@ -59,6 +64,8 @@ def main() -> None:
     print(f"  scenes       FE accuracy {pct(e['fe_accuracy'])} (paper 83.6 %), classifier "
           f"{pct(e['classifier_accuracy'])}, whole system {pct(e['whole_system_accuracy'])} "
           f"(paper 82.7 %), centre error {e['center_error_cm_median']:.3f} cm")
+    print(f"  arm (sim)    {SCENE.name} sorted through the serial protocol; see the deploy "
+          f"lines above, journal and byte log in {SORT}/ ({t['sort']:.1f} s)")
     print(f"  outputs      {PRED}, {PRED.parent}/scenes_images/, {EVAL}/table2.md, table2.png")
     print(f"  total        {time.perf_counter() - t0:.1f} s")
 

@@ -27,6 +27,7 @@ from pickplace.arm.protocols import NAMES, make_protocol
 from pickplace.arm.runner import ArmFault, Runner
 from pickplace.arm.simproc import SimProcess, scene_objects, score, truth_for, write_scene
 from pickplace.arm.transport import Disconnected, Link, open_port
+from pickplace.atomic import write_file
 from pickplace.cli import UserError, hydra_main
 
 VIDEO = {".mp4", ".avi", ".mkv", ".mov", ".m4v", ".mpg", ".webm"}
@@ -265,7 +266,7 @@ def run(cfg: DictConfig) -> None:
     if cfg.dry_run:
         return
     summary = summarize(totals, latencies, sims)
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    write_file(out / "summary.json", json.dumps(summary, indent=1).encode())
     print(summary["line"])
 
 
