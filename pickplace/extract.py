@@ -7,7 +7,6 @@ filled, boxes; the robust extractor's own stages) for one image (`debug_image=` 
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
@@ -15,10 +14,9 @@ import cv2
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import UserError, hydra_main
-from pickplace.data.sources import keep_only, list_source, read_names
+from pickplace.data.sources import keep_only, list_source, read_each, read_names
 from pickplace.detections import detection, draw, write_jsonl
 from pickplace.vision.extractors import make_extractor
-from pickplace.vision.image import read_image
 from pickplace.vision.locate import WorkspaceSpec, locate
 
 
@@ -66,15 +64,7 @@ def run(cfg: DictConfig) -> None:
     out = Path(cfg.out)
     img_dir = out.with_name(out.stem + "_images")
     records, skipped, t_run = [], [], 0.0
-    for i, path in enumerate(files):
-        try:
-            bgr = read_image(path)
-        except ValueError as e:
-            if len(files) == 1:
-                raise UserError(str(e)) from None
-            print(f"extract: skipped {e}", file=sys.stderr)
-            skipped.append(str(path))
-            continue
+    for i, (path, bgr) in enumerate(read_each(files, "extract", skipped)):
         t0 = time.perf_counter()
         found = locate(bgr, ex, ws)
         t_run += time.perf_counter() - t0

@@ -15,12 +15,11 @@ import cv2
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import UserError, hydra_main
-from pickplace.data.sources import keep_only, list_source, read_names
+from pickplace.data.sources import keep_only, list_source, read_each, read_names
 from pickplace.data.yolo import label_path, parse_labels
 from pickplace.detections import draw, write_jsonl
 from pickplace.runtime.bundle import BundleError, load_bundle
 from pickplace.runtime.predictor import Predictor
-from pickplace.vision.image import read_image
 
 
 def predictor_from(cfg: DictConfig) -> Predictor:
@@ -75,26 +74,25 @@ def run(cfg: DictConfig) -> None:
         names = read_data_yaml(root)["names"]
     out = Path(cfg.out)
     img_dir = out.with_name(out.stem + "_images")
-    records, skipped, per_frame, first = [], 0, [], None
-    for path in files:
-        try:
-            bgr = read_image(path)
-            h, w = bgr.shape[:2]
-            t0 = time.perf_counter()
-            if names is None:
-                dets = pred.frame(bgr)
-            else:
-                dets = pred.boxes(
-                    bgr, _label_boxes(root, split, path, w, h, pred.bundle.classes, names)
-                )
-            per_frame.append(time.perf_counter() - t0)
-            first = first or time.perf_counter() - t_start
-        except ValueError as e:
-            if len(files) == 1:
-                raise UserError(str(e)) from None
-            print(f"predict: skipped {e}", file=sys.stderr)
-            skipped += 1
-            continue
+    records, per_frame, first = [], [], None
+    skipped: list[str] = []
+    for path, bgr in read_each(files, "predict", skipped):
+        h, w = bgr.shape[:2]
+        t0 = time.perf_counter()
+        if names is None:
+            dets = pred.frame(bgr)
+        else:
+            try:
+                boxes = _label_boxes(root, split, path, w, h, pred.bundle.classes, names)
+            except ValueError as e:  # a malformed label file: reported, that image skipped
+                if len(files) == 1:
+                    raise UserError(str(e)) from None
+                print(f"predict: skipped {e}", file=sys.stderr)
+                skipped.append(str(path))
+                continue
+            dets = pred.boxes(bgr, boxes)
+        per_frame.append(time.perf_counter() - t0)
+        first = first or time.perf_counter() - t_start
         records.append({"image": str(path), "width": w, "height": h, "detections": dets})
         if cfg.save_images:
             img_dir.mkdir(parents=True, exist_ok=True)
@@ -108,7 +106,7 @@ def run(cfg: DictConfig) -> None:
     print(
         f"predict: {len(records)} images, {n} detections ({cfg.detector}), first result "
         f"{first:.2f} s after start, median {med:.1f} ms/frame -> {out}"
-        + (f"; skipped {skipped} unreadable file(s)" if skipped else "")
+        + (f"; skipped {len(skipped)} unreadable file(s)" if skipped else "")
     )
 
 

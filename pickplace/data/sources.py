@@ -82,3 +82,21 @@ def keep_only(files: list[Path], names: set[str] | None, what: str = "only") -> 
     if not kept:
         raise FileNotFoundError(f"{what}: none of its {len(names)} names is in the source")
     return kept
+
+
+def read_each(files: list[Path], prog: str, skipped: list[str]):
+    """Yield (path, BGR frame) for each readable image. In a folder a bad file is reported on
+    stderr, added to `skipped` and passed over; a single bad file is the user's error."""
+    from pickplace.cli import UserError
+    from pickplace.vision.image import read_image
+
+    for path in files:
+        try:
+            bgr = read_image(path)
+        except ValueError as e:
+            if len(files) == 1:
+                raise UserError(str(e)) from None
+            print(f"{prog}: skipped {e}", file=sys.stderr)
+            skipped.append(str(path))
+            continue
+        yield path, bgr
