@@ -10,3 +10,7 @@ group_by: run                  # near-duplicate frames of one capture run never 
 run_gap_s: 60                  # a pause longer than this between frames starts a new capture run
 holdout: 0.0                   # share of images (whole capture runs with group_by=run) kept out of
                                # training, for predict/evaluate only=<run>/holdout.txt
+exclude:                       # frames its README says box capacitors under RES: left out entirely
+  - 1_1782669563855
+  - 1_1782669573778
+  - 1_1782740507985

@@ -10,3 +10,4 @@ group_by: none                 # folds keep groups whole: none | run (capture ru
 run_gap_s: 60                  # with group_by=run: a pause longer than this starts a new capture run
 holdout: 0.0                   # share of images (whole capture runs with group_by=run) kept out of
                                # training, for predict/evaluate only=<run>/holdout.txt
+exclude: []                    # image names (stems) left out entirely, e.g. known label errors

@@ -10,3 +10,4 @@ group_by: none                 # none | run (capture runs from timestamps in the
 run_gap_s: 60                  # with group_by=run: the pause that starts a new run
 holdout: 0.0                   # share of images (whole capture runs with group_by=run) kept out of
                                # training, for predict/evaluate only=<run>/holdout.txt
+exclude: []                    # image names (stems) left out entirely, e.g. known label errors

@@ -81,9 +81,13 @@ def load_train_data(cfg: DictConfig, preprocess: str | None = None) -> TrainData
     else:
         raise UserError(f"data.group_by={cfg.data.group_by!r}: choose none or run")
     held = holdout_images(cs.files, runs, float(cfg.data.get("holdout", 0.0)), int(cfg.seed))
-    keep = np.array([i not in held for i in cs.image], bool)
+    # Frames the dataset's own README says are mislabelled are dropped from training and holdout.
+    bad = {i for i, f in enumerate(cs.files) if Path(f).stem in set(cfg.data.get("exclude") or [])}
+    held -= bad
+    keep = np.array([i not in held and i not in bad for i in cs.image], bool)
     cs = CropSet(cs.x[keep], cs.y[keep], cs.classes, cs.image[keep], cs.box[keep], cs.files,
-                 {**cs.stats, "holdout_images": len(held), "holdout_crops": int((~keep).sum())})
+                 {**cs.stats, "holdout_images": len(held), "excluded_images": len(bad),
+                  "holdout_crops": int(np.isin(cs.image, list(held)).sum())})
     groups = runs[cs.image] if cfg.data.group_by == "run" else None
     x = torch.from_numpy(cs.x).unsqueeze(1)
     return TrainData(x, torch.from_numpy(cs.y), cs.classes, groups, cs, Path(spec.root), spec,

@@ -145,3 +145,13 @@ def test_holdout_frames_are_kept_out_and_listed(tmp_path, tiny):
     assert r3.returncode == 0, r3.stderr
     lines = (tmp_path / "h.jsonl").read_text().splitlines()
     assert sorted(json.loads(x)["image"].split("/")[-1] for x in lines) == sorted(held)
+
+
+def test_excluded_frames_are_left_out_of_training_and_holdout(tmp_path, tiny):
+    r, run = _train(tmp_path, tiny, "hidden=4", "folds=3", "data.holdout=0.25",
+                    "data.exclude=[train_0000,train_0001]")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((run / "metrics.json").read_text())
+    held = (run / "holdout.txt").read_text().split()
+    assert m["crop_stats"]["excluded_images"] == 2 and "train_0000.jpg" not in held
+    assert m["n_crops"] == 40 - 2 - len(held)
