@@ -11,6 +11,6 @@ run_gap_s: 60                  # a pause longer than this between frames starts 
 holdout: 0.0                   # share of images (whole capture runs with group_by=run) kept out of
                                # training, for predict/evaluate only=<run>/holdout.txt
 exclude:                       # frames its README says box capacitors under RES: left out entirely
-  - 1_1782669563855
-  - 1_1782669573778
-  - 1_1782740507985
+  - "1_1782669563855"                  # quoted: YAML would read 1_178... as a number
+  - "1_1782669573778"
+  - "1_1782740507985"

@@ -127,6 +127,8 @@ def test_every_config_group_composes():
         assert cfg.folds == 5 and cfg.hidden == 25
     slurm = compose_cfg("train", ["hydra/launcher=slurm"]).hydra.launcher
     assert slurm._target_.endswith("SlurmLauncher") and slurm.timeout_min == 60
+    pc = compose_cfg("train", ["data=partscounter"]).data
+    assert pc.exclude and all(isinstance(n, str) and n.startswith("1_") for n in pc.exclude)
     joblib = compose_cfg("train", ["hydra/launcher=joblib_local"]).hydra.launcher
     assert joblib._target_.endswith("JoblibLauncher") and joblib.n_jobs == 2
 
