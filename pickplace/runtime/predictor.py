@@ -14,7 +14,7 @@ import numpy as np
 from pickplace.detections import detection
 from pickplace.runtime.bundle import Bundle
 from pickplace.vision.extractors import make_extractor
-from pickplace.vision.locate import WorkspaceSpec, locate
+from pickplace.vision.locate import WorkspaceSpec, frame_to_cm, locate
 from pickplace.vision.preprocess import preprocess
 
 
@@ -70,7 +70,5 @@ class Predictor:
         out = []
         for b, lab, s in zip(boxes, labels, scores, strict=True):
             c = (b[0] + b[2] / 2, b[1] + b[3] / 2)
-            out.append(
-                detection(b, c, (c[0] / self.ws.px_per_cm, c[1] / self.ws.px_per_cm), lab, s)
-            )
+            out.append(detection(b, c, frame_to_cm(self.ws, bgr.shape, c), lab, s))
         return out

@@ -63,6 +63,19 @@ def _scaled(blob: Blob, sx: float, sy: float) -> Blob:
     return Blob((x0, y0, max(x1 - x0, 1), max(y1 - y0, 1)), blob.area, None)
 
 
+def frame_to_cm(ws: WorkspaceSpec, frame_shape: tuple[int, ...], point) -> tuple[float, float]:
+    """A point in pixels of the frame as given -> workspace cm, in each of the three modes."""
+    if ws.corners_px is not None:
+        w = Workspace.from_corners(ws.corners_px, tuple(ws.size_cm), ws.px_per_cm)
+        return tuple(w.px_to_cm(point))
+    x, y = point
+    if ws.size_cm is not None:  # eq. 1-2: the frame was resized to the workspace's pixels
+        w = Workspace(tuple(ws.size_cm), ws.px_per_cm)
+        fw, fh = w.size_px
+        x, y = x * fw / frame_shape[1], y * fh / frame_shape[0]
+    return (x / ws.px_per_cm, y / ws.px_per_cm)
+
+
 def locate(bgr: np.ndarray, extractor: Extractor, ws: WorkspaceSpec) -> list[Located]:
     """Find the objects in a frame and say where they are, in frame pixels and workspace cm."""
     if ws.corners_px is not None:
@@ -78,7 +91,4 @@ def locate(bgr: np.ndarray, extractor: Extractor, ws: WorkspaceSpec) -> list[Loc
             cx, cy = b.center
             out.append(Located(_scaled(b, sx, sy), (cx * sx, cy * sy), tuple(w.px_to_cm((cx, cy)))))
         return out
-    return [
-        Located(b, b.center, (b.center[0] / ws.px_per_cm, b.center[1] / ws.px_per_cm))
-        for b in extractor(bgr)
-    ]
+    return [Located(b, b.center, frame_to_cm(ws, bgr.shape, b.center)) for b in extractor(bgr)]

@@ -74,3 +74,16 @@ def test_validation():
         homography_from_points([[0, 0], [1, 1], [2, 2], [3, 3]], CORNERS)
     with pytest.raises(ValueError, match="points"):
         Workspace((1.0, 1.0)).px_to_cm(np.zeros((3, 3)))
+
+
+def test_frame_to_cm_agrees_with_each_workspace_mode():
+    from pickplace.vision.locate import WorkspaceSpec, frame_to_cm
+
+    s = 96 / 2.54
+    assert frame_to_cm(WorkspaceSpec(s), (100, 200, 3), (s, 2 * s)) == pytest.approx((1.0, 2.0))
+    # eq. 1-2: a 400 x 300 frame resized to a 10 x 5 cm workspace (378 x 189 px)
+    got = frame_to_cm(WorkspaceSpec(s, size_cm=(10.0, 5.0)), (300, 400, 3), (200.0, 150.0))
+    assert got == pytest.approx((5.0, 2.5), abs=2e-3)
+    corners = ((10.0, 20.0), (410.0, 20.0), (410.0, 220.0), (10.0, 220.0))
+    ws = WorkspaceSpec(s, size_cm=(20.0, 10.0), corners_px=corners)
+    assert frame_to_cm(ws, (300, 500, 3), (210.0, 120.0)) == pytest.approx((10.0, 5.0))
