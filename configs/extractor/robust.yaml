@@ -21,6 +21,8 @@ split_min_area_cm2: 0.25   # only blobs this large are tried for splitting
 split_dent_cm: 0.16        # dents: a dent this deep means two bodies
 split_waist_cm: 0.2        # ... or two facing dents together this deep
 split_solidity: 0.6        # ... and each piece at least this convex (area / hull area)
+split_lone_solidity: 0.88  # a lone dent in a one-body-sized blob this convex is a notch: not cut (>= 1: cut)
+split_one_body_cm2: 0.45   # ... one body's area at most (a standing can ~0.3, a lying can ~0.55)
 split_neck: 0.7            # necks: the neck at most this fraction of the thinner body's width
 split_min_radius_cm: 0.08  # necks: each body's half-width at least this
 min_area_cm2: 0.05         # size filter: a 1/4 W resistor body is ~0.15 cm^2

@@ -164,7 +164,8 @@ def _split(found, cfg: RobustConfig, ppc: float) -> list[_Part]:
         for m in first:
             if cfg.split == "dents":
                 pieces += sp.cut_at_dents(m, cfg.split_dent_cm * ppc, min_px, cfg.split_solidity,
-                                          cfg.split_waist_cm * ppc)
+                                          cfg.split_waist_cm * ppc, cfg.split_lone_solidity,
+                                          cfg.split_one_body_cm2 * ppc**2)
             else:
                 pieces += sp.split_necks(m, cfg.split_neck, cfg.split_min_radius_cm * ppc)
         out.extend(_tight(p, x, y) for p in pieces)

@@ -68,6 +68,12 @@ class RobustConfig:
     # ... and each piece it leaves is at least this convex (area / hull area): a cut that
     # leaves shards was the dent of one odd-shaped body (a can's ring around its light top).
     split_solidity: float = 0.6
+    # A lone dent (no dent facing it) in a blob no larger than one body (split_one_body_cm2)
+    # is cut only if the blob is less convex than this: a standing can whose light top leaves a
+    # notch in its outline is one body. >= 1: always cut.
+    split_lone_solidity: float = 0.88
+    # One body's area at most, cm^2 (a standing can ~0.3, a lying 5 x 11 mm can ~0.55).
+    split_one_body_cm2: float = 0.45
     # "necks": the neck is at most this fraction of the thinner body's width ...
     split_neck: float = 0.7
     # ... and each body's half-width at least this.

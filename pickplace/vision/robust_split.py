@@ -24,7 +24,8 @@ def split_by_cores(mask: np.ndarray, cores: np.ndarray) -> list[np.ndarray]:
 
 
 def cut_at_dents(mask: np.ndarray, min_dent: float, min_area: float, min_solidity: float = 0.0,
-                 min_waist: float = np.inf, depth: int = 0) -> list[np.ndarray]:
+                 min_waist: float = np.inf, max_solidity: float = 1.0,
+                 one_body: float = np.inf, depth: int = 0) -> list[np.ndarray]:
     """Split a blob into bodies by cutting from its deepest dent (convexity defect).
 
     One body is nearly convex; two touching bodies leave a dent where they meet, however they
@@ -35,6 +36,8 @@ def cut_at_dents(mask: np.ndarray, min_dent: float, min_area: float, min_solidit
     together they are `min_waist` px deep. A cut stands when it leaves two pieces of at least
     `min_area` px, each at least `min_solidity` convex (a cut that leaves shards was the dent
     of one odd body, such as a can's dark ring around its light top); each piece is cut again.
+    A lone dent (no partner) in a blob of at most `one_body` px that is at least `max_solidity`
+    convex is a notch in one body, not a meeting of two, and is left alone.
     """
     dents = dents_of(mask, min_dent / 2) if depth <= 4 else []
     if not dents:
@@ -43,7 +46,8 @@ def cut_at_dents(mask: np.ndarray, min_dent: float, min_area: float, min_solidit
     partner = _partner(mask, start, dents[1:], min_dent / 2)
     if partner is not None and d1 + partner[0] >= min_waist:
         end = partner[1]
-    elif d1 >= min_dent:
+    elif d1 >= min_dent and (partner is not None or np.count_nonzero(mask) > one_body
+                             or solidity(mask) < max_solidity):
         end = _ray_end(mask, start, inward) if partner is None else partner[1]
     else:
         return [mask]
@@ -59,7 +63,8 @@ def cut_at_dents(mask: np.ndarray, min_dent: float, min_area: float, min_solidit
     if min(solidity(p) for p in pieces) < min_solidity:
         return [mask]
     return [q for piece in pieces
-            for q in cut_at_dents(piece, min_dent, min_area, min_solidity, min_waist, depth + 1)]
+            for q in cut_at_dents(piece, min_dent, min_area, min_solidity, min_waist,
+                                 max_solidity, one_body, depth + 1)]
 
 
 def _partner(mask: np.ndarray, start: np.ndarray, others, min_depth: float):

@@ -214,3 +214,22 @@ def test_a_small_synthetic_scene_is_found():
         found += m.found
         objects += len(boxes)
     assert objects == 16 and found / objects >= 0.9
+
+
+def test_a_notched_disc_is_one_body_but_a_v_of_two_bodies_is_cut():
+    # A standing can's light top leaves a notch in the outline: one lone dent, a convex blob.
+    disc = np.zeros((40, 40), np.uint8)
+    cv2.circle(disc, (20, 20), 12, 1, -1)
+    cv2.rectangle(disc, (24, 22), (33, 26), 0, -1)
+    disc = disc.view(bool)
+    assert sp.solidity(disc) > 0.88 and sp.dents_of(disc, 3)
+    assert len(sp.cut_at_dents(disc, 3, 50, 0.6)) == 2  # the notch alone would cut it ...
+    assert len(sp.cut_at_dents(disc, 3, 50, 0.6, max_solidity=0.88,
+                               one_body=int(disc.sum()))) == 1  # ... not when one body's size
+    # Two bars in a V: a lone dent too, but the blob is far from convex, so it is still cut.
+    v = np.zeros((60, 60), np.uint8)
+    cv2.line(v, (8, 8), (30, 50), 1, 9)
+    cv2.line(v, (30, 50), (52, 8), 1, 9)
+    v = v.view(bool)
+    assert sp.solidity(v) < 0.88
+    assert len(sp.cut_at_dents(v, 3, 50, 0.6, max_solidity=0.88, one_body=int(v.sum()))) == 2
