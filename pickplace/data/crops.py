@@ -3,7 +3,8 @@
 A crop comes either from the label box (`crops="labels"`: the paper's separate classifier test)
 or from the extractor's blob that is the one detection inside that label box (`crops="extractor"`:
 what the system really feeds the classifier; for the paper's single-part photos, the object's
-blob). Every setting that shapes a crop goes into the cache key, so a changed setting never reuses
+blob), or from both (`crops="both"`: two views of each object, so one model serves label boxes and
+the extractor's looser boxes alike; folds keep an image's crops together). Every setting that shapes a crop goes into the cache key, so a changed setting never reuses
 stale crops.
 """
 
@@ -27,6 +28,7 @@ from pickplace.evaluation.match import centres_in_boxes
 from pickplace.vision.image import read_image
 from pickplace.vision.preprocess import preprocess
 
+CROP_SOURCES = ("extractor", "labels", "both")
 CROP_VERSION = 1  # bump when the crop code changes in a way that the settings do not show
 
 
@@ -37,7 +39,7 @@ class CropSpec:
     root: str
     split: str = "train"
     classes: tuple[str, ...] = ("CAP", "RES")
-    crops: str = "extractor"  # "extractor" | "labels"
+    crops: str = "extractor"  # "extractor" | "labels" | "both"
     extractor: Mapping[str, Any] = field(default_factory=lambda: {"name": "robust"})
     preprocess: str = "resize"  # "resize" (Model 1) | "center" (Model 2)
     size: int = 20
@@ -47,7 +49,7 @@ class CropSpec:
         """A hash of the settings and of the input files' names, sizes and times."""
         d = asdict(self)
         d["root"] = str(Path(self.root).resolve())
-        d["extractor"] = dict(self.extractor) if self.crops == "extractor" else None
+        d["extractor"] = dict(self.extractor) if self.crops != "labels" else None
         d["files"] = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in files]
         d["version"] = CROP_VERSION
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
@@ -84,9 +86,9 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
     if not wanted:
         raise ValueError(f"{root}: none of the classes {list(spec.classes)} in its names {names}")
     files = files if files is not None else split_images(root, spec.split)
-    ex = make_extractor(spec.extractor, spec.px_per_cm) if spec.crops == "extractor" else None
-    if spec.crops not in ("extractor", "labels"):
-        raise ValueError(f"crops={spec.crops!r}: choose 'extractor' or 'labels'")
+    if spec.crops not in CROP_SOURCES:
+        raise ValueError(f"crops={spec.crops!r}: choose one of {list(CROP_SOURCES)}")
+    ex = make_extractor(spec.extractor, spec.px_per_cm) if spec.crops != "labels" else None
     xs, ys, imgs, boxes = [], [], [], []
     stats = {"images": 0, "skipped_images": 0, "objects": 0, "no_single_blob": 0}
     for i, path in enumerate(files):
@@ -109,20 +111,20 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
             centres = np.array([b.center for b in blobs]).reshape(-1, 2)
             inside = centres_in_boxes(np.array([b.bbox for b in labels]), centres)
         for k, lab in enumerate(labels):
-            if ex is None:
-                box = _int_box(lab.bbox, w, h)
-            else:
+            crop_boxes = [_int_box(lab.bbox, w, h)] if spec.crops != "extractor" else []
+            if ex is not None:
                 hit = np.nonzero(inside[k])[0]
-                if len(hit) != 1:
+                if len(hit) == 1:
+                    crop_boxes.append(blobs[int(hit[0])].bbox)
+                else:
                     stats["no_single_blob"] += 1
-                    continue
-                box = blobs[int(hit[0])].bbox
-            bx, by, bw, bh = box
-            # The crop is made gray by preprocess, pixel by pixel as the frame would be.
-            xs.append(preprocess(bgr[by : by + bh, bx : bx + bw], spec.preprocess, spec.size))
-            ys.append(wanted[lab.cls])
-            imgs.append(i)
-            boxes.append(box)
+            for box in crop_boxes:
+                bx, by, bw, bh = box
+                # The crop is made gray by preprocess, pixel by pixel as the frame would be.
+                xs.append(preprocess(bgr[by : by + bh, bx : bx + bw], spec.preprocess, spec.size))
+                ys.append(wanted[lab.cls])
+                imgs.append(i)
+                boxes.append(box)
     size = spec.size
     return CropSet(
         x=np.asarray(xs, np.float32).reshape(-1, size, size),

@@ -88,7 +88,13 @@ def load_train_data(cfg: DictConfig, preprocess: str | None = None) -> TrainData
     cs = CropSet(cs.x[keep], cs.y[keep], cs.classes, cs.image[keep], cs.box[keep], cs.files,
                  {**cs.stats, "holdout_images": len(held), "excluded_images": len(bad),
                   "holdout_crops": int(np.isin(cs.image, list(held)).sum())})
-    groups = runs[cs.image] if cfg.data.group_by == "run" else None
+    # Folds keep groups whole: capture runs, or at least an image's crops (crops=both gives two).
+    if cfg.data.group_by == "run":
+        groups = runs[cs.image]
+    elif spec.crops == "both":
+        groups = cs.image.copy()
+    else:
+        groups = None
     x = torch.from_numpy(cs.x).unsqueeze(1)
     return TrainData(x, torch.from_numpy(cs.y), cs.classes, groups, cs, Path(spec.root), spec,
                      sorted(cs.files[i] for i in held))

@@ -24,6 +24,19 @@ def test_label_crops_balance_shape_and_range(tiny):
     assert x.shape == (1, 20, 20) and int(y) == 1 and len(ds) == 8
 
 
+def test_both_gives_the_label_box_and_the_blob_of_each_object(tiny):
+    lab = collect(CropSpec(str(tiny), "train", crops="labels"))
+    ext = collect(CropSpec(str(tiny), "train", crops="extractor"))
+    both = collect(CropSpec(str(tiny), "train", crops="both"))
+    assert len(both.y) == len(lab.y) + len(ext.y) == 16
+    # Per object: its label-box crop first, then its blob's crop, same image, same class.
+    assert np.array_equal(both.x[0::2], lab.x) and np.array_equal(both.x[1::2], ext.x)
+    assert both.image.tolist() == [i for i in range(8) for _ in (0, 1)]
+    assert np.array_equal(both.y[0::2], both.y[1::2])
+    with pytest.raises(ValueError, match="crops='boxes'"):
+        collect(CropSpec(str(tiny), "train", crops="boxes"))
+
+
 def test_scene_crops_skip_the_other_class(tiny):
     cs = collect(CropSpec(str(tiny), "scenes", crops="labels"))
     assert len(cs.y) == 10  # the two OTHER distractors are not classifier classes

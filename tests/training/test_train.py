@@ -157,3 +157,17 @@ def test_excluded_frames_are_left_out_of_training_and_holdout(tmp_path, tiny):
     held = (run / "holdout.txt").read_text().split()
     assert m["crop_stats"]["excluded_images"] == 2 and "train_0000.jpg" not in held
     assert m["n_crops"] == 40 - 2 - len(held)
+
+
+def test_both_crops_keep_an_images_two_crops_in_one_fold(tmp_path, tiny):
+    from pickplace.training.data import load_train_data
+    from pickplace.training.kfold import make_folds
+
+    cfg = compose_cfg("train", [f"data.root={tiny}", "data.crops=both",
+                                f"cache_dir={tmp_path}/cache", "folds=5"])
+    data = load_train_data(cfg)
+    img = data.crops.image
+    assert len(data.y) > 40 and np.bincount(img).max() == 2  # two views of most objects
+    for val in make_folds(cfg, data):
+        train = np.setdiff1d(np.arange(len(img)), val)
+        assert not set(img[val]) & set(img[train])  # no object seen in training and validation
