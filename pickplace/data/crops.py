@@ -4,8 +4,8 @@ A crop comes either from the label box (`crops="labels"`: the paper's separate c
 or from the extractor's blob that is the one detection inside that label box (`crops="extractor"`:
 what the system really feeds the classifier; for the paper's single-part photos, the object's
 blob), or from both (`crops="both"`: two views of each object, so one model serves label boxes and
-the extractor's looser boxes alike; folds keep an image's crops together). Every setting that shapes a crop goes into the cache key, so a changed setting never reuses
-stale crops.
+the extractor's looser boxes alike; folds keep an image's crops together). Every setting that
+shapes a crop goes into the cache key, so a changed setting never reuses stale crops.
 """
 
 from __future__ import annotations
