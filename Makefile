@@ -3,7 +3,7 @@ PY      := .venv/bin/python
 VENV    := .venv/.installed
 PYFLAGS ?=
 
-.PHONY: install demo test lint data train table1 extract bench tb clean
+.PHONY: install demo test lint data train table1 real extract bench tb clean
 
 install: $(VENV)
 
@@ -48,6 +48,21 @@ table1: $(VENV)
 	  cp experiments/table1/partscounter_10k/table1.md experiments/results/table1_partscounter.md && \
 	  cp experiments/table1/partscounter_10k/table1.csv experiments/results/table1_partscounter.csv; \
 	else echo "table1: ../shared/data/partscounter absent; skipped the real-photo table"; fi
+
+# The same on real photos: train on partscounter label crops with a fifth of the capture runs held
+# out, export, and run the exported model on the held-out frames (robust pipeline and label boxes).
+# The small CNN: 98.9 % on the held-out label boxes where the MLP gets 97.0 % (README).
+REAL_MODEL := model=cnn optim=adam
+REAL_RUN := experiments/runs/partscounter_holdout
+PC       := ../shared/data/partscounter
+real: $(VENV)
+	@test -d $(PC) || { echo "real: $(PC) absent (real photos are kept outside the project)"; exit 2; }
+	$(PY) -m pickplace.train data=partscounter data.holdout=0.2 $(REAL_MODEL) hydra.run.dir=$(REAL_RUN) progress=false
+	$(PY) -m pickplace.export run=$(REAL_RUN) out=checkpoints/partscounter
+	$(PY) -m pickplace.predict weights=checkpoints/partscounter source=$(PC) split=train only=$(REAL_RUN)/holdout.txt out=experiments/real/holdout.jsonl save_images=true
+	$(PY) -m pickplace.predict weights=checkpoints/partscounter source=$(PC) split=train only=$(REAL_RUN)/holdout.txt detector=labels out=experiments/real/holdout_labels.jsonl
+	$(PY) -m pickplace.evaluate predictions=experiments/real/holdout.jsonl source=$(PC) split=train only=$(REAL_RUN)/holdout.txt out=experiments/real/holdout_eval
+	$(PY) -m pickplace.evaluate predictions=experiments/real/holdout_labels.jsonl source=$(PC) split=train only=$(REAL_RUN)/holdout.txt out=experiments/real/holdout_labels_eval
 
 # Detections JSONL for the synthetic scenes, with annotated images and the paper's stage pictures.
 extract: $(VENV)
