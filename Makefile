@@ -3,7 +3,7 @@ PY      := .venv/bin/python
 VENV    := .venv/.installed
 PYFLAGS ?=
 
-.PHONY: install demo test lint data train table1 real extract bench tb clean
+.PHONY: install demo test lint data train table1 cnn real extract bench tb clean
 
 install: $(VENV)
 
@@ -33,14 +33,15 @@ data: $(VENV)
 train: $(VENV)
 	$(PY) -m pickplace.train model=mlp hidden=25 $(PYFLAGS)
 
-# Table 1: 10 configurations x 5 folds, on the synthetic default and on partscounter (when present).
+# Table 1: 10 configurations x 5 folds, on the synthetic default (with the paper's crops: the
+# extractor's blobs) and on partscounter (when present).
 # Fixed sweep folders, so a killed run resumes; the tables are copied to experiments/results/.
 TABLE1 := -m hidden=25,30,40,50,70 preprocess=resize,center
 # partscounter has 4x the crops, so each GD step costs ~16x (the m x m Gram product): 10000 steps
 # keep its table to ~15 min here; the paper's 2 x 20000 (drop PC_STEPS) takes over an hour.
 PC_STEPS := optim.iters=10000 optim.passes=1
 table1: $(VENV)
-	$(PY) -m pickplace.train $(TABLE1) hydra.sweep.dir=experiments/table1/synthetic progress=false
+	$(PY) -m pickplace.train $(TABLE1) data.crops=extractor hydra.sweep.dir=experiments/table1/synthetic progress=false
 	cp experiments/table1/synthetic/table1.md experiments/results/table1_synthetic.md
 	cp experiments/table1/synthetic/table1.csv experiments/results/table1_synthetic.csv
 	@if [ -d ../shared/data/partscounter ]; then \
@@ -48,6 +49,17 @@ table1: $(VENV)
 	  cp experiments/table1/partscounter_10k/table1.md experiments/results/table1_partscounter.md && \
 	  cp experiments/table1/partscounter_10k/table1.csv experiments/results/table1_partscounter.csv; \
 	else echo "table1: ../shared/data/partscounter absent; skipped the real-photo table"; fi
+
+# Beyond the paper on the synthetic default: the small CNN on both crop kinds (label box and blob
+# of every object), exported to checkpoints/cnn, run on the scenes and on their label boxes.
+CNN_RUN := experiments/runs/synthetic_cnn
+cnn: $(VENV)
+	$(PY) -m pickplace.train model=cnn optim=adam data.crops=both hydra.run.dir=$(CNN_RUN) progress=false
+	$(PY) -m pickplace.export run=$(CNN_RUN) out=checkpoints/cnn
+	$(PY) -m pickplace.predict weights=checkpoints/cnn source=data/synthetic split=scenes out=experiments/cnn/scenes.jsonl
+	$(PY) -m pickplace.predict weights=checkpoints/cnn source=data/synthetic split=scenes detector=labels out=experiments/cnn/labels.jsonl
+	$(PY) -m pickplace.evaluate predictions=experiments/cnn/scenes.jsonl source=data/synthetic split=scenes out=experiments/cnn/scenes_eval
+	$(PY) -m pickplace.evaluate predictions=experiments/cnn/labels.jsonl source=data/synthetic split=scenes out=experiments/cnn/labels_eval
 
 # The same on real photos: train on partscounter label crops with a fifth of the capture runs held
 # out, export, and run the exported model on the held-out frames (robust pipeline and label boxes).

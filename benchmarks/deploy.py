@@ -4,14 +4,18 @@
    to the simulated controller (time_scale 0, so no motion time): the median time from a frame
    in hand to its first command written to the port. Target <= 20 ms.
 2. Sorting: `python -m pickplace.deploy` on every synthetic scene with arm=sim; the share of the
-   objects present that the simulator's final state puts into the right bin. Target >= 98 %.
+   objects present that the simulator's final state puts into the right bin, with one look and
+   with `passes=3` (the sim camera re-renders each scene without the parts taken, and the arm
+   sorts again). Target >= 98 %.
    The same with ground-truth detections gives the ceiling the arm side allows.
 
-Run: `taskset -c 0 .venv/bin/python benchmarks/deploy.py` (one core, as on the robot PC).
+Run: `taskset -c 0 .venv/bin/python benchmarks/deploy.py [--weights DIR]` (one core, as on the
+robot PC).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -38,8 +42,8 @@ from pickplace.runtime.predictor import Predictor  # noqa: E402
 DEMO, DATA = ROOT / "checkpoints" / "demo", ROOT / "data" / "synthetic"
 
 
-def latency(n_frames: int = 32) -> float:
-    pred = Predictor(load_bundle(DEMO, 1))
+def latency(weights: Path, n_frames: int = 32) -> float:
+    pred = Predictor(load_bundle(weights, 1))
     scenes = sorted((DATA / "images" / "scenes").glob("*.jpg"))[:n_frames]
     frames = [cv2.resize(cv2.imread(str(p)), (1280, 720)) for p in scenes]
     pred.frame(frames[0])  # a first inference allocates: not a live frame
@@ -93,16 +97,23 @@ def truth_jsonl(path: Path) -> Path:
 
 
 def main() -> None:
-    if not (DEMO / "model.onnx").is_file():
-        raise SystemExit("benchmarks/deploy.py: run `make demo` first (needs checkpoints/demo)")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--weights", type=Path, default=DEMO,
+                    help="export folder (checkpoints/demo; `make cnn` writes checkpoints/cnn)")
+    w = ap.parse_args().weights
+    if not (w / "model.onnx").is_file():
+        raise SystemExit(f"benchmarks/deploy.py: no {w}/model.onnx (`make demo` writes "
+                         f"checkpoints/demo)")
     print(f"cores allowed: {len(os.sched_getaffinity(0))}")
-    ms = latency()
-    print(f"frame to first command (1280x720, demo export, sim, motion excluded): median "
+    ms = latency(w)
+    print(f"frame to first command (1280x720, {w}, sim, motion excluded): median "
           f"{ms:.1f} ms (target <= 20 ms)")
-    s = sorting(str(DATA), [f"weights={DEMO}"])
-    print(f"sorting, demo export on {DATA} (arm=sim): {s['sim_right']}/{s['sim_present']} "
-          f"objects in the right bin = {100 * s['sim_right_share']:.1f} % (target >= 98 %); "
-          f"deploy's own median frame to first command {s['first_command_ms_median']:.1f} ms")
+    for passes in (1, 3):  # one look, then the sim camera looking again after each job
+        s = sorting(str(DATA), [f"weights={w}", f"passes={passes}"])
+        print(f"sorting, {w} on {DATA} (arm=sim, passes={passes}): {s['sim_right']}/"
+              f"{s['sim_present']} objects in the right bin = {100 * s['sim_right_share']:.1f} % "
+              f"(target >= 98 %); deploy's own median frame to first command "
+              f"{s['first_command_ms_median']:.1f} ms")
     with tempfile.TemporaryDirectory() as tmp:
         g = sorting(str(truth_jsonl(Path(tmp) / "truth.jsonl")), [])
     print(f"sorting, ground-truth detections (the arm side alone): {g['sim_right']}/"

@@ -11,6 +11,9 @@ source: null                 # an image, a folder or YOLO root, a camera index (
                              #   detections .jsonl (predict's output): required
 split: null                  # for a YOLO root: the split to read (default: scenes)
 frames: 1                    # camera/video: jobs to run, each on the next frame read after the last job
+passes: 3                    # arm=sim on a synthetic scene: after a job the sim camera re-renders the
+                             #   scene without the parts taken and the arm sorts again, up to this many
+                             #   looks (a part hidden by a touching neighbour stands alone then); 1: once
 min_score: 0.0               # detections scoring below this are left on the table
 dry_run: false               # print the plan and the wire commands; open no port, send nothing
 resume: false                # continue the journal's jobs: a pick journalled done is not repeated

@@ -1,7 +1,8 @@
 """`make demo`: the main job on the built-in default, end to end, with a short summary at the end.
 
 synthetic workspace -> train the paper's MLP (5-fold CV + final model) -> export to
-checkpoints/demo -> predict on the synthetic scenes -> evaluate (the paper's Table 2) -> sort
+checkpoints/demo -> predict on the synthetic scenes -> evaluate (the paper's Table 2) -> classify
+and evaluate the scenes' label boxes (the classifier alone) -> sort
 one scene with the simulated arm over a pty, through the same serial code as a real port.
 Each stage runs through its real command line, exactly as a user would type it, so the demo is
 also a smoke test of the commands the README documents.
@@ -20,6 +21,8 @@ RUN = Path("experiments/runs/demo")
 EXPORT = Path("checkpoints/demo")
 PRED = Path("experiments/demo/scenes.jsonl")
 EVAL = Path("experiments/demo/scenes_eval")
+LABELS = Path("experiments/demo/labels.jsonl")  # label boxes classified: the classifier alone
+LABELS_EVAL = Path("experiments/demo/labels_eval")
 SCENE = DATA / "images" / "scenes" / "scene_000.jpg"
 SORT = Path("experiments/demo/arm")
 
@@ -47,6 +50,11 @@ def main() -> None:
                          f"source={DATA}", "split=scenes", f"out={PRED}", "save_images=true"),
         "evaluate": stage("evaluate (Table 2)", "pickplace.evaluate", f"predictions={PRED}",
                           f"source={DATA}", "split=scenes", f"out={EVAL}"),
+        "labels": stage("classify the label boxes", "pickplace.predict", f"weights={EXPORT}",
+                        f"source={DATA}", "split=scenes", "detector=labels", f"out={LABELS}"),
+        "labels_eval": stage("evaluate the label boxes", "pickplace.evaluate",
+                             f"predictions={LABELS}", f"source={DATA}", "split=scenes",
+                             f"out={LABELS_EVAL}"),
         "sort": stage("sort a scene with the simulated arm", "pickplace.deploy",
                       f"weights={EXPORT}", f"source={SCENE}", "arm=sim", f"out={SORT}"),
     }
@@ -54,6 +62,7 @@ def main() -> None:
     n_obj = sum(len(r["objects"]) for r in scenes["images"])
     m = json.loads((RUN / "metrics.json").read_text())
     e = json.loads((EVAL / "metrics.json").read_text())
+    lab = json.loads((LABELS_EVAL / "metrics.json").read_text())
     pct = lambda v: f"{100 * v:.1f} %"  # noqa: E731
     print("\n== summary")
     print(f"  dataset      {DATA}: 312 training photos, {len(scenes['images'])} scenes, "
@@ -64,6 +73,8 @@ def main() -> None:
     print(f"  scenes       FE accuracy {pct(e['fe_accuracy'])} (paper 83.6 %), classifier "
           f"{pct(e['classifier_accuracy'])}, whole system {pct(e['whole_system_accuracy'])} "
           f"(paper 82.7 %), centre error {e['center_error_cm_median']:.3f} cm")
+    print(f"  label boxes  classifier {pct(lab['classifier_accuracy'])} on the scenes' "
+          f"{lab['objects']} label boxes (paper 99.33 %) ({t['labels']:.1f} s)")
     print(f"  arm (sim)    {SCENE.name} sorted through the serial protocol; see the deploy "
           f"lines above, journal and byte log in {SORT}/ ({t['sort']:.1f} s)")
     print(f"  outputs      {PRED}, {PRED.parent}/scenes_images/, {EVAL}/table2.md, table2.png")

@@ -210,52 +210,69 @@ def run(cfg: DictConfig) -> None:
             jpath.rename(out / f"journal.{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
         journal = jr.Journal(jpath)
     session, totals, latencies, sims = None, Counter(), [], []
+
+    def do_job(name: str, t_frame: float, dets: list[dict]) -> list:
+        """Plan, check and run one frame's picks on the open session; the picks done."""
+        picks, skipped = plan(dets, transform, arm["bins"], heights, arm["speed"],
+                              arm["speed_cap"], arm["slow_share"], cfg.min_score)
+        try:
+            check(picks, limits, arm["home"])
+        except LimitError as e:
+            raise UserError(f"{name}: {e}") from None
+        job = job_id(name, picks)
+        print(f"deploy: {name}: {len(dets)} detections, {len(picks)} picks"
+              + (f" ({len(skipped)} skipped: {skipped[0]}...)" if skipped else "")
+              + f", job {job}")
+        if cfg.dry_run:
+            print_plan(picks, make_protocol(arm["protocol"], settings_for(arm)), arm["home"])
+            return []
+        session.runner.first_move_t = None
+        skip = jr.done_picks(records, job)
+        try:
+            done = session.runner.run_job(job, picks, skip)
+        except ArmFault as e:
+            fin = session.close()
+            n_done = len(jr.done_picks(jr.read(out / "journal.jsonl"), job))
+            print(f"deploy: fault: {e}; {n_done} of {len(picks)} picks of {name} done "
+                  f"(journal {out / 'journal.jsonl'}); fix the cause, then resume=true",
+                  file=sys.stderr)
+            if fin is not None:
+                print(f"deploy: sim state {fin.get('counts')}", file=sys.stderr)
+            raise SystemExit(3) from None
+        if session.runner.first_move_t is not None and done:
+            latencies.append(1000 * (session.runner.first_move_t - t_frame))
+        for p in done:
+            totals[p.label] += 1
+        lat = f", frame to first command {latencies[-1]:.1f} ms" if done else ""
+        print(f"deploy: {name}: {len(done)} picks done" + (f", {len(skip)} were done before"
+              if skip else "") + lat + ": " + (", ".join(
+                  f"{k} {v}" for k, v in sorted(Counter(p.label for p in done).items()))
+                  or "nothing to move"))
+        return done
+
     try:
         for name, get in frames(cfg, predictor):
+            state = out / "sim" / f"{Path(name).stem if not stream else 'stream'}.state.json"
+            scene = None
             if session is None and not cfg.dry_run:
-                state = out / "sim" / f"{Path(name).stem if not stream else 'stream'}.state.json"
                 scene = sim_scene(cfg, arm, name, transform, heights, state) if is_sim else None
                 session = Session(cfg, arm, journal, state, scene)
             t_frame, dets = get()
-            picks, skipped = plan(dets, transform, arm["bins"], heights, arm["speed"],
-                                  arm["speed_cap"], arm["slow_share"], cfg.min_score)
-            try:
-                check(picks, limits, arm["home"])
-            except LimitError as e:
-                raise UserError(f"{name}: {e}") from None
-            job = job_id(name, picks)
-            print(f"deploy: {name}: {len(dets)} detections, {len(picks)} picks"
-                  + (f" ({len(skipped)} skipped: {skipped[0]}...)" if skipped else "")
-                  + f", job {job}")
-            if cfg.dry_run:
-                print_plan(picks, make_protocol(arm["protocol"], settings_for(arm)), arm["home"])
+            done = do_job(name, t_frame, dets)
+            if cfg.dry_run or not is_sim or stream:
                 continue
-            session.runner.first_move_t = None
-            skip = jr.done_picks(records, job)
-            try:
-                done = session.runner.run_job(job, picks, skip)
-            except ArmFault as e:
+            fin = session.close()
+            session = None
+            # Look again: the sim camera re-renders the scene without what the arm took away.
+            for k in range(2, int(cfg.passes) + 1 if predictor is not None else 2):
+                fin, again = next_pass(name, k, fin, scene, done)
+                if again is None:
+                    break
+                session = Session(cfg, arm, journal, state, state)  # the world goes on
+                done = do_job(f"{name}#pass{k}", time.perf_counter(), predictor.frame(again))
                 fin = session.close()
                 session = None
-                n_done = len(jr.done_picks(jr.read(out / "journal.jsonl"), job))
-                print(f"deploy: fault: {e}; {n_done} of {len(picks)} picks of {name} done "
-                      f"(journal {out / 'journal.jsonl'}); fix the cause, then resume=true",
-                      file=sys.stderr)
-                if fin is not None:
-                    print(f"deploy: sim state {fin.get('counts')}", file=sys.stderr)
-                raise SystemExit(3) from None
-            if session.runner.first_move_t is not None and done:
-                latencies.append(1000 * (session.runner.first_move_t - t_frame))
-            for p in done:
-                totals[p.label] += 1
-            lat = f", frame to first command {latencies[-1]:.1f} ms" if done else ""
-            print(f"deploy: {name}: {len(done)} picks done" + (f", {len(skip)} were done before"
-                  if skip else "") + lat + ": " + (", ".join(
-                      f"{k} {v}" for k, v in sorted(Counter(p.label for p in done).items()))
-                      or "nothing to move"))
-            if is_sim and not stream:
-                sims.append(report_sim(name, session.close(), arm["bins"]))
-                session = None
+            sims.append(report_sim(name, fin, arm["bins"]))
     finally:
         if session is not None:
             fin = session.close()
@@ -268,6 +285,27 @@ def run(cfg: DictConfig) -> None:
     summary = summarize(totals, latencies, sims)
     write_file(out / "summary.json", json.dumps(summary, indent=1).encode())
     print(summary["line"])
+
+
+def next_pass(name: str, k: int, fin: dict | None, scene: Path | None, done: list):
+    """(state, the next frame or None): the scene as the sim camera sees it before pass `k`."""
+    from pickplace.arm.simcamera import Camera, still_in_place
+
+    cam = Camera.for_image(name) if scene is not None and fin is not None else None
+    if cam is None:
+        print(f"deploy: {name}: no synthetic scene for the sim camera to re-render; one pass")
+        return fin, None
+    if not done:
+        return fin, None  # the last look moved nothing: another would see the same
+    keep, moved = still_in_place(fin, json.loads(scene.read_text()), Path(name).stem)
+    if moved:
+        print(f"deploy: {name}: {len(moved)} part(s) dropped off their place and not in a bin "
+              f"({moved[0]}...): the sim camera cannot show them; no pass {k}")
+        return fin, None
+    if not keep:
+        return fin, None
+    print(f"deploy: {name}: pass {k}: looking again at the {len(keep)} part(s) left")
+    return fin, cam.capture(keep)
 
 
 def sim_scene(cfg, arm, name: str, transform, heights, state: Path) -> Path | None:

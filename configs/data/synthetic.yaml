@@ -4,7 +4,8 @@ root: data/synthetic           # YOLO dataset root (relative: to the working dir
 split: train                   # split whose images give the classifier's crops
 scene_split: scenes            # split of cluttered scenes for extraction and evaluation
 classes: [CAP, RES]            # classifier outputs in order (the paper: capacitor = 1, resistor = 2)
-crops: extractor               # 'extractor': the extractor's blob per labelled object; 'labels': the label box; 'both'
+crops: both                    # both: the label box and the extractor's blob of each object (one model for
+                               #   label boxes and scenes); 'extractor': the blob only (the paper's, Table 1); 'labels'
 px_per_cm: 37.79527559055118   # the dataset's scale (96/2.54), for extractors that filter by size in cm
 group_by: none                 # folds keep groups whole: none | run (capture runs from frame timestamps)
 run_gap_s: 60                  # with group_by=run: a pause longer than this starts a new capture run

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from collections.abc import Collection
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import cv2
@@ -119,25 +120,55 @@ def make_train(cfg: SynthConfig, rng_seeds) -> list[tuple[str, np.ndarray, dict,
 
 def make_scenes(cfg: SynthConfig, rng_seeds, counts) -> list[tuple[str, np.ndarray, dict, int]]:
     """Cluttered scenes with mixed classes, some parts touching, optional distractors."""
+    return [render_scene(cfg, i, n, ss) for i, (n, ss) in enumerate(zip(counts, rng_seeds,
+                                                                        strict=True))]
+
+
+def render_scene(cfg: SynthConfig, i: int, n: int, seed, keep: Collection[int] | None = None):
+    """Scene `i` of `n` objects from its seed -> (name, image, record, jpeg quality).
+
+    `keep` draws only those of its parts (indices into the full record's objects): the same
+    scene after the others were taken away, lit, shadowed and degraded exactly as before, since
+    what the random stream draws does not depend on which parts are drawn. The record then lists
+    the parts drawn.
+    """
     look = cfg.look
     w, h = _size_px(cfg.workspace_cm, look.px_per_cm)
-    out = []
-    for i, (n, ss) in enumerate(zip(counts, rng_seeds, strict=True)):
-        rng = np.random.default_rng(ss)
-        cap_share = rng.uniform(0.2, 0.8)
-        labels = ["CAP" if rng.random() < cap_share else "RES" for _ in range(n)]
-        labels += ["OTHER"] * cfg.distractors_per_scene
-        parts = [sample_part(rng, lab, look) for lab in labels]
-        order = rng.permutation(len(parts))  # distractors mixed into the drawing order
-        parts = [parts[k] for k in order]
-        touching = place_scene(rng, parts, h, w, cfg.touch_share, cfg.gap_cm * look.px_per_cm)
-        img, boxes = compose(rng, parts, h, w, look)
-        q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
-        name = f"scene_{i:03d}"
-        out.append(
-            (name, img, _record(f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm), q)
-        )
-    return out
+    rng = np.random.default_rng(seed)
+    cap_share = rng.uniform(0.2, 0.8)
+    labels = ["CAP" if rng.random() < cap_share else "RES" for _ in range(n)]
+    labels += ["OTHER"] * cfg.distractors_per_scene
+    parts = [sample_part(rng, lab, look) for lab in labels]
+    order = rng.permutation(len(parts))  # distractors mixed into the drawing order
+    parts = [parts[k] for k in order]
+    touching = place_scene(rng, parts, h, w, cfg.touch_share, cfg.gap_cm * look.px_per_cm)
+    if keep is not None:
+        idx = sorted(set(keep))
+        parts = [parts[k] for k in idx]
+        touching = [touching[k] for k in idx] if touching else touching
+    img, boxes = compose(rng, parts, h, w, look)
+    q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
+    name = f"scene_{i:03d}"
+    return name, img, _record(f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm), q
+
+
+def scene_seeds(cfg: SynthConfig) -> tuple[list[int], list]:
+    """(objects per scene, seed per scene) exactly as `build` draws them."""
+    _, s_scenes, s_counts = np.random.SeedSequence(cfg.seed).spawn(3)
+    counts = scene_counts(np.random.default_rng(s_counts), cfg.n_scenes, cfg.n_scene_objects)
+    return counts, s_scenes.spawn(cfg.n_scenes)
+
+
+def config_dict(cfg: SynthConfig) -> dict:
+    """The config as JSON-ready data (meta/<split>.json keeps it, so scenes can be re-rendered)."""
+    return json.loads(json.dumps(asdict(cfg)))
+
+
+def config_from_dict(d: dict) -> SynthConfig:
+    """Inverse of `config_dict` (lists back to the tuples the dataclasses hold)."""
+    tup = lambda v: tuple(v) if isinstance(v, list) else v  # noqa: E731
+    look = Look(**{k: tup(v) for k, v in d["look"].items()})
+    return SynthConfig(**{k: tup(v) for k, v in d.items() if k != "look"}, look=look)
 
 
 def scene_counts(rng: np.random.Generator, n_scenes: int, n_objects: int) -> list[int]:
@@ -151,12 +182,11 @@ def scene_counts(rng: np.random.Generator, n_scenes: int, n_objects: int) -> lis
 def build(cfg: SynthConfig) -> dict[str, list]:
     """Render every split in memory: {split: [(stem, image, record, jpeg_quality)]}."""
     cfg.validate()
-    root = np.random.SeedSequence(cfg.seed)
-    s_train, s_scenes, s_counts = root.spawn(3)
-    counts = scene_counts(np.random.default_rng(s_counts), cfg.n_scenes, cfg.n_scene_objects)
+    s_train = np.random.SeedSequence(cfg.seed).spawn(3)[0]
+    counts, seeds = scene_seeds(cfg)
     return {
         "train": make_train(cfg, s_train.spawn(cfg.n_train)),
-        "scenes": make_scenes(cfg, s_scenes.spawn(cfg.n_scenes), counts),
+        "scenes": make_scenes(cfg, seeds, counts),
     }
 
 
@@ -194,6 +224,7 @@ def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
             meta = {
                 "split": split,
                 "seed": cfg.seed,
+                "config": config_dict(cfg),  # every setting, so a scene can be re-rendered
                 "px_per_cm": cfg.look.px_per_cm,
                 "workspace_cm": list(size),
                 "classes": NAMES,
