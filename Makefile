@@ -92,4 +92,4 @@ tb: $(VENV)
 	$(PY) -m tensorboard.main --logdir experiments --bind_all
 
 clean:
-	rm -rf data/synthetic data/cache experiments/runs experiments/sweeps experiments/extract outputs multirun .pytest_cache .ruff_cache
+	rm -rf data/synthetic data/cache experiments/runs experiments/sweeps experiments/extract experiments/demo experiments/cnn experiments/real outputs multirun .pytest_cache .ruff_cache
