@@ -98,3 +98,31 @@ def test_model1_and_dispatch():
         preprocess(crop, "crop")
     with pytest.raises(ValueError, match="empty"):
         preprocess(np.zeros((0, 4), np.uint8))
+
+
+def _loop_reference(img, out_shape):
+    """imresize's two passes summed tap by tap in a Python loop, as the mex does."""
+    rows, cols = out_shape
+    out = img.astype(np.float64)
+    scales = (rows / img.shape[0], cols / img.shape[1])
+    for dim in np.argsort(scales, kind="stable"):
+        n_out = (rows, cols)[dim]
+        w, ind = contributions(out.shape[dim], n_out, scales[dim], True, "clamp")
+        src = np.moveaxis(out, dim, 0)
+        acc = np.zeros((n_out,) + src.shape[1:])
+        for k in range(w.shape[1]):
+            acc += w[:, k, None] * src[ind[:, k]]
+        out = np.moveaxis(acc, 0, dim)
+        if img.dtype == np.uint8:
+            out = np.clip(np.floor(out + 0.5), 0, 255)
+    return out.astype(np.uint8) if img.dtype == np.uint8 else out
+
+
+def test_one_call_sum_is_bit_for_bit_the_tap_loop():
+    rng = np.random.default_rng(0)
+    for t in range(400):
+        h, w = (int(v) for v in rng.integers(2, 80, 2))
+        img = rng.integers(0, 256, (h, w)).astype(np.uint8)
+        if t % 2:
+            img = rng.random((h, w)) * 255
+        assert np.array_equal(imresize_bicubic(img, (20, 20)), _loop_reference(img, (20, 20)))
