@@ -40,6 +40,15 @@ class ConfigResult:
     seconds: float = 0.0  # wall time of the training that produced this result (shared if batched)
     batched_with: int = 1  # configurations trained in the same batched program
 
+    @classmethod
+    def from_folds(cls, preprocess: str, hidden: int, folds: list[np.ndarray],
+                   y_true: np.ndarray, preds: list[np.ndarray], histories: list[list[dict]],
+                   **rest) -> ConfigResult:
+        """Fold accuracies and the held-out rows, from each fold's predictions (folds' order)."""
+        acc = [float(np.mean(p == y_true[held])) for held, p in zip(folds, preds, strict=True)]
+        return cls(preprocess, int(hidden), acc, histories, np.concatenate(folds),
+                   np.concatenate(preds), **rest)
+
     @property
     def mean(self) -> float:
         return float(np.mean(self.fold_acc))
@@ -180,22 +189,12 @@ def _run_batched(cfg, datas, hiddens, folds) -> dict:
     out = {}
     for p_i, pre in enumerate(pres):
         for h in hiddens:
-            accs, hists, vi, vp = [], [], [], []
-            for f, held in enumerate(folds):
-                r = by_key[(pre, h, f)]
-                pred = _predict_mlp(r.theta1, r.theta2, xs[p_i][held])
-                accs.append(float(np.mean(pred == ys[p_i][held].numpy())))
-                hists.append(r.history)
-                vi.append(held)
-                vp.append(pred)
+            rs = [by_key[(pre, h, f)] for f in range(len(folds))]
+            preds = [_predict_mlp(r.theta1, r.theta2, xs[p_i][held])
+                     for r, held in zip(rs, folds, strict=True)]
             fin = by_key.get((pre, h, "final"))
-            out[(pre, h)] = ConfigResult(
-                pre,
-                int(h),
-                accs,
-                hists,
-                np.concatenate(vi),
-                np.concatenate(vp),
+            out[(pre, h)] = ConfigResult.from_folds(
+                pre, h, folds, ys[p_i].numpy(), preds, [r.history for r in rs],
                 final_state=None if fin is None else _mlp_state(fin.theta1, fin.theta2),
                 final_history=[] if fin is None else fin.history,
                 seconds=seconds,
@@ -246,7 +245,7 @@ def _run_each(cfg, datas, hiddens, folds) -> dict:
         everything = np.arange(len(y))
         for h in hiddens:
             t0 = time.perf_counter()
-            accs, hists, vi, vp = [], [], [], []
+            preds, hists = [], []
             runs = [(f, np.setdiff1d(everything, held), held) for f, held in enumerate(folds)]
             if cfg.final_model:
                 runs.append((k, everything, None))
@@ -268,20 +267,10 @@ def _run_each(cfg, datas, hiddens, folds) -> dict:
                     )
                     continue
                 with torch.no_grad():
-                    pred = model(x[held]).argmax(1).cpu().numpy()
-                accs.append(float(np.mean(pred == y[held].cpu().numpy())))
+                    preds.append(model(x[held]).argmax(1).cpu().numpy())
                 hists.append(hist)
-                vi.append(held)
-                vp.append(pred)
-            out[(pre, h)] = ConfigResult(
-                pre,
-                int(h),
-                accs,
-                hists,
-                np.concatenate(vi),
-                np.concatenate(vp),
-                final_state,
-                final_hist,
-                time.perf_counter() - t0,
+            out[(pre, h)] = ConfigResult.from_folds(
+                pre, h, folds, y.cpu().numpy(), preds, hists, final_state=final_state,
+                final_history=final_hist, seconds=time.perf_counter() - t0,
             )
     return out
