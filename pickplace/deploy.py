@@ -172,6 +172,9 @@ def ask(port: str) -> bool:
 def run(cfg: DictConfig) -> None:
     if cfg.source is None:
         raise UserError("source=IMAGE|FOLDER|CAMERA_INDEX|VIDEO|FILE.jsonl is required")
+    passes = cfg.passes
+    if isinstance(passes, bool) or not isinstance(passes, int) or passes < 1:
+        raise UserError(f"passes={passes!r}: a whole number of looks >= 1")
     arm: dict[str, Any] = OmegaConf.to_container(cfg.arm, resolve=True)
     if arm["protocol"] not in NAMES:
         raise UserError(f"arm.protocol={arm['protocol']!r}: choose one of {', '.join(NAMES)}")
@@ -264,7 +267,7 @@ def run(cfg: DictConfig) -> None:
             fin = session.close()
             session = None
             # Look again: the sim camera re-renders the scene without what the arm took away.
-            for k in range(2, int(cfg.passes) + 1 if predictor is not None else 2):
+            for k in range(2, passes + 1 if predictor is not None else 2):
                 fin, again = next_pass(name, k, fin, scene, done)
                 if again is None:
                     break

@@ -147,3 +147,11 @@ def test_real_port_path_over_a_socket(scene, tmp_path):
     assert r.returncode == 0, r.stderr
     state = json.loads((tmp_path / "st.json").read_text())
     assert state["homed"] and sum(1 for c in state["commands"] if c.get("line") == "G4 P0") == 8
+
+
+@pytest.mark.parametrize("bad", ["abc", "0", "1.5"])
+def test_a_bad_passes_value_is_one_line_and_nothing_moves(scene, tmp_path, bad):
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", f"passes={bad}")
+    assert r.returncode == 2 and "passes=" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "journal.jsonl").exists()  # nothing planned, nothing sent
