@@ -63,6 +63,24 @@ def build_model(ck: dict) -> torch.nn.Module:
     return net.eval().float()
 
 
+def flush_denormals(net: torch.nn.Module) -> int:
+    """Set float32-subnormal weights (|w| < 1.2e-38) to zero in place; returns how many.
+
+    Weight decay drives the weights of unused units towards zero, into the subnormal range.
+    They add nothing an output can show (the change is below 1e-37), but CPUs compute with
+    subnormals up to ~100x slower: the small CNN trained on partscounter ran 6.5 ms per 33 crops
+    in onnxruntime with them and 0.9 ms without, to the same outputs bit for bit.
+    """
+    tiny = torch.finfo(torch.float32).tiny
+    n = 0
+    with torch.no_grad():
+        for p in net.parameters():
+            small = (p.abs() < tiny) & (p != 0)
+            n += int(small.sum())
+            p[small] = 0.0
+    return n
+
+
 def _git_commit() -> str | None:
     try:
         r = subprocess.run(
@@ -120,6 +138,7 @@ def export(run: Path, out: Path, opset: int = 17) -> Path:
     """Write the export folder for `run` to `out`; returns `out`."""
     ck = load_checkpoint(run)
     net = build_model(ck)
+    flushed = flush_denormals(net)
     size = int(ck["input_size"])
     probe = torch.rand(16, 1, size, size, generator=torch.Generator().manual_seed(0))
     out = Path(out).resolve()
@@ -154,6 +173,7 @@ def export(run: Path, out: Path, opset: int = 17) -> Path:
             np.savetxt(tmp / "Theta1.txt", net.theta1.detach().double().numpy(), fmt="%.10e")
             np.savetxt(tmp / "Theta2.txt", net.theta2.detach().double().numpy(), fmt="%.10e")
         meta = metadata(ck, run, onnx_path, parity)
+        meta["denormal_weights_flushed"] = flushed
         (tmp / META).write_text(json.dumps(meta, indent=1) + "\n")
     return out
 

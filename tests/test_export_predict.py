@@ -68,6 +68,7 @@ def test_metadata_carries_the_training_settings(trained):
     assert meta["extractor"] == ck["config"]["extractor"]
     assert meta["workspace"]["px_per_cm"] == pytest.approx(96 / 2.54)
     assert meta["metrics"]["cv_accuracy_mean"] == ck["metrics"]["cv_accuracy_mean"]
+    assert isinstance(meta["denormal_weights_flushed"], int)
     assert meta["source_run"] == str(run.resolve()) and meta["parity_max_abs_diff"] < 1e-5
     t1 = np.loadtxt(exp / "Theta1.txt")
     assert t1.shape == (8, 401)
@@ -163,3 +164,22 @@ def test_a_broken_export_is_named(trained, tmp_path, how, says):
 def test_export_of_a_run_without_a_model_is_one_line(tmp_path):
     r = run_module("pickplace.export", f"run={tmp_path}", f"out={tmp_path}/e")
     assert r.returncode == 2 and "no model.pt" in r.stderr and not (tmp_path / "e").exists()
+
+
+def test_subnormal_weights_are_flushed_and_change_no_output():
+    from pickplace.export import flush_denormals
+    from pickplace.models.cnn import SmallCNN
+
+    torch.manual_seed(0)
+    net = SmallCNN(2, (4, 8), 20).eval()
+    x = torch.rand(5, 1, 20, 20)
+    with torch.no_grad():
+        w = net.features[3].weight
+        w.view(-1)[:50] = 1e-40  # subnormal in float32: what weight decay leaves of dead units
+        before = net(x)
+    assert flush_denormals(net) == 50
+    assert int((w.view(-1)[:50] == 0).sum()) == 50
+    assert float(w.abs()[w != 0].min()) >= torch.finfo(torch.float32).tiny
+    with torch.no_grad():
+        assert torch.equal(net(x), before)  # a subnormal weight never shows in an output
+    assert flush_denormals(net) == 0

@@ -69,9 +69,6 @@ def load_bundle(root: str | Path, threads: int = 1) -> Bundle:
     opts = ort.SessionOptions()
     opts.intra_op_num_threads = threads
     opts.inter_op_num_threads = 1
-    # Not ORT_ENABLE_ALL: its layout rewrite (NCHWc) makes the small CNN 5x slower on 20x20
-    # crops (26.7 vs 5.3 ms for 30 crops, one core; benchmarks/predict.py); the MLP is alike.
-    opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED
     try:
         sess = ort.InferenceSession(blob, opts, providers=["CPUExecutionProvider"])
     except Exception as e:  # onnxruntime raises its own types for a bad graph
