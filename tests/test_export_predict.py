@@ -179,7 +179,7 @@ def test_subnormal_weights_are_flushed_and_change_no_output():
         before = net(x)
     assert flush_denormals(net) == 50
     assert int((w.view(-1)[:50] == 0).sum()) == 50
-    assert float(w.abs()[w != 0].min()) >= torch.finfo(torch.float32).tiny
+    assert float(w.detach().abs()[w != 0].min()) >= torch.finfo(torch.float32).tiny
     with torch.no_grad():
         assert torch.equal(net(x), before)  # a subnormal weight never shows in an output
     assert flush_denormals(net) == 0
