@@ -43,7 +43,7 @@ class Camera:
             return None
         return cls(p, meta, files.index(p.name))
 
-    def capture(self, keep: list[int]) -> np.ndarray:  # noqa: D102
+    def capture(self, keep: list[int]) -> np.ndarray:
         """The scene with only the parts `keep` (indices into its objects), as a decoded JPEG."""
         i = self.index
         _, img, _, q = render_scene(self.cfg, i, self.counts[i], self.seeds[i], keep)
