@@ -4,8 +4,9 @@ root: data/synthetic           # YOLO dataset root (relative: to the working dir
 split: train                   # split whose images give the classifier's crops
 scene_split: scenes            # split of cluttered scenes for extraction and evaluation
 classes: [CAP, RES]            # classifier outputs in order (the paper: capacitor = 1, resistor = 2)
-crops: both                    # both: the label box and the extractor's blob of each object (one model for
-                               #   label boxes and scenes); 'extractor': the blob only (the paper's, Table 1); 'labels'
+crops: both                    # both: each object's label box and its extractor blob (one model
+                               #   for label boxes and scenes) | extractor: the blob only (the
+                               #   paper's way, Table 1) | labels: the label box only
 px_per_cm: 37.79527559055118   # the dataset's scale (96/2.54), for extractors that filter by size in cm
 group_by: none                 # folds keep groups whole: none | run (capture runs from frame timestamps)
 run_gap_s: 60                  # with group_by=run: a pause longer than this starts a new capture run
