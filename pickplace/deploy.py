@@ -216,6 +216,7 @@ def run(cfg: DictConfig) -> None:
 
     def do_job(name: str, t_frame: float, dets: list[dict]) -> list:
         """Plan, check and run one frame's picks on the open session; the picks done."""
+        nonlocal session
         picks, skipped = plan(dets, transform, arm["bins"], heights, arm["speed"],
                               arm["speed_cap"], arm["slow_share"], cfg.min_score)
         try:
@@ -235,6 +236,7 @@ def run(cfg: DictConfig) -> None:
             done = session.runner.run_job(job, picks, skip)
         except ArmFault as e:
             fin = session.close()
+            session = None  # closed: the `finally` below must not close and report it again
             n_done = len(jr.done_picks(jr.read(out / "journal.jsonl"), job))
             print(f"deploy: fault: {e}; {n_done} of {len(picks)} picks of {name} done "
                   f"(journal {out / 'journal.jsonl'}); fix the cause, then resume=true",

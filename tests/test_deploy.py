@@ -99,6 +99,7 @@ def test_fault_then_resume(scene, tmp_path):
     assert r.returncode == 3
     err = [x for x in r.stderr.splitlines() if x.startswith("deploy: fault:")]
     assert len(err) == 1 and "error:20" in err[0] and "resume=true" in err[0]
+    assert "stream:" not in r.stdout  # the faulted session is closed and reported once
     r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "resume=true")
     assert r.returncode == 0, r.stderr
     assert "already done" in r.stdout or "were done before" in r.stdout
