@@ -269,8 +269,9 @@ def run(cfg: DictConfig) -> None:
             fin = session.close()
             session = None
             # Look again: the sim camera re-renders the scene without what the arm took away.
-            for k in range(2, passes + 1 if predictor is not None else 2):
-                fin, again = next_pass(name, k, fin, scene, done)
+            cam = sim_camera(name, scene) if passes > 1 and predictor is not None else None
+            for k in range(2, passes + 1 if cam is not None else 2):
+                again = next_pass(name, k, fin, cam, done)
                 if again is None:
                     break
                 session = Session(cfg, arm, journal, state, state)  # the world goes on
@@ -292,25 +293,33 @@ def run(cfg: DictConfig) -> None:
     print(summary["line"])
 
 
-def next_pass(name: str, k: int, fin: dict | None, scene: Path | None, done: list):
-    """(state, the next frame or None): the scene as the sim camera sees it before pass `k`."""
-    from pickplace.arm.simcamera import Camera, still_in_place
+def sim_camera(name: str, scene: Path | None):
+    """(camera, starting scene) for looking again at `name`, or None when it cannot be shown."""
+    from pickplace.arm.simcamera import Camera
 
-    cam = Camera.for_image(name) if scene is not None and fin is not None else None
+    cam = Camera.for_image(name) if scene is not None else None
     if cam is None:
         print(f"deploy: {name}: no synthetic scene for the sim camera to re-render; one pass")
-        return fin, None
-    if not done:
-        return fin, None  # the last look moved nothing: another would see the same
-    keep, moved = still_in_place(fin, json.loads(scene.read_text()), Path(name).stem)
+        return None
+    return cam, json.loads(scene.read_text())
+
+
+def next_pass(name: str, k: int, fin: dict | None, cam, done: list):
+    """The scene as the sim camera sees it before pass `k`, or None when there is no need."""
+    from pickplace.arm.simcamera import still_in_place
+
+    if not done or fin is None:
+        return None  # the last look moved nothing: another would see the same
+    camera, start = cam
+    keep, moved = still_in_place(fin, start, Path(name).stem)
     if moved:
         print(f"deploy: {name}: {len(moved)} part(s) dropped off their place and not in a bin "
               f"({moved[0]}...): the sim camera cannot show them; no pass {k}")
-        return fin, None
+        return None
     if not keep:
-        return fin, None
+        return None
     print(f"deploy: {name}: pass {k}: looking again at the {len(keep)} part(s) left")
-    return fin, cam.capture(keep)
+    return camera.capture(keep)
 
 
 def sim_scene(cfg, arm, name: str, transform, heights, state: Path) -> Path | None:

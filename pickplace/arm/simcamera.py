@@ -39,9 +39,10 @@ class Camera:
         if "config" not in meta or meta.get("split") != "scenes":
             return None  # a dataset written before scenes could be re-rendered, or not scenes
         files = [im.get("file") for im in meta.get("images", [])]
-        if p.name not in files or p.name != f"scene_{files.index(p.name):03d}.jpg":
+        i = files.index(p.name) if p.name in files else -1
+        if p.name != f"scene_{i:03d}.jpg":  # the generator names scene i so; anything else is not
             return None
-        return cls(p, meta, files.index(p.name))
+        return cls(p, meta, i)
 
     def capture(self, keep: list[int]) -> np.ndarray:
         """The scene with only the parts `keep` (indices into its objects), as a decoded JPEG."""
