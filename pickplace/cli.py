@@ -13,11 +13,9 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
+from pickplace.errors import UserError  # re-exported: older scripts import it from here
+
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
-
-
-class UserError(Exception):
-    """A mistake in what the user asked for; reported as one line, exit status 2."""
 
 
 def fail(prog: str, message: str) -> None:

@@ -28,7 +28,8 @@ from pickplace.arm.runner import ArmFault, Runner
 from pickplace.arm.simproc import SimProcess, scene_objects, score, truth_for, write_scene
 from pickplace.arm.transport import Disconnected, Link, open_port
 from pickplace.atomic import write_file
-from pickplace.cli import UserError, hydra_main
+from pickplace.cli import hydra_main
+from pickplace.errors import UserError
 
 VIDEO = {".mp4", ".avi", ".mkv", ".mov", ".m4v", ".mpg", ".webm"}
 
@@ -194,7 +195,7 @@ def run(cfg: DictConfig) -> None:
         raise UserError(str(e)) from None
     predictor = None
     if not str(cfg.source).endswith(".jsonl"):
-        from pickplace.predict import predictor_from
+        from pickplace.runtime.load import predictor_from
 
         predictor = predictor_from(cfg) if cfg.weights is not None else None
         if predictor is not None:  # a first inference is slow (allocations): not on a live frame

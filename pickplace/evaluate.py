@@ -12,7 +12,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from pickplace.cli import UserError, hydra_main
+from pickplace.cli import hydra_main
+from pickplace.errors import UserError
 from pickplace.data.sources import list_source, read_names
 from pickplace.detections import read_jsonl
 from pickplace.evaluation.table2 import evaluate_split, pct, summarize, write_outputs

@@ -20,7 +20,8 @@ import torch
 from omegaconf import DictConfig
 
 from pickplace.atomic import build_dir
-from pickplace.cli import UserError, hydra_main
+from pickplace.cli import hydra_main
+from pickplace.errors import UserError
 from pickplace.models import MLP, SmallCNN
 from pickplace.runtime.bundle import FORMAT, META
 

@@ -14,24 +14,12 @@ from pathlib import Path
 import cv2
 from omegaconf import DictConfig, OmegaConf
 
-from pickplace.cli import UserError, hydra_main
+from pickplace.cli import hydra_main
+from pickplace.errors import UserError
 from pickplace.data.sources import keep_only, list_source, read_each, read_names
 from pickplace.data.yolo import label_path, parse_labels
 from pickplace.detections import draw, write_jsonl
-from pickplace.runtime.bundle import BundleError, load_bundle
-from pickplace.runtime.predictor import Predictor
-
-
-def predictor_from(cfg: DictConfig) -> Predictor:
-    if cfg.weights is None:
-        raise UserError("weights=DIR (an export folder from pickplace.export) is required")
-    try:
-        bundle = load_bundle(cfg.weights, int(cfg.threads))
-        ex = OmegaConf.to_container(cfg.extractor, resolve=True) if cfg.get("extractor") else None
-        ws = OmegaConf.to_container(cfg.workspace, resolve=True) if cfg.get("workspace") else None
-        return Predictor(bundle, ex, ws)
-    except (BundleError, ValueError, TypeError) as e:
-        raise UserError(str(e)) from None
+from pickplace.runtime.load import predictor_from
 
 
 def _label_boxes(

@@ -12,7 +12,8 @@ import cv2
 import numpy as np
 from omegaconf import DictConfig
 
-from pickplace.cli import UserError, hydra_main
+from pickplace.cli import hydra_main
+from pickplace.errors import UserError
 
 COLOURS = {"CAP": (40, 40, 220), "RES": (200, 110, 20), "OTHER": (40, 160, 40)}
 

@@ -87,7 +87,7 @@ def keep_only(files: list[Path], names: set[str] | None, what: str = "only") -> 
 def read_each(files: list[Path], prog: str, skipped: list[str]):
     """Yield (path, BGR frame) for each readable image. In a folder a bad file is reported on
     stderr, added to `skipped` and passed over; a single bad file is the user's error."""
-    from pickplace.cli import UserError
+    from pickplace.errors import UserError
     from pickplace.vision.image import read_image
 
     for path in files:

@@ -17,7 +17,7 @@ import torch
 from omegaconf import DictConfig
 from tqdm import tqdm
 
-from pickplace.cli import UserError
+from pickplace.errors import UserError
 from pickplace.data.folds import kfold
 from pickplace.models import MLP, SmallCNN
 from pickplace.training import trainers

@@ -7,7 +7,8 @@ from collections import Counter
 
 from omegaconf import DictConfig
 
-from pickplace.cli import UserError, hydra_main
+from pickplace.cli import hydra_main
+from pickplace.errors import UserError
 from pickplace.data.synth.generate import SynthConfig, build, write
 from pickplace.data.synth.scene import Look
 
