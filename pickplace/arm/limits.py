@@ -6,7 +6,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from pickplace.arm.planner import Move, Pick
+from pickplace.arm.types import Move, Pick
 
 
 class LimitError(ValueError):

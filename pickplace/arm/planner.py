@@ -10,9 +10,11 @@ import hashlib
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+
+from pickplace.arm.types import Move, Pick
 
 
 @dataclass(frozen=True)
@@ -82,33 +84,6 @@ def fit(points_ws_cm: Sequence[Sequence[float]], points_arm: Sequence[Sequence[f
     if best is None:
         raise FitError("no similarity transform fits these pairs")
     return best
-
-
-@dataclass(frozen=True)
-class Move:
-    """One step of a pick: a move to a (partial) position, or a gripper action, or a wait."""
-
-    name: str
-    kind: str  # "move" | "grip" | "wait"
-    x: float | None = None
-    y: float | None = None
-    z: float | None = None
-    speed: float | None = None  # arm units per minute
-    close: bool | None = None  # for "grip"
-
-
-@dataclass(frozen=True)
-class Pick:
-    id: str
-    label: str
-    source_cm: tuple[float, float]
-    target: tuple[float, float, float]
-    bin: tuple[float, float, float]
-    moves: tuple[Move, ...] = field(default_factory=tuple)
-
-    def summary(self) -> dict:
-        return {"id": self.id, "label": self.label, "source_cm": list(self.source_cm),
-                "target": list(self.target), "bin": list(self.bin)}
 
 
 @dataclass(frozen=True)

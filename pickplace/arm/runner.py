@@ -11,9 +11,9 @@ import time
 from collections.abc import Callable, Sequence
 
 from pickplace.arm.journal import Journal
-from pickplace.arm.planner import Pick
 from pickplace.arm.protocols.base import Protocol, Reply, Step
 from pickplace.arm.transport import Disconnected, Link
+from pickplace.arm.types import Pick
 
 
 class ArmFault(RuntimeError):

@@ -9,11 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pickplace.arm.journal import Journal
-from pickplace.arm.planner import Move
 from pickplace.arm.protocols import make_protocol
 from pickplace.arm.protocols.base import KINDS
 from pickplace.arm.runner import ArmFault, Runner
 from pickplace.arm.transport import Link, open_port
+from pickplace.arm.types import Move
 from tests.arm.conftest import FAST, HOME, picks_for
 
 BANNER = b"\r\nGrbl 1.1h ['$' for help]\r\n"

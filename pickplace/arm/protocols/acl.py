@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 import re
 
-from pickplace.arm.planner import Move
 from pickplace.arm.protocols.base import Protocol, Reply, Step, decode, printable
+from pickplace.arm.types import Move
 
 
 class Acl(Protocol):

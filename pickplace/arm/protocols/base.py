@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pickplace.arm.planner import Move
+from pickplace.arm.types import Move
 
 # Reply kinds the runner understands. "error"/"alarm" latch a fault; "unknown" (garbage) too when
 # a reply is awaited, since the outcome of the command it answers is then unknown.

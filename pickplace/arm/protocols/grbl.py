@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 import re
 
-from pickplace.arm.planner import Move
 from pickplace.arm.protocols.base import Protocol, Reply, Step, decode, printable
+from pickplace.arm.types import Move
 
 _STATUS = re.compile(r"^<([A-Za-z]+)(?::\d+)?((?:\|[^|>]*)*)>$")
 _BANNER = re.compile(r"^Grbl\s+(\S+)")

@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 import re
 
-from pickplace.arm.planner import Move
 from pickplace.arm.protocols.base import Protocol, Reply, Step, decode, printable
+from pickplace.arm.types import Move
 
 _REPLY = re.compile(r"^\$(\d{1,4})\s+(ok|E\d+)\b\s*(.*)$")
 ERRORS = {20: "unknown command", 21: "bad parameter", 22: "out of range", 23: "buffer full",
