@@ -25,7 +25,7 @@ from pickplace.arm.limits import LimitError, Limits, check, check_point
 from pickplace.arm.planner import FitError, Heights, Transform, fit, job_id, plan
 from pickplace.arm.protocols import NAMES, make_protocol
 from pickplace.arm.runner import ArmFault, Runner
-from pickplace.arm.simproc import SimProcess, scene_objects, score, truth_for, write_scene
+from pickplace.arm.sim.process import SimProcess, scene_objects, score, truth_for, write_scene
 from pickplace.arm.transport import Disconnected, Link, open_port
 from pickplace.atomic import write_file
 from pickplace.cli import hydra_main
@@ -296,7 +296,7 @@ def run(cfg: DictConfig) -> None:
 
 def sim_camera(name: str, scene: Path | None):
     """(camera, starting scene) for looking again at `name`, or None when it cannot be shown."""
-    from pickplace.arm.simcamera import Camera
+    from pickplace.arm.sim.camera import Camera
 
     cam = Camera.for_image(name) if scene is not None else None
     if cam is None:
@@ -307,7 +307,7 @@ def sim_camera(name: str, scene: Path | None):
 
 def next_pass(name: str, k: int, fin: dict | None, cam, done: list):
     """The scene as the sim camera sees it before pass `k`, or None when there is no need."""
-    from pickplace.arm.simcamera import still_in_place
+    from pickplace.arm.sim.camera import still_in_place
 
     if not done or fin is None:
         return None  # the last look moved nothing: another would see the same

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from pickplace.arm.simcamera import Camera, still_in_place
+from pickplace.arm.sim.camera import Camera, still_in_place
 from pickplace.data.synth import SynthConfig, build, write
 from pickplace.data.synth.generate import config_dict, config_from_dict
 from tests.conftest import run_module

@@ -21,7 +21,7 @@ import time
 import tty
 from collections import deque
 
-from pickplace.arm.simworld import World, load_scene, save_state
+from pickplace.arm.sim.world import World, load_scene, save_state
 
 GARBAGE = b"\xff\xfe\x00o\x80k?\x1b[\r\n"
 
