@@ -16,6 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+from pickplace.paper import TABLE1_CHOICE_ACCURACY, TEXT
+
 DATA = Path("data/synthetic")
 RUN = Path("experiments/runs/demo")
 EXPORT = Path("checkpoints/demo")
@@ -68,13 +70,16 @@ def main() -> None:
     print(f"  dataset      {DATA}: 312 training photos, {len(scenes['images'])} scenes, "
           f"{n_obj} objects ({t['data']:.1f} s)")
     print(f"  classifier   MLP 400-25-2, 5-fold CV {pct(m['cv_accuracy_mean'])} "
-          f"(± {pct(m['cv_accuracy_std'])}; paper 99.33 %) -> {RUN}/ ({t['train']:.1f} s)")
+          f"(± {pct(m['cv_accuracy_std'])}; paper {TABLE1_CHOICE_ACCURACY:.2f} %) -> {RUN}/ "
+          f"({t['train']:.1f} s)")
     print(f"  export       {EXPORT}/model.onnx + pickplace.json ({t['export']:.1f} s)")
-    print(f"  scenes       FE accuracy {pct(e['fe_accuracy'])} (paper 83.6 %), classifier "
-          f"{pct(e['classifier_accuracy'])}, whole system {pct(e['whole_system_accuracy'])} "
-          f"(paper 82.7 %), centre error {e['center_error_cm_median']:.3f} cm")
+    print(f"  scenes       FE accuracy {pct(e['fe_accuracy'])} (paper {pct(TEXT['fe_accuracy'])}), "
+          f"classifier {pct(e['classifier_accuracy'])}, whole system "
+          f"{pct(e['whole_system_accuracy'])} (paper {pct(TEXT['whole_system_accuracy'])}), "
+          f"centre error {e['center_error_cm_median']:.3f} cm")
     print(f"  label boxes  classifier {pct(lab['classifier_accuracy'])} on the scenes' "
-          f"{lab['objects']} label boxes (paper 99.33 %) ({t['labels']:.1f} s)")
+          f"{lab['objects']} label boxes (paper {100 * TEXT['classifier_accuracy']:.2f} %) "
+          f"({t['labels']:.1f} s)")
     print(f"  arm (sim)    {SCENE.name} sorted through the serial protocol; see the deploy "
           f"lines above, journal and byte log in {SORT}/ ({t['sort']:.1f} s)")
     print(f"  outputs      {PRED}, {PRED.parent}/scenes_images/, {EVAL}/table2.md, table2.png")

@@ -25,6 +25,7 @@ from torch.utils.data import Dataset
 from pickplace.atomic import write_file
 from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
 from pickplace.evaluation.match import centres_in_boxes
+from pickplace.paper import PX_PER_CM_96DPI
 from pickplace.vision.image import read_image
 from pickplace.vision.preprocess import preprocess
 
@@ -43,7 +44,7 @@ class CropSpec:
     extractor: Mapping[str, Any] = field(default_factory=lambda: {"name": "robust"})
     preprocess: str = "resize"  # "resize" (Model 1) | "center" (Model 2)
     size: int = 20
-    px_per_cm: float = 96 / 2.54
+    px_per_cm: float = PX_PER_CM_96DPI
 
     def key(self, files: list[Path]) -> str:
         """A hash of the settings and of the input files' names, sizes and times."""

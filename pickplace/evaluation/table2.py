@@ -3,7 +3,7 @@
 An object is FOUND when exactly one detection centre lies inside its body box (`match.py`). Of the
 found objects, a capacitor whose one detection says CAP is a TP and a non-capacitor whose one
 detection says its own class is a TN. Per scene: overall accuracy = (TP + TN) / found; over all
-scenes the whole system = (TP + TN) / objects present (the paper's 82.7 %).
+scenes the whole system = (TP + TN) / objects present (the paper's figures: pickplace/paper.py).
 
 Real frames may be labelled for one class only (partscounter: `3_*` frames box every CAP and no
 RES, `1_*` the reverse). There a frame scores only the classes it labels: a RES detection on a `3_*`
@@ -25,86 +25,7 @@ from pickplace.atomic import write_file
 from pickplace.data.sources import keep_only
 from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
 from pickplace.evaluation.match import centres_in_boxes, match_frame
-
-# The paper's Table 2 as printed (`../shared/paper/table2_final_results.csv`: 29 of its 32 scenes):
-# scene, capacitors, non_capacitors, fe_accuracy, tp, tn, overall_accuracy. Embedded so evaluation
-# runs without the shared folder; tests check it against the CSV whenever that file is present.
-PAPER_TABLE2: tuple[tuple[int, int, int, float, int, int, float], ...] = (
-    (1, 6, 4, 1.0, 4, 2, 0.6),
-    (2, 3, 0, 1.0, 2, 1, 1.0),
-    (3, 0, 6, 1.0, 0, 6, 1.0),
-    (4, 12, 13, 0.36, 6, 3, 1.0),
-    (5, 25, 3, 0.57, 16, 0, 1.0),
-    (6, 7, 8, 0.8, 4, 7, 0.916667),
-    (7, 9, 0, 1.0, 1, 3, 0.444444),
-    (8, 13, 5, 0.83, 11, 0, 0.733333),
-    (9, 1, 6, 0.57, 1, 3, 1.0),
-    (10, 6, 12, 0.5, 3, 5, 0.888889),
-    (11, 8, 1, 1.0, 4, 1, 0.555556),
-    (12, 5, 0, 1.0, 3, 2, 1.0),
-    (13, 10, 0, 0.9, 8, 0, 0.888889),
-    (14, 7, 1, 1.0, 5, 3, 1.0),
-    (15, 6, 0, 1.0, 3, 0, 0.5),
-    (16, 58, 0, 1.0, 40, 0, 0.689655),
-    (17, 0, 13, 0.38, 0, 5, 1.0),
-    (18, 0, 6, 0.5, 0, 2, 0.666667),
-    (19, 10, 7, 0.59, 6, 4, 1.0),
-    (20, 4, 3, 0.86, 3, 2, 0.833333),
-    (21, 12, 0, 0.83, 10, 0, 1.0),
-    (22, 24, 0, 0.67, 14, 2, 1.0),
-    (23, 2, 1, 1.0, 1, 2, 1.0),
-    (24, 18, 17, 0.6, 10, 11, 1.0),
-    (25, 4, 0, 1.0, 3, 0, 0.75),
-    (26, 8, 9, 1.0, 6, 5, 0.647059),
-    (27, 1, 0, 1.0, 1, 0, 1.0),
-    (28, 6, 7, 1.0, 4, 6, 0.769231),
-    (29, 6, 5, 1.0, 1, 5, 0.545455),
-)
-
-# Totals of those 29 rows (`paper_totals(PAPER_TABLE2)`, checked by a test). Found per scene is
-# round(fe_accuracy * objects), the paper printing FE to 2 decimals; every row then gives back its
-# printed overall accuracy as (TP + TN) / found. Note the pooled totals sit well below the text's
-# figures (PAPER_TEXT): the text's FE 83.6 % is closer to the mean of the scenes' FE (82.6 %).
-PAPER_TOTALS: dict[str, float] = {
-    "scenes": 29,
-    "capacitors": 271,
-    "non_capacitors": 127,
-    "objects": 398,
-    "found": 308,
-    "tp": 170,
-    "tn": 80,
-    "fe_accuracy": 308 / 398,
-    "classifier_accuracy": 250 / 308,
-    "whole_system_accuracy": 250 / 398,
-    "fe_accuracy_scene_mean": 23.96 / 29,
-}
-
-# The figures of the paper's section X (results), for the side-by-side table.
-PAPER_TEXT: dict[str, float] = {
-    "fe_accuracy": 0.836443,
-    "classifier_accuracy": 0.9933,
-    "whole_system_accuracy": 0.827162,
-}
-
-
-def paper_totals(rows: Sequence[Sequence[float]]) -> dict[str, float]:
-    """Pooled totals of Table 2 rows `(scene, caps, non_caps, fe, tp, tn, overall)`."""
-    objects = [int(r[1]) + int(r[2]) for r in rows]
-    found = sum(round(float(r[3]) * n) for r, n in zip(rows, objects, strict=True))
-    right = sum(int(r[4]) + int(r[5]) for r in rows)
-    return {
-        "scenes": len(rows),
-        "capacitors": sum(int(r[1]) for r in rows),
-        "non_capacitors": sum(int(r[2]) for r in rows),
-        "objects": sum(objects),
-        "found": found,
-        "tp": sum(int(r[4]) for r in rows),
-        "tn": sum(int(r[5]) for r in rows),
-        "fe_accuracy": found / sum(objects),
-        "classifier_accuracy": right / found,
-        "whole_system_accuracy": right / sum(objects),
-        "fe_accuracy_scene_mean": sum(float(r[3]) for r in rows) / len(rows),
-    }
+from pickplace.paper import TABLE2, TABLE2_TOTALS, TEXT
 
 
 def ratio(num: float, den: float) -> float:
@@ -299,7 +220,7 @@ def summarize(ev: Evaluation, extra: Mapping | None = None) -> dict:
         "center_error_cm_median": median(np.concatenate(cm)) if has_cm else None,
         "missing_images": ev.missing,
         "unknown_images": ev.unknown,
-        "paper": {"table2": PAPER_TOTALS, "text": PAPER_TEXT},
+        "paper": {"table2": TABLE2_TOTALS, "text": TEXT},
         "scenes": [dict(scene=k, **x.row()) for k, x in enumerate(s, 1)],
     }
 
@@ -621,7 +542,7 @@ def plot_png(m: dict) -> bytes:
     n = len(m["scenes"])
     fig, axes = plt.subplots(3, 1, figsize=(min(max(8.0, 0.22 * n), 40.0), 10))
     x = np.arange(1, n + 1)
-    paper = {r[0]: r for r in PAPER_TABLE2}
+    paper = {r[0]: r for r in TABLE2}
     for ax, key, col in ((axes[0], "fe_accuracy", 3), (axes[1], "overall_accuracy", 6)):
         ours = [np.nan if r[key] is None else r[key] for r in jsonable(m["scenes"])]
         ax.bar(x - 0.2, ours, 0.4, label="ours")

@@ -23,21 +23,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.atomic import write_file
-
-# The paper's Table 1 (5-fold CV accuracy, %): model 1 = resize, model 2 = center.
-PAPER_TABLE1 = {
-    ("resize", 25): 99.33333,
-    ("resize", 30): 99.66667,
-    ("resize", 40): 99.00000,
-    ("resize", 50): 98.66667,
-    ("resize", 70): 99.00000,
-    ("center", 25): 99.00000,
-    ("center", 30): 98.00000,
-    ("center", 40): 98.66667,
-    ("center", 50): 98.66667,
-    ("center", 70): 98.66667,
-}
-MODEL_NO = {"resize": 1, "center": 2}
+from pickplace.paper import MODEL_NO, TABLE1, TABLE1_CHOICE, TABLE1_CHOICE_ACCURACY
 
 
 def _sweep_values(overrides: list[str], key: str) -> list[str] | None:
@@ -157,7 +143,7 @@ def table(rows: list[dict]) -> tuple[str, str]:
         "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        paper = PAPER_TABLE1.get((r["preprocess"], r["hidden"])) if r["model"] == "mlp" else None
+        paper = TABLE1.get((r["preprocess"], r["hidden"])) if r["model"] == "mlp" else None
         is_best = r is best
         acc, sd = 100 * r["cv_accuracy_mean"], 100 * r["cv_accuracy_std"]
         wr.writerow(
@@ -185,7 +171,8 @@ def table(rows: list[dict]) -> tuple[str, str]:
             f"Best by the paper's rule (highest accuracy, ties to fewer neurons): Model "
             f"{MODEL_NO.get(best['preprocess'], '?')} ({best['preprocess']}), "
             f"{best['hidden']} hidden, {100 * best['cv_accuracy_mean']:.2f} %. "
-            "The paper: Model 1, 25 hidden, 99.33 %."
+            f"The paper: Model {MODEL_NO[TABLE1_CHOICE[0]]}, {TABLE1_CHOICE[1]} hidden, "
+            f"{TABLE1_CHOICE_ACCURACY:.2f} %."
         )
     return buf.getvalue(), "\n".join(md) + "\n"
 

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from pickplace.paper import PX_PER_CM_96DPI
 from pickplace.vision.types import Blob
 
 NAMES = ("paper", "robust")
@@ -52,7 +53,7 @@ class Extractor:
         }
 
 
-def make_extractor(settings: Mapping[str, Any], px_per_cm: float = 96 / 2.54) -> Extractor:
+def make_extractor(settings: Mapping[str, Any], px_per_cm: float = PX_PER_CM_96DPI) -> Extractor:
     """Build the extractor named by `settings["name"]` with the rest of `settings`."""
     s = dict(settings)
     name = s.pop("name", None)

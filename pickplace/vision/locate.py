@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pickplace.paper import PX_PER_CM_96DPI
 from pickplace.vision.extractors import Extractor
 from pickplace.vision.types import Blob
-from pickplace.vision.workspace import PX_PER_CM_96DPI, Workspace
+from pickplace.vision.workspace import Workspace
 
 
 @dataclass(frozen=True)

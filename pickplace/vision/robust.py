@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from pickplace.paper import PX_PER_CM_96DPI
 from pickplace.vision import robust_draw as draw
 from pickplace.vision import robust_split as sp
 from pickplace.vision import robust_stages as st
@@ -45,7 +46,7 @@ class _Part:
 
 
 def extract_robust(bgr: np.ndarray, cfg: RobustConfig = DEFAULT,
-                   px_per_cm: float = 96 / 2.54, debug: bool = False):
+                   px_per_cm: float = PX_PER_CM_96DPI, debug: bool = False):
     """Part bodies in an HxWx3 uint8 BGR frame -> list[Blob] in full-resolution pixels.
 
     With `debug=True` returns `(blobs, stages)`: each stage's name mapped to a BGR uint8

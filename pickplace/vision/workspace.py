@@ -7,11 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-PX_PER_CM_96DPI = 96 / 2.54  # 37.7952755906: one pixel at 96 DPI, the paper's eq. 12 factor
-# Eq. 1-2 print 37.875275591: 96/2.54 + 0.08, almost certainly a typo. Using it for the frame
-# and 2.54/96 for the centimetres (as the paper does) is a 0.21 % scale error, 0.6 mm at 30 cm.
-PAPER_PX_PER_CM = 37.875275591
-PAPER_CM_PER_PX = 0.0264583333  # eq. 12, = 2.54/96
+from pickplace.paper import PX_PER_CM_96DPI  # the scale; the paper's typo of it is noted there
 
 
 def _round_half_up(x: float) -> int:

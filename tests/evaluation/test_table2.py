@@ -1,6 +1,5 @@
 """Table 2 scoring on hand-made frames: every count checked against values worked out by hand."""
 
-import csv
 import json
 import math
 from pathlib import Path
@@ -10,19 +9,15 @@ import pytest
 
 from pickplace.detections import detection
 from pickplace.evaluation.table2 import (
-    PAPER_TABLE2,
-    PAPER_TOTALS,
     Evaluation,
     Frame,
     evaluate_split,
-    paper_totals,
     resolve_partial,
     score_frame,
     summarize,
 )
 
 CLASSES = ["CAP", "RES"]
-PAPER_CSV = Path(__file__).resolve().parents[3] / "shared" / "paper" / "table2_final_results.csv"
 
 
 def det(cx, cy, label, cm=(0.0, 0.0)):
@@ -256,29 +251,3 @@ def test_bad_labels_and_classes_are_named(tmp_path):
         evaluate_split([rec("a.jpg", [])], root, "s", CLASSES)
     with pytest.raises(ValueError, match=r"classes=\['CAP', 'DIODE'\]"):
         evaluate_split([], root, "s", ["CAP", "DIODE"])
-
-
-def test_paper_totals_are_those_of_the_table():
-    assert paper_totals(PAPER_TABLE2) == pytest.approx(PAPER_TOTALS)
-    for scene, caps, non, fe, tp, tn, overall in PAPER_TABLE2:
-        found = round(fe * (caps + non))  # how the totals rebuild found from 2-decimal FE
-        assert (tp + tn) / found == pytest.approx(overall, abs=1e-6), scene
-
-
-@pytest.mark.skipif(not PAPER_CSV.is_file(), reason="the paper's CSV is not beside the repo")
-def test_embedded_paper_table_equals_the_csv():
-    with PAPER_CSV.open() as f:
-        rows = [
-            (
-                int(r["scene"]),
-                int(r["capacitors"]),
-                int(r["non_capacitors"]),
-                float(r["fe_accuracy"]),
-                int(r["tp"]),
-                int(r["tn"]),
-                float(r["overall_accuracy"]),
-            )
-            for r in csv.DictReader(f)
-        ]
-    assert rows == list(PAPER_TABLE2)
-    assert paper_totals(rows) == pytest.approx(PAPER_TOTALS)

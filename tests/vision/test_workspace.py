@@ -4,13 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from pickplace.vision.workspace import (
-    PAPER_CM_PER_PX,
-    PAPER_PX_PER_CM,
-    PX_PER_CM_96DPI,
-    Workspace,
-    homography_from_points,
-)
+from pickplace.paper import PAPER_CM_PER_PX, PAPER_PX_PER_CM, PX_PER_CM_96DPI
+from pickplace.vision.workspace import Workspace, homography_from_points
 
 
 def test_constants():
