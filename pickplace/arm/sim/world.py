@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from pickplace.atomic import write_file
 
 
 @dataclass
@@ -125,8 +125,5 @@ def load_scene(path: str | Path, world: World) -> None:
 
 
 def save_state(path: str | Path, world: World) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        json.dump(world.state(), f)
-    os.replace(tmp, path)
+    """Rewrite the state file whole (a reader never sees half of it); its folder is made."""
+    write_file(path, json.dumps(world.state()).encode())
