@@ -32,7 +32,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images  # noqa: E402
-from pickplace.evaluation.match import centres_in_boxes, match_frame, score  # noqa: E402
+from pickplace.evaluation.match import match_frame, score  # noqa: E402
+from pickplace.vision.geometry import centres_in_boxes  # noqa: E402
 from pickplace.vision.robust import (  # noqa: E402
     PARTSCOUNTER_PX_PER_CM,
     ROBUST_PARTSCOUNTER,

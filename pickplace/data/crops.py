@@ -24,8 +24,8 @@ from torch.utils.data import Dataset
 
 from pickplace.atomic import write_file
 from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
-from pickplace.evaluation.match import centres_in_boxes
 from pickplace.paper import PX_PER_CM_96DPI
+from pickplace.vision.geometry import centres_in_boxes
 from pickplace.vision.image import read_image
 from pickplace.vision.preprocess import preprocess
 

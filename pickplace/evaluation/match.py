@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pickplace.vision.geometry import centres_in_boxes
+
 
 @dataclass(frozen=True)
 class FrameMatch:
@@ -23,19 +25,6 @@ class FrameMatch:
     @property
     def found(self) -> int:
         return int(np.sum(self.hits == 1))
-
-
-def centres_in_boxes(boxes: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """(n_boxes, n_dets) bool: detection centre inside box `[x, y, w, h]` (edges included)."""
-    b = np.asarray(boxes, np.float64).reshape(-1, 4)
-    c = np.asarray(centres, np.float64).reshape(-1, 2)
-    x, y = c[None, :, 0], c[None, :, 1]
-    return (
-        (x >= b[:, None, 0])
-        & (x <= b[:, None, 0] + b[:, None, 2])
-        & (y >= b[:, None, 1])
-        & (y <= b[:, None, 1] + b[:, None, 3])
-    )
 
 
 def match_frame(boxes, centres) -> FrameMatch:

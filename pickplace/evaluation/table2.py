@@ -24,8 +24,9 @@ import numpy as np
 from pickplace.atomic import write_file
 from pickplace.data.sources import keep_only
 from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
-from pickplace.evaluation.match import centres_in_boxes, match_frame
+from pickplace.evaluation.match import match_frame
 from pickplace.paper import TABLE2, TABLE2_TOTALS, TEXT
+from pickplace.vision.geometry import centres_in_boxes
 
 
 def ratio(num: float, den: float) -> float:
