@@ -156,3 +156,14 @@ def test_a_bad_passes_value_is_one_line_and_nothing_moves(scene, tmp_path, bad):
     assert r.returncode == 2 and "passes=" in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "journal.jsonl").exists()  # nothing planned, nothing sent
+
+
+def test_the_sim_config_is_grbl_with_the_acl_settings_and_a_sim():
+    """arm=sim repeats no protocol setting: grbl.yaml's cell, both protocols' settings, `sim`."""
+    arm = {a: OmegaConf.to_container(compose_cfg("deploy", [f"arm={a}"]).arm, resolve=True)
+           for a in ("sim", "grbl", "acl")}
+    sim = arm["sim"]
+    assert sim.pop("port") == "sim" and set(sim.pop("sim")) >= {"time_scale", "faults"}
+    assert sim["settings"].pop("acl") == arm["acl"]["settings"]["acl"]
+    del arm["grbl"]["port"]
+    assert sim == arm["grbl"]

@@ -1,24 +1,16 @@
 # arm=acl: a SCORBOT Controller-A/B (ER-V, ER-VII, ER-IX) taking ACL text over RS-232: 9600 8N1, CR.
 # The ER-4U's USB controller does not speak this: run a bridge on its PC that accepts these lines
 # (see the README). Prompt and completion texts are unconfirmed: check them on your controller.
+defaults:
+  - _self_
+  - settings/acl@settings.acl   # the protocol settings, shared with arm=sim
+
 protocol: acl               # ACL text commands
 port: /dev/ttyS0            # RS-232 device, or socket://bridge-pc:port for a bridge
 baud: 9600                  # Controller-A/B default
 parity: none                # none | even | odd (8 data bits, 1 stop bit, no flow control)
 query_retries: 2            # retries for queries only; a move of unknown outcome is never retried
-settings:                   # protocol settings, by protocol (pickplace/arm/protocols/*.py)
-  acl:
-    prompt_re: '^>\s*$'      # a reply line that is the prompt (unconfirmed: configurable)
-    prompt_token: '>'       # how the prompt begins (it ends no line)
-    done_re: '^Done\.?$'     # completion of HOME / MOVED / OPEN / CLOSE (unconfirmed)
-    error_re: '^\*\*\*|(?i:^error)'   # an error line
-    point: P1               # the point variable each move redefines with SETPVC
-    max_speed: 6000.0       # mm/min at SPEED 100 (the speed cap becomes a SPEED percentage)
-    grip_waits: true        # OPEN/CLOSE answer a completion before the prompt
-    reply_s: 3.0            # seconds to wait for the prompt
-    home_min: 5.0           # minutes to wait for HOME
-    startup_s: 5.0          # seconds to wait for a prompt at start
-    motion_margin: 2.0      # a MOVED may take this many times its estimated time (+1 s)
+settings:                   # by protocol; from settings/acl.yaml (the defaults above)
 home: [0.0, 150.0, 150.0]   # where homing leaves the tool (x, y, z); the first pick starts there
 limits:                     # every target of a job is checked before anything is sent (reject, never clamp)
   x: [-300.0, 300.0]        # box, mm

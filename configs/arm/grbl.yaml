@@ -1,20 +1,15 @@
 # arm=grbl: a GRBL 1.1 controller on a serial port (USB CDC on most boards). Units: mm, mm/min.
 # Check every value against your machine before the first run: limits, home and bins above all.
+defaults:
+  - _self_
+  - settings/grbl@settings.grbl   # the protocol settings, shared with arm=sim
+
 protocol: grbl              # G-code lines, ok / error:N
 port: /dev/ttyUSB0          # device path, socket://host:port, or spy:///dev/ttyUSB0?file=traffic.txt
 baud: 115200                # GRBL 1.1 default
 parity: none                # none | even | odd (8 data bits, 1 stop bit, no flow control)
 query_retries: 2            # retries for queries only; a move of unknown outcome is never retried
-settings:                   # protocol settings, by protocol (pickplace/arm/protocols/*.py)
-  grbl:
-    grip_close: M3 S1000      # gripper close: the M-code the machine maps to its gripper
-    grip_open: M5             # gripper open
-    grip_dwell_s: 0.3         # G4 dwell after a gripper command, for the jaws to move
-    home_command: $H          # homing cycle, run before any motion
-    reply_s: 2.0              # seconds to wait for `ok` to a queued command
-    home_s: 120.0             # seconds to wait for homing to end
-    startup_s: 5.0            # seconds to wait for the banner after a soft reset
-    motion_margin: 2.0        # a wait for motion may take this many times the estimated motion time
+settings:                   # by protocol; from settings/grbl.yaml (the defaults above)
 home: [0.0, 150.0, 150.0]   # where homing leaves the tool (x, y, z); the first pick starts there
 limits:                     # every target of a job is checked before anything is sent (reject, never clamp)
   x: [-300.0, 300.0]        # box, mm
