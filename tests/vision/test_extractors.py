@@ -9,7 +9,7 @@ import yaml
 from pickplace.cli import CONFIG_DIR
 from pickplace.vision.extractors import make_extractor
 from pickplace.vision.paper import PaperConfig
-from pickplace.vision.robust_config import RobustConfig
+from pickplace.vision.robust import RobustConfig
 
 
 @pytest.mark.parametrize("name, cls", [("paper", PaperConfig), ("robust", RobustConfig)])

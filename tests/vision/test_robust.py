@@ -8,14 +8,14 @@ import pytest
 
 from pickplace.data.synth import SynthConfig, build
 from pickplace.evaluation.match import match_frame
-from pickplace.vision import robust_split as sp
-from pickplace.vision import robust_stages as st
 from pickplace.vision.robust import (
     PARTSCOUNTER_PX_PER_CM,
     ROBUST_PARTSCOUNTER,
     RobustConfig,
     extract_robust,
 )
+from pickplace.vision.robust import split as sp
+from pickplace.vision.robust import stages as st
 
 PPC = 96 / 2.54  # the default scale: 37.8 px/cm
 WHITE, DARK, LEAD = (240, 240, 240), (40, 40, 45), (150, 150, 155)

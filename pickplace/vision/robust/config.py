@@ -1,4 +1,4 @@
-"""Settings of the `robust` extractor (pickplace/vision/robust.py), one field per stage setting,
+"""Settings of the `robust` extractor (pickplace/vision/robust/), one field per stage setting,
 and the preset for the real partscounter photos.
 """
 

@@ -1,13 +1,13 @@
 """The `robust` extractor: part bodies in real, cluttered photos (a tray on a desk, leads, hands).
 
-Stages, each a group of settings in `RobustConfig` (robust_config.py), each drawn by debug=True:
-  1. workspace   the bright tray: brightest large region, filled, closed (robust_stages.py)
+Stages, each a group of settings in `RobustConfig` (config.py), each drawn by debug=True:
+  1. workspace   the bright tray: brightest large region, filled, closed (stages.py)
   2. foreground  darker than a cheap local-background estimate, or more colourful than the
                  surface; faint pixels make a region, strong ones its core, and a region is
                  trimmed to near its cores (a soft shadow has none)
   3. leads       an opening a little wider than a lead wire: wires vanish, bodies stay
   4. split       touching bodies cut apart between their cores, then at the dents of their
-                 joint outline (robust_split.py)
+                 joint outline (split.py)
   5. filter      size and shape in cm; optionally blobs cut by the workspace edge
 Everything runs at `work_scale` of the frame; boxes come back in full-resolution pixels.
 """
@@ -20,19 +20,12 @@ import cv2
 import numpy as np
 
 from pickplace.paper import PX_PER_CM_96DPI
-from pickplace.vision import robust_draw as draw
-from pickplace.vision import robust_split as sp
-from pickplace.vision import robust_stages as st
-from pickplace.vision.robust_config import (
-    PARTSCOUNTER_PX_PER_CM,
-    ROBUST_PARTSCOUNTER,
-    RobustConfig,
-)
+from pickplace.vision.robust import draw
+from pickplace.vision.robust import split as sp
+from pickplace.vision.robust import stages as st
+from pickplace.vision.robust.config import RobustConfig
 from pickplace.vision.types import Blob
 
-__all__ = ["PARTSCOUNTER_PX_PER_CM", "ROBUST_PARTSCOUNTER", "RobustConfig", "extract_robust",
-           "draw_blobs"]
-draw_blobs = draw.draw_blobs
 DEFAULT = RobustConfig()  # frozen, so one shared instance is safe as a default
 
 

@@ -1,6 +1,6 @@
 """The stages of the `robust` extractor, each a pure function over work-scale arrays.
 
-`robust.py` chains them; every function here takes and returns plain uint8 / bool images, so a
+`pipeline.py` chains them; every function here takes and returns plain uint8 / bool images, so a
 stage can be run, tested and drawn on its own. Sizes arrive already in work-scale pixels (the
 caller owns the cm -> px conversion). Speed notes: big structuring elements only ever touch
 4x-smaller images, and OpenCV's connectedComponentsWithStats (~1 ms a call here, even on an
