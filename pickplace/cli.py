@@ -6,6 +6,8 @@ culprit and a non-zero exit, never a traceback; a bug in our code still shows it
 
 from __future__ import annotations
 
+import itertools
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -13,7 +15,8 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
-from pickplace.errors import UserError  # re-exported: older scripts import it from here
+from pickplace.errors import ConfigError, UserError  # UserError: older scripts import it here
+from pickplace.schema import check
 
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
 
@@ -25,20 +28,89 @@ def fail(prog: str, message: str) -> None:
     raise SystemExit(2)
 
 
-def _precheck(config_name: str, overrides: list[str]) -> str | None:
-    """Compose the config once with the user's overrides; return Hydra's complaint, if any."""
+# Flags after which Hydra prints something, or reads other configs, instead of running the task.
+_NOT_A_RUN = ("help", "hydra_help", "cfg", "info", "shell_completion", "config_path", "config_name",
+              "config_dir", "experimental_rerun")
+SWEEP_FULL = 64  # a sweep of more jobs checks each swept value once, not every combination
+
+
+def _hydra_args(argv: list[str]):
+    """Hydra's own reading of the command line, or None when it is not a plain run or sweep."""
+    import contextlib
+    import io
+
+    from hydra._internal.utils import get_args_parser
+
+    try:
+        with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+            ns = get_args_parser().parse_args(argv)
+    except SystemExit:  # a flag Hydra itself will report (or --version)
+        return None
+    return None if any(getattr(ns, k, None) for k in _NOT_A_RUN) else ns
+
+
+def sweep_jobs(overrides: list[str], loader=None) -> list[list[str]]:
+    """The overrides of each job Hydra's basic sweeper would run for `-m overrides`.
+
+    Every combination, as the sweeper makes them; past SWEEP_FULL jobs, the first combination
+    and each other swept value once in it (each value is still checked, in fewer composes).
+    """
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    axes: dict[str, list[str]] = {}
+    for o in OverridesParser.create(config_loader=loader).parse_overrides(overrides):
+        key = o.get_key_element()
+        if o.is_sweep_override():
+            if not o.is_discrete_sweep():
+                raise ValueError(f"{o.input_line}: the basic sweeper takes lists and ranges")
+            axes[key] = [f"{key}={v}" for v in o.sweep_string_iterator()]
+        else:
+            axes[key] = [f"{key}={o.get_value_element_as_str()}"]
+    lists = list(axes.values())
+    if math.prod(len(v) for v in lists) <= SWEEP_FULL:
+        return [list(job) for job in itertools.product(*lists)]
+    first = [v[0] for v in lists]
+    return [first] + [first[:i] + [x] + first[i + 1:] for i, v in enumerate(lists) for x in v[1:]]
+
+
+def _compose_problem(e: Exception, overrides: list[str]) -> str:
+    msg = " ".join(str(e).split()).split(" Config search path")[0]
+    key = next((o.split("=")[0] for o in overrides if o.split("=")[0].lstrip("+~") in msg), None)
+    return f"invalid option {key!r}: {msg}" if key else msg
+
+
+def _precheck(config_name: str, argv: list[str]) -> str | None:
+    """Compose the config of each job the command line asks for and check its values.
+
+    Returns the first problem as one line (Hydra's complaint about an override, or the first
+    key out of its range, see pickplace/schema.py), or None. A `-m` sweep is expanded first, so
+    a bad value in any of its jobs stops it before the first job starts.
+    """
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
+    ns = _hydra_args(argv)
+    if ns is None:
+        return None
     try:
         with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-            compose(config_name, overrides=overrides, return_hydra_config=True)
-    except Exception as e:  # Hydra raises several types; all mean the same to a user
-        msg = " ".join(str(e).split()).split(" Config search path")[0]
-        key = next(
-            (o.split("=")[0] for o in overrides if o.split("=")[0].lstrip("+~") in msg), None
-        )
-        return f"invalid option {key!r}: {msg}" if key else msg
+            jobs = [ns.overrides]
+            if ns.multirun:
+                if any(o.lstrip("+~").startswith("hydra/sweeper=") for o in ns.overrides):
+                    return None  # another sweeper reads the overrides its own way: jobs check
+                try:
+                    jobs = sweep_jobs(ns.overrides, GlobalHydra.instance().config_loader())
+                except Exception as e:  # Hydra's grammar and sweep errors
+                    return _compose_problem(e, ns.overrides)
+            for job in jobs:
+                try:
+                    cfg = compose(config_name, overrides=job, return_hydra_config=True)
+                except Exception as e:  # Hydra raises several types; all mean the same to a user
+                    return _compose_problem(e, job)
+                try:
+                    check(config_name, cfg)
+                except ConfigError as e:
+                    return str(e)
     finally:
         GlobalHydra.instance().clear()
     return None
@@ -47,18 +119,19 @@ def _precheck(config_name: str, overrides: list[str]) -> str | None:
 def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str) -> None:
     """Run `task` as a Hydra app whose user errors come out as one line.
 
-    Hydra reports a bad override over several lines; composing first lets us say it in one. Flags
-    (`--help`, `--cfg`, `-m` sweeps) go straight to Hydra, which knows them best.
+    Hydra reports a bad override over several lines; composing first lets us say it in one, and
+    checking the composed values (pickplace/schema.py) stops a bad value before Hydra makes a
+    run folder. A `-m` sweep is checked job by job before its first job starts. Each job checks
+    its config again before its task (flags such as `--config-dir` skip the first check).
     """
-    args = sys.argv[1:]
-    if not any(a.startswith("-") for a in args):
-        problem = _precheck(config_name, args)
-        if problem:
-            fail(prog, problem)
+    problem = _precheck(config_name, sys.argv[1:])
+    if problem:
+        fail(prog, problem)
 
     @hydra.main(config_path=CONFIG_DIR, config_name=config_name, version_base="1.3")
     def _run(cfg: DictConfig):
         try:
+            check(config_name, cfg)
             return task(cfg)
         except (UserError, FileNotFoundError, PermissionError) as e:
             fail(prog, str(e))
