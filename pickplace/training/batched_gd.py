@@ -1,20 +1,30 @@
 """Full-batch gradient descent for many 400-H-K sigmoid MLPs at once (all folds, all hidden sizes).
 
-The paper trains with plain gradient descent: W1 <- W1 - a * (d1' X / m + lam/m * W1). The first
-layer only ever moves along the training images, so its pre-activations Q = X W1' (bias apart)
-follow their own recursion,
+The paper trains with plain gradient descent: W1 <- W1 - a * (d1' X / m + lam/m * W1). Many models
+are trained side by side as one batched program: the hidden units of several models next to each
+other, their output weights block-diagonal, each model's cost counting only its own training rows
+(a row mask per model). Two choices make it fast, both the per-model loop's arithmetic reordered
+(`tests/training/test_batched_gd.py` checks every combination against it to 1e-10 in float64):
 
-    Q <- c * Q - G @ e,     e = (a/m) * d1,   c = 1 - a*lam/m,   G = X X' (the m x m Gram matrix),
+- the step. *direct*: the m x 400 products Z = X W1' and e' X, 4*m*400*H flops a step. *Gram*:
+  the first layer only ever moves along the training images, so its pre-activations Q = X W1'
+  follow their own recursion,
 
-and W1 itself is needed only at the end: W1_T = c^T W1_0 - D' X, with D <- c*D + e.
-That is one (m x m) @ (m x H) product per step instead of two (m x 400) ones, for all models of a
-fold at once (their hidden units side by side, output weights block-diagonal), and all folds and
-preprocessings as one batched product. It is the per-model loop's arithmetic, reordered;
-`tests/training/test_batched_gd.py` checks that the two agree to 1e-10 in float64.
+      Q <- c * Q - G @ e,     e = (a/m) * d1,   c = 1 - a*lam/m,   G = X X' (m x m),
+
+  and W1 is rebuilt only at the end (W1_T = c^T W1_0 - D' X, D <- c*D + e): 2*m*m*H flops, cheaper
+  while m < 2 * 400. Each bin takes the cheaper.
+- the layout. *per fold*: one block per set of training rows (the folds of a k-fold CV), so each
+  block is as small as its fold. *shared*: every model of one data matrix in one block over all its
+  rows (validation rows included, masked out of the cost), so that narrow models (H = 25) make one
+  wide product instead of many thin ones, which run far below the machine's matmul speed.
+  `plan` picks per data matrix the layout with the fewer flops, counting a product's width
+  rounded up to the 64 columns a matmul kernel works in.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -23,6 +33,8 @@ import torch
 import torch.nn.functional as F
 
 from pickplace.models.mlp import EX4_EPSILON
+
+KERNEL_COLS = 64  # a product narrower than this costs about as much as one this wide
 
 
 @dataclass(frozen=True)
@@ -43,6 +55,14 @@ class Result:
     history: list[dict] = field(default_factory=list)  # {"step", "loss", "train_acc", "val_acc"}
 
 
+@dataclass(frozen=True)
+class Block:
+    """Jobs trained on the rows `rows` of one data matrix, each with its own mask of them."""
+
+    jobs: list[int]
+    rows: np.ndarray
+
+
 def ex4_init(job: Job, n_in: int, n_out: int, dtype=torch.float64):
     """A job's initial weights: uniform +-0.12 from its own seed (ex4's randInitializeWeights)."""
     g = torch.Generator().manual_seed(int(job.seed))
@@ -52,118 +72,170 @@ def ex4_init(job: Job, n_in: int, n_out: int, dtype=torch.float64):
     return t1.to(dtype), t2.to(dtype)
 
 
-class _Bin:
-    """Blocks of similar size trained together; a block = the jobs sharing data and rows."""
+def step_flops(m: int, d: int, h: int) -> tuple[int, int]:
+    """(Gram, direct) flops of the first layer's products in one step of an m-row, H-unit block."""
+    w = math.ceil(h / KERNEL_COLS) * KERNEL_COLS
+    return 2 * m * m * w, 4 * m * d * w
 
-    def __init__(self, blocks, jobs, xs, ys, k, lam, lr, dtype, dev):
+
+class _Bin:
+    """Blocks of similar size trained together as one batched program."""
+
+    def __init__(self, blocks: list[Block], jobs, xs, ys, k, lam, lr, dtype, dev, gram: bool):
         self.blocks, self.jobs, self.k, self.lam, self.lr = blocks, jobs, k, lam, lr
+        self.gram = gram
         nb = len(blocks)
-        n_max = max(len(jobs[b[0]].train) for b in blocks)
-        h_max = max(sum(jobs[i].hidden for i in b) for b in blocks)
-        j_max = max(len(b) for b in blocks)
+        n_max = max(len(b.rows) for b in blocks)
+        h_max = max(sum(jobs[i].hidden for i in b.jobs) for b in blocks)
+        j_max = max(len(b.jobs) for b in blocks)
         d_in = xs[0].shape[1]
         kw = dict(dtype=dtype, device=dev)
         z = lambda *s: torch.zeros(*s, **kw)  # noqa: E731
-        self.G, self.X = z(nb, n_max, n_max), z(nb, n_max, d_in)
-        self.Y, self.row, self.m = z(nb, n_max, j_max * k), z(nb, n_max, 1), z(nb, 1, 1)
+        self.X, self.Y = z(nb, n_max, d_in), z(nb, n_max, j_max * k)
+        self.row = z(nb, n_max, j_max)  # a job's training rows
+        self.vin = z(nb, n_max, j_max)  # a job's validation rows inside X (shared layout)
+        self.m_job, self.m_unit = torch.ones(nb, 1, j_max, **kw), torch.ones(nb, 1, h_max, **kw)
         self.W1, self.b1 = z(nb, h_max, d_in), z(nb, 1, h_max)
         self.W2, self.b2 = z(nb, h_max, j_max * k), z(nb, 1, j_max * k)
         self.mask2 = z(nb, h_max, j_max * k)
         self.unit_job = z(nb, h_max, j_max)  # which job each hidden unit belongs to
         self.spans: list[list[tuple[int, int, int]]] = []
+        self.has_val: list[list[bool]] = []
+        # Validation rows outside X (per-fold layout: a block's jobs share their held-out rows).
         self.Xv, self.Yv, self.rowv = None, None, None
-        nv = max((len(jobs[b[0]].val) for b in blocks if jobs[b[0]].val is not None), default=0)
+        outside = [self._outside_val(b) for b in blocks]
+        nv = max((len(v) for v in outside), default=0)
         if nv:
             self.Xv, self.Yv, self.rowv = z(nb, nv, d_in), z(nb, nv, j_max * k), z(nb, nv, 1)
         for bi, b in enumerate(blocks):
-            j0 = jobs[b[0]]
-            n = len(j0.train)
-            xt = xs[j0.data][torch.as_tensor(j0.train)].to(**kw)
-            self.X[bi, :n], self.G[bi, :n, :n] = xt, xt @ xt.T
-            onehot = F.one_hot(ys[j0.data][torch.as_tensor(j0.train)].long(), k).to(**kw)
-            self.Y[bi, :n, : len(b) * k] = onehot.repeat(1, len(b))
-            self.row[bi, :n], self.m[bi] = 1, n
-            if nv and j0.val is not None and len(j0.val):
-                v = torch.as_tensor(j0.val)
-                self.Xv[bi, : len(v)] = xs[j0.data][v].to(**kw)
-                oh = F.one_hot(ys[j0.data][v].long(), k).to(**kw)
-                self.Yv[bi, : len(v), : len(b) * k] = oh.repeat(1, len(b))
+            data = jobs[b.jobs[0]].data
+            n = len(b.rows)
+            self.X[bi, :n] = xs[data][torch.as_tensor(b.rows)].to(**kw)
+            onehot = F.one_hot(ys[data][torch.as_tensor(b.rows)].long(), k).to(**kw)
+            self.Y[bi, :n, : len(b.jobs) * k] = onehot.repeat(1, len(b.jobs))
+            if len(outside[bi]):
+                v = torch.as_tensor(outside[bi])
+                self.Xv[bi, : len(v)] = xs[data][v].to(**kw)
+                oh = F.one_hot(ys[data][v].long(), k).to(**kw)
+                self.Yv[bi, : len(v), : len(b.jobs) * k] = oh.repeat(1, len(b.jobs))
                 self.rowv[bi, : len(v)] = 1
-            h0, sp = 0, []
-            for jj, i in enumerate(b):
-                t1, t2 = ex4_init(jobs[i], d_in, k, dtype)
-                h, cols = jobs[i].hidden, slice(jj * k, (jj + 1) * k)
+            h0, sp, hv = 0, [], []
+            for jj, i in enumerate(b.jobs):
+                job = jobs[i]
+                self.row[bi, :n, jj] = torch.as_tensor(np.isin(b.rows, job.train), **kw)
+                if not len(outside[bi]) and job.val is not None:
+                    self.vin[bi, :n, jj] = torch.as_tensor(np.isin(b.rows, job.val), **kw)
+                hv.append(job.val is not None and len(job.val) > 0)
+                m = float(len(job.train))
+                t1, t2 = ex4_init(job, d_in, k, dtype)
+                h, cols = job.hidden, slice(jj * k, (jj + 1) * k)
                 self.W1[bi, h0 : h0 + h], self.b1[bi, 0, h0 : h0 + h] = t1[:, 1:], t1[:, 0]
                 self.W2[bi, h0 : h0 + h, cols], self.b2[bi, 0, cols] = t2[:, 1:].T, t2[:, 0]
                 self.mask2[bi, h0 : h0 + h, cols] = 1
                 self.unit_job[bi, h0 : h0 + h, jj] = 1
+                self.m_job[bi, 0, jj], self.m_unit[bi, 0, h0 : h0 + h] = m, m
                 sp.append((i, h0, h0 + h))
                 h0 += h
             self.spans.append(sp)
-        self.Q0 = torch.bmm(self.X, self.W1.transpose(1, 2))
-        self.Q, self.D = self.Q0.clone(), torch.zeros_like(self.Q0)
-        self.c = 1 - lr * lam / self.m  # the regularised step's weight decay factor
-        self.a_m = lr / self.m
-        self.Z, self.E = torch.empty_like(self.Q), torch.empty_like(self.Q)  # reused buffers
+            self.has_val.append(hv)
+        # Per output column: its job's row mask and count.
+        self.row_col = self.row.repeat_interleave(k, dim=2)
+        self.m_col = self.m_job.repeat_interleave(k, dim=2)
+        self.c = 1 - lr * lam / self.m_unit  # the regularised step's weight decay factor, per unit
+        self.a_unit, self.a_col = lr / self.m_unit, lr / self.m_col
+        if gram:
+            self.G = torch.bmm(self.X, self.X.transpose(1, 2))
+            self.Q0 = torch.bmm(self.X, self.W1.transpose(1, 2))
+            self.Q, self.D = self.Q0.clone(), torch.zeros_like(self.Q0)
+        self.Z = torch.empty(nb, n_max, h_max, **kw)  # reused buffers
+        self.E = torch.empty_like(self.Z)
+
+    def _outside_val(self, b: Block) -> np.ndarray:
+        v = self.jobs[b.jobs[0]].val
+        if v is None or np.isin(v, b.rows).all():
+            return np.empty(0, np.int64)
+        return v
+
+    def _hidden_pre(self) -> torch.Tensor:
+        if self.gram:
+            return torch.add(self.Q, self.b1, out=self.Z)
+        return torch.baddbmm(self.b1, self.X, self.W1.transpose(1, 2), out=self.Z)
 
     def step(self) -> None:
-        A = torch.sigmoid(torch.add(self.Q, self.b1, out=self.Z), out=self.Z)
-        d3 = (torch.sigmoid(torch.baddbmm(self.b2, A, self.W2)) - self.Y) * self.row
+        A = torch.sigmoid(self._hidden_pre(), out=self.Z)
+        d3 = (torch.sigmoid(torch.baddbmm(self.b2, A, self.W2)) - self.Y) * self.row_col
         torch.bmm(d3, self.W2.transpose(1, 2), out=self.E)
         e = torch.ops.aten.sigmoid_backward(self.E, A)  # E * A * (1 - A) in one pass
-        gW2 = (torch.bmm(A.transpose(1, 2), d3) + self.lam * self.W2) / self.m * self.mask2
-        self.b2 = self.b2 - self.a_m * d3.sum(1, keepdim=True)
-        self.b1 = self.b1 - self.a_m * e.sum(1, keepdim=True)
+        gW2 = (torch.bmm(A.transpose(1, 2), d3) + self.lam * self.W2) / self.m_col * self.mask2
+        self.b2 = self.b2 - self.a_col * d3.sum(1, keepdim=True)
+        self.b1 = self.b1 - self.a_unit * e.sum(1, keepdim=True)
         self.W2 = self.W2 - self.lr * gW2
-        e.mul_(self.a_m)
-        self.Q.mul_(self.c).baddbmm_(self.G, e, alpha=-1)
-        self.D.mul_(self.c).add_(e)
+        e.mul_(self.a_unit)
+        if self.gram:
+            self.Q.mul_(self.c).baddbmm_(self.G, e, alpha=-1)
+            self.D.mul_(self.c).add_(e)
+        else:
+            self.W1.mul_(self.c.transpose(1, 2)).baddbmm_(e.transpose(1, 2), self.X, alpha=-1)
 
     def evaluate(self, t: int) -> dict[int, dict]:
         """Loss (eq. 7-8) and train / validation accuracy of every job at step t."""
         k = self.k
-        ct = self.c**t
-        A = torch.sigmoid(self.Q + self.b1)
+        if self.gram:
+            ct = self.c**t
+            A = torch.sigmoid(self.Q + self.b1)
+            # Squared first-layer weights per unit at step t from the recursion's own terms.
+            w1sq = (
+                (ct * ct)[:, 0] * (self.W1 * self.W1).sum(2)
+                - 2 * ct[:, 0] * (self.Q0 * self.D).sum(1)
+                + (self.D * torch.bmm(self.G, self.D)).sum(1)
+            )
+        else:
+            A = torch.sigmoid(torch.baddbmm(self.b1, self.X, self.W1.transpose(1, 2)))
+            w1sq = (self.W1 * self.W1).sum(2)
         Z = torch.baddbmm(self.b2, A, self.W2)
-        nb, n, jk = Z.shape
-        ce = ((F.softplus(Z) - self.Y * Z) * self.row).sum(1).view(nb, -1, k).sum(2)  # (nb, J)
-        # Squared first-layer weights per unit at step t from the recursion's own terms.
-        w1sq = (
-            (ct * ct)[:, :, 0] * (self.W1 * self.W1).sum(2)
-            - 2 * ct[:, :, 0] * (self.Q0 * self.D).sum(1)
-            + (self.D * torch.bmm(self.G, self.D)).sum(1)
-        )
+        nb = Z.shape[0]
+        ce = ((F.softplus(Z) - self.Y * Z) * self.row_col).sum(1).view(nb, -1, k).sum(2)
         reg = torch.bmm((w1sq + (self.W2 * self.W2).sum(2))[:, None], self.unit_job)[:, 0]
-        m = self.m[:, :, 0]
+        m = self.m_job[:, 0]
         loss = ce / m + reg * self.lam / (2 * m)
         train_acc = self._accuracy(Z, self.Y, self.row)
-        val_acc = None
+        val_acc = self._accuracy(Z, self.Y, self.vin)
         if self.Xv is not None:
-            qv = ct * torch.bmm(self.Xv, self.W1.transpose(1, 2)) - torch.bmm(
-                torch.bmm(self.Xv, self.X.transpose(1, 2)), self.D
-            )
+            if self.gram:
+                qv = ct * torch.bmm(self.Xv, self.W1.transpose(1, 2)) - torch.bmm(
+                    torch.bmm(self.Xv, self.X.transpose(1, 2)), self.D
+                )
+            else:
+                qv = torch.bmm(self.Xv, self.W1.transpose(1, 2))
             zv = torch.baddbmm(self.b2, torch.sigmoid(qv + self.b1), self.W2)
-            val_acc = self._accuracy(zv, self.Yv, self.rowv)
+            rowv = self.rowv.expand(-1, -1, self.row.shape[2])
+            outside = self.rowv.sum((1, 2)) > 0
+            val_acc = torch.where(outside[:, None], self._accuracy(zv, self.Yv, rowv), val_acc)
         out = {}
         loss, train_acc = loss.cpu().tolist(), train_acc.cpu().tolist()
-        val_acc = None if val_acc is None else val_acc.cpu().tolist()
+        val_acc = val_acc.cpu().tolist()
         for bi, sp in enumerate(self.spans):
             for jj, (i, _, _) in enumerate(sp):
                 r = {"step": t, "loss": loss[bi][jj], "train_acc": train_acc[bi][jj]}
-                if val_acc is not None and self.jobs[i].val is not None:
+                if self.has_val[bi][jj]:
                     r["val_acc"] = val_acc[bi][jj]
                 out[i] = r
         return out
 
     def _accuracy(self, Z, Y, row) -> torch.Tensor:
-        nb, n, jk = Z.shape
+        """Per job (nb, J): the share of its masked rows classified right."""
+        nb, n, _ = Z.shape
         k = self.k
         right = (Z.view(nb, n, -1, k).argmax(3) == Y.view(nb, n, -1, k).argmax(3)) * row
         return right.sum(1) / row.sum(1).clamp(min=1)
 
     def unpack(self, t: int) -> dict[int, tuple[torch.Tensor, torch.Tensor]]:
         """Each job's final Theta1, Theta2 in the ex4 layout."""
-        W1T = self.c**t * self.W1 - torch.bmm(self.D.transpose(1, 2), self.X)
+        if self.gram:
+            ct = (self.c**t).transpose(1, 2)
+            W1T = ct * self.W1 - torch.bmm(self.D.transpose(1, 2), self.X)
+        else:
+            W1T = self.W1
         out = {}
         for bi, sp in enumerate(self.spans):
             for jj, (i, h0, h1) in enumerate(sp):
@@ -174,19 +246,52 @@ class _Bin:
         return out
 
 
-def _bins(jobs: list[Job], slack: float = 1.15) -> list[list[list[int]]]:
-    """Blocks (jobs sharing data and rows), binned so padding never costs more than `slack`."""
-    keys: dict[tuple, list[int]] = {}
-    for i, j in enumerate(jobs):
-        keys.setdefault((j.data, j.train.tobytes()), []).append(i)
-    blocks = sorted(keys.values(), key=lambda b: len(jobs[b[0]].train))
-    bins: list[list[list[int]]] = []
+def _binned(blocks: list[Block], jobs, slack: float = 1.15) -> list[list[Block]]:
+    """Blocks sorted by row count and binned so that padding never costs more than `slack`."""
+    blocks = sorted(blocks, key=lambda b: len(b.rows))
+    bins: list[list[Block]] = []
     for b in blocks:
-        if bins and len(jobs[b[0]].train) <= slack * len(jobs[bins[-1][0][0]].train):
+        if bins and len(b.rows) <= slack * len(bins[-1][0].rows):
             bins[-1].append(b)
         else:
             bins.append([b])
     return bins
+
+
+def _bin_cost(bin_: list[Block], jobs, d: int) -> tuple[int, bool]:
+    """(flops per step, use Gram) of one bin: every block padded to the bin's largest."""
+    m = max(len(b.rows) for b in bin_)
+    h = max(sum(jobs[i].hidden for i in b.jobs) for b in bin_)
+    gram, direct = step_flops(m, d, h)
+    return len(bin_) * min(gram, direct), gram <= direct
+
+
+def plan(jobs: list[Job], d: int, layout: str = "auto", step: str = "auto"):
+    """Bins of blocks and, per bin, whether it takes the Gram step. `layout`: auto | fold |
+    shared; `step`: auto | gram | direct (tests and benchmarks force them)."""
+    by_data: dict[int, list[int]] = {}
+    for i, j in enumerate(jobs):
+        by_data.setdefault(j.data, []).append(i)
+    per_fold: list[list[Block]] = []
+    shared: list[list[Block]] = []
+    for idx in by_data.values():
+        rows: dict[bytes, list[int]] = {}
+        for i in idx:
+            rows.setdefault(jobs[i].train.tobytes(), []).append(i)
+        per_fold.append([Block(b, np.sort(jobs[b[0]].train)) for b in rows.values()])
+        used = [jobs[i].train for i in idx] + [jobs[i].val for i in idx if jobs[i].val is not None]
+        shared.append([Block(idx, np.unique(np.concatenate(used)))])
+    chosen: list[Block] = []
+    for fold_blocks, shared_blocks in zip(per_fold, shared, strict=True):
+        cost = {name: sum(_bin_cost(b, jobs, d)[0] for b in _binned(bl, jobs))
+                for name, bl in (("fold", fold_blocks), ("shared", shared_blocks))}
+        pick = layout if layout != "auto" else min(cost, key=cost.get)
+        chosen += fold_blocks if pick == "fold" else shared_blocks
+    out = []
+    for b in _binned(chosen, jobs):
+        use_gram = _bin_cost(b, jobs, d)[1] if step == "auto" else step == "gram"
+        out.append((b, use_gram))
+    return out
 
 
 def train_gd(
@@ -201,15 +306,20 @@ def train_gd(
     dtype: torch.dtype = torch.float32,
     device: str | torch.device = "cpu",
     on_log: Callable[[int, list[dict]], None] | None = None,
+    layout: str = "auto",
+    step: str = "auto",
 ) -> list[Result]:
     """Train every job with `iters` full-batch GD steps on the paper's cost (eq. 7-8).
 
     `xs[d]` is an (n, D) input matrix, `ys[d]` its (n,) class indices. `on_log(step, rows)` gets
     one row per job (`step`, `loss`, `train_acc`, `val_acc` when the job has validation rows)
-    every `log_every` steps and after the last.
+    every `log_every` steps and after the last. `layout` and `step` force the batching (see the
+    module's docstring); the default picks the cheaper.
     """
     dev = torch.device(device)
-    bins = [_Bin(b, jobs, xs, ys, n_out, lam, lr, dtype, dev) for b in _bins(jobs)]
+    d = xs[0].shape[1]
+    bins = [_Bin(b, jobs, xs, ys, n_out, lam, lr, dtype, dev, g)
+            for b, g in plan(jobs, d, layout, step)]
     history: list[list[dict]] = [[] for _ in jobs]
 
     def log(t: int) -> None:

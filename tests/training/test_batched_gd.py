@@ -1,6 +1,7 @@
-"""The batched Gram-matrix GD equals the plain per-model loop."""
+"""The batched GD (every layout and step) equals the plain per-model loop."""
 
 import numpy as np
+import pytest
 import torch
 
 from pickplace.training.batched_gd import Job, ex4_init, train_gd
@@ -14,7 +15,11 @@ def _data(n=40, d=16, seed=0):
     return x, y
 
 
-def test_batched_equals_per_model_loop_float64():
+LAYOUTS = [(lay, st) for lay in ("fold", "shared") for st in ("gram", "direct")]
+
+
+@pytest.mark.parametrize("layout,step", LAYOUTS + [("auto", "auto")])
+def test_batched_equals_per_model_loop_float64(layout, step):
     x1, y1 = _data(seed=0)
     x2, y2 = _data(seed=1)
     rng = np.random.default_rng(0)
@@ -33,7 +38,8 @@ def test_batched_equals_per_model_loop_float64():
         )
     ]
     res = train_gd(
-        [x1, x2], [y1, y2], jobs, n_out=2, lam=0.7, lr=0.5, iters=300, dtype=torch.float64
+        [x1, x2], [y1, y2], jobs, n_out=2, lam=0.7, lr=0.5, iters=300, dtype=torch.float64,
+        layout=layout, step=step,
     )
     for job, r in zip(jobs, res, strict=True):
         xs, ys = (x1, y1) if job.data == 0 else (x2, y2)
@@ -44,15 +50,18 @@ def test_batched_equals_per_model_loop_float64():
         assert not torch.allclose(r.theta1, t1)  # it did train
 
 
-def test_logged_loss_and_val_accuracy_match_direct_computation():
+@pytest.mark.parametrize("layout,step", LAYOUTS)
+def test_logged_loss_and_val_accuracy_match_direct_computation(layout, step):
     from pickplace.models.cost import paper_cost
     from pickplace.models.mlp import MLP
 
     x, y = _data(n=50)
     tr, va = np.arange(40), np.arange(40, 50)
     job = Job(data=0, train=tr, hidden=6, seed=3, val=va)
+    other = Job(data=0, train=np.arange(10, 50), hidden=3, seed=4, val=np.arange(10))
     res = train_gd(
-        [x], [y], [job], n_out=2, lam=1.0, lr=1.0, iters=200, log_every=50, dtype=torch.float64
+        [x], [y], [job, other], n_out=2, lam=1.0, lr=1.0, iters=200, log_every=50,
+        dtype=torch.float64, layout=layout, step=step,
     )[0]
     assert [h["step"] for h in res.history] == [0, 50, 100, 150, 200]
     net = MLP(16, 6, 2).double()
@@ -64,3 +73,19 @@ def test_logged_loss_and_val_accuracy_match_direct_computation():
     assert abs(final["loss"] - loss) < 1e-10
     assert final["val_acc"] == (net(x[va]).argmax(1) == y[va]).double().mean().item()
     assert res.history[0]["loss"] > final["loss"]
+
+
+def test_plan_picks_the_cheaper_layout_and_step():
+    """Narrow models over many rows share one wide product; wide ones over few rows keep folds."""
+    from pickplace.training.batched_gd import plan
+
+    n = 1200
+    folds = np.array_split(np.arange(n), 5)
+    narrow = [Job(0, np.setdiff1d(np.arange(n), f), 25, val=f) for f in folds]
+    narrow.append(Job(0, np.arange(n), 25))
+    (bins,) = [plan(narrow, 400)]
+    assert len(bins) == 1 and len(bins[0][0]) == 1 and not bins[0][1]  # one shared block, direct
+    small = np.array_split(np.arange(300), 5)
+    wide = [Job(0, np.setdiff1d(np.arange(300), f), h, val=f) for f in small for h in (25, 70, 120)]
+    bins = plan(wide, 400)
+    assert sum(len(b) for b, _ in bins) == 5 and all(g for _, g in bins)  # per fold, Gram
