@@ -9,11 +9,13 @@ import cv2
 import numpy as np
 import pytest
 
-from pickplace.data.synth import build, write
+from pickplace.data.synth import SynthConfig, build, generate, write
 from pickplace.data.synth.__main__ import config_from
+from pickplace.data.synth.generate import render_scene, scene_layout, scene_seeds
 from pickplace.data.synth.parts import Part, local_grid, render_local
-from pickplace.data.synth.scene import Look, sample_part
+from pickplace.data.synth.scene import Look, body_radius, sample_part
 from pickplace.data.yolo import parse_labels, read_data_yaml
+from pickplace.errors import UserError
 from tests.conftest import compose_cfg, run_module
 
 SMALL = ["n_train=12", "n_scenes=3", "n_scene_objects=30", "distractors_per_scene=2"]
@@ -159,7 +161,7 @@ def test_local_grid_puts_pixel_centres_at_half_integers():
         ("workspace_cm=[0,20]", "workspace_cm"),
         ("px_per_cm=0", "px_per_cm"),
         ("no_such_option=1", "no_such_option"),
-        ("n_scene_objects=5000", "could not place"),
+        ("n_scene_objects=5000", "cannot place 5000 parts in one scene: their bodies cover"),
     ],
 )
 def test_bad_input_is_one_line_and_leaves_nothing(tmp_path, override, culprit):
@@ -201,3 +203,60 @@ def test_failed_write_keeps_the_old_dataset(tmp_path, monkeypatch):
         write(other, build(other), out)
     assert _files(out, "meta/*.json") == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]
+
+
+def test_default_scenes_place_for_50_seeds():
+    """Seed 7 once failed ("could not place 18 parts"): every seed lays out, nothing rendered."""
+    touches = parts = 0
+    for seed in range(50):
+        cfg = SynthConfig(seed=seed)
+        w, h = generate._size_px(cfg.workspace_cm, cfg.look.px_per_cm)
+        gap = cfg.gap_cm * cfg.look.px_per_cm
+        counts, seeds = scene_seeds(cfg)
+        assert sum(counts) == 448
+        for n, ss in zip(counts, seeds, strict=True):
+            lay = scene_layout(cfg, n, ss)
+            assert len(lay.parts) == len(lay.touching) == n  # every requested part placed
+            xy = np.array([(p.cx, p.cy) for p in lay.parts])
+            r = np.array([body_radius(p) for p in lay.parts])
+            assert (xy - r[:, None] >= 1).all() and (xy + r[:, None] <= (w - 1, h - 1)).all()
+            d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+            close = np.triu(d <= r[:, None] + r[None] + gap, 1)
+            # Bodies nearer than the gap only where one was placed against the other, both
+            # marked touching, one such pair per part placed touching.
+            i, j = np.nonzero(close)
+            t = np.array(lay.touching)
+            assert t[i].all() and t[j].all() and len(i) <= t.sum()
+            touches, parts = touches + len(i), parts + n
+    assert 0.05 < touches / parts < 0.15  # touch_share 0.1 of the parts, less the first of each
+
+
+# 8 parts in 4 x 4 cm: seed 0's first three layouts leave a part no room; the fourth fits.
+CRAMPED = SynthConfig(n_train=0, n_scenes=1, n_scene_objects=8, workspace_cm=(4.0, 4.0))
+
+
+def test_a_fresh_layout_is_drawn_when_a_part_finds_no_spot_and_rerenders_alike():
+    (n,), (ss,) = scene_seeds(CRAMPED)
+    assert scene_layout(CRAMPED, n, ss).attempt == 4
+    _, img, rec, q = build(CRAMPED)["scenes"][0]
+    assert len(rec["objects"]) == 8
+    # The sim camera re-renders a scene from its seed: a retried layout comes out the same.
+    _, again, rec2, q2 = render_scene(CRAMPED, 0, n, ss, keep=range(8))
+    assert np.array_equal(img, again) and rec == rec2 and q == q2
+
+
+def test_a_scene_that_cannot_fit_fails_at_once_with_the_areas(monkeypatch):
+    def no_drawing(*a, **k):
+        raise AssertionError("drew an image before finding that the scenes cannot fit")
+
+    monkeypatch.setattr(generate, "compose", no_drawing)
+    cfg = SynthConfig(n_scenes=2, n_scene_objects=10000)
+    with pytest.raises(
+        UserError,
+        match=r"^cannot place \d{4} parts in one scene: their bodies cover \d+ cm\^2 .*"
+        r"of the workspace's 600 cm\^2; scattering fills at most 50%\): use fewer objects",
+    ):
+        build(cfg)
+    monkeypatch.setattr(generate, "LAYOUTS", 3)  # one short of what CRAMPED needs
+    with pytest.raises(UserError, match=r"^could not place, in 3 layouts, 8 parts in one scene"):
+        build(CRAMPED)

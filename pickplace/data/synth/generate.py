@@ -7,20 +7,24 @@ import os
 from collections.abc import Collection
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import cv2
 import numpy as np
 
 from pickplace.atomic import build_dir
+from pickplace.data.synth.parts import Part
 from pickplace.data.synth.scene import (
     CLASS_IDS,
     Look,
     compose,
+    keepout_area,
     place_scene,
     place_single,
     sample_part,
 )
 from pickplace.data.yolo import data_yaml_text, format_label
+from pickplace.errors import UserError
 
 NAMES = list(CLASS_IDS)  # CAP = 0, RES = 1, OTHER = 2 (distractors)
 
@@ -118,19 +122,29 @@ def make_train(cfg: SynthConfig, rng_seeds) -> list[tuple[str, np.ndarray, dict,
     return out
 
 
-def make_scenes(cfg: SynthConfig, rng_seeds, counts) -> list[tuple[str, np.ndarray, dict, int]]:
-    """Cluttered scenes with mixed classes, some parts touching, optional distractors."""
-    return [render_scene(cfg, i, n, ss) for i, (n, ss) in enumerate(zip(counts, rng_seeds,
-                                                                        strict=True))]
+# Discs scattered at random jam near 55 % of the plane (random sequential adsorption); the walls
+# and 400 draws per part stop this placer earlier: on the default workspace 30 % of layouts fit
+# when the parts' discs cover 45 % of it, none of 20 at 50 %. Past this share a request is
+# refused at once instead of retried.
+FILL_LIMIT = 0.5
+LAYOUTS = 50  # fresh layouts drawn before giving up on a scene that should fit
 
 
-def render_scene(cfg: SynthConfig, i: int, n: int, seed, keep: Collection[int] | None = None):
-    """Scene `i` of `n` objects from its seed -> (name, image, record, jpeg quality).
+class Layout(NamedTuple):
+    """A scene's parts where they lie, before drawing."""
 
-    `keep` draws only those of its parts (indices into the full record's objects): the same
-    scene after the others were taken away, lit, shadowed and degraded exactly as before, since
-    what the random stream draws does not depend on which parts are drawn. The record then lists
-    the parts drawn.
+    parts: list[Part]
+    touching: list[bool]  # per part: touches or overlaps another body
+    rng: np.random.Generator  # the scene's stream after placement: light and noise draw on
+    attempt: int  # which layout of the scene's stream: 1 unless a part found no spot in the first
+
+
+def scene_layout(cfg: SynthConfig, n: int, seed) -> Layout:
+    """Scene of `n` objects from its seed: the parts drawn and placed, nothing rendered.
+
+    The first layout uses the stream exactly as it always did, so a scene that placed before
+    keeps its bytes; only when a part finds no spot is a fresh layout drawn from the same stream
+    (a pure function of the seed still, so the sim camera re-renders it alike).
     """
     look = cfg.look
     w, h = _size_px(cfg.workspace_cm, look.px_per_cm)
@@ -141,7 +155,50 @@ def render_scene(cfg: SynthConfig, i: int, n: int, seed, keep: Collection[int] |
     parts = [sample_part(rng, lab, look) for lab in labels]
     order = rng.permutation(len(parts))  # distractors mixed into the drawing order
     parts = [parts[k] for k in order]
-    touching = place_scene(rng, parts, h, w, cfg.touch_share, cfg.gap_cm * look.px_per_cm)
+    gap_px = cfg.gap_cm * look.px_per_cm
+    need, room = keepout_area(parts, gap_px), w * h
+    if need > FILL_LIMIT * room:
+        raise UserError(f"cannot place {_no_room(cfg, parts, need, room)}")
+    for k in range(1, LAYOUTS + 1):
+        touching = place_scene(rng, parts, h, w, cfg.touch_share, gap_px)
+        if touching is not None:
+            return Layout(parts, touching, rng, k)
+    raise UserError(f"could not place, in {LAYOUTS} layouts, {_no_room(cfg, parts, need, room)}")
+
+
+def _no_room(cfg: SynthConfig, parts: list[Part], need: float, room: float) -> str:
+    """The numbers behind a scene that does not fit, and what to change."""
+    cm2 = cfg.look.px_per_cm**2
+    bodies = sum(p.length * p.width for p in parts) / cm2
+    return (
+        f"{len(parts)} parts in one scene: their bodies cover {bodies:.0f} cm^2 and need "
+        f"{need / cm2:.0f} cm^2 to lie gap_cm apart at any angle ({need / room:.0%} of the "
+        f"workspace's {room / cm2:.0f} cm^2; scattering fills at most {FILL_LIMIT:.0%}): use "
+        "fewer objects per scene (n_scene_objects / n_scenes) or a larger workspace_cm"
+    )
+
+
+def make_scenes(cfg: SynthConfig, layouts: list[Layout]) -> list[tuple[str, np.ndarray, dict, int]]:
+    """Cluttered scenes with mixed classes, some parts touching, optional distractors."""
+    return [draw_scene(cfg, i, lay) for i, lay in enumerate(layouts)]
+
+
+def render_scene(cfg: SynthConfig, i: int, n: int, seed, keep: Collection[int] | None = None):
+    """Scene `i` of `n` objects from its seed -> (name, image, record, jpeg quality).
+
+    `keep` draws only those of its parts (indices into the full record's objects): the same
+    scene after the others were taken away, lit, shadowed and degraded exactly as before, since
+    what the random stream draws does not depend on which parts are drawn. The record then lists
+    the parts drawn.
+    """
+    return draw_scene(cfg, i, scene_layout(cfg, n, seed), keep)
+
+
+def draw_scene(cfg: SynthConfig, i: int, layout: Layout, keep: Collection[int] | None = None):
+    """Render scene `i` from its layout (whose stream it uses up) -> as `render_scene`."""
+    look = cfg.look
+    w, h = _size_px(cfg.workspace_cm, look.px_per_cm)
+    parts, touching, rng, _ = layout
     if keep is not None:
         idx = sorted(set(keep))
         parts = [parts[k] for k in idx]
@@ -184,9 +241,11 @@ def build(cfg: SynthConfig) -> dict[str, list]:
     cfg.validate()
     s_train = np.random.SeedSequence(cfg.seed).spawn(3)[0]
     counts, seeds = scene_seeds(cfg)
+    # Every scene is laid out before anything is drawn, so a request that cannot fit fails fast.
+    layouts = [scene_layout(cfg, n, ss) for n, ss in zip(counts, seeds, strict=True)]
     return {
         "train": make_train(cfg, s_train.spawn(cfg.n_train)),
-        "scenes": make_scenes(cfg, seeds, counts),
+        "scenes": make_scenes(cfg, layouts),
     }
 
 

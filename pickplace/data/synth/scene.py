@@ -179,6 +179,11 @@ def place_single(rng: np.random.Generator, p: Part, height: int, width: int) -> 
     return spot
 
 
+def keepout_area(parts: list[Part], gap_px: float) -> float:
+    """Area (px^2) of the discs that keep the parts' bodies `gap_px` apart: what scattering uses."""
+    return float(sum(np.pi * (body_radius(p) + 0.5 * gap_px) ** 2 for p in parts))
+
+
 def place_scene(
     rng: np.random.Generator,
     parts: list[Part],
@@ -187,20 +192,24 @@ def place_scene(
     touch_share: float,
     gap_px: float,
     tries: int = 400,
-) -> list[bool]:
+) -> list[bool] | None:
     """Scatter parts so bodies stay apart, except a `touch_share` placed against a neighbour.
 
-    Returns, per part, whether it touches or overlaps another body. Leads may cross anything,
-    as they do on a real bench.
+    Returns, per part, whether it touches or overlaps another body. A part meant to touch that
+    finds no spot against any neighbour in `tries` draws (beside a touching pair there is often
+    none) lies free instead; `None` when a part finds no free spot either, and the caller draws a
+    fresh layout. Leads may cross anything, as they do on a real bench.
     """
     touching = [False] * len(parts)
+    # Centres and radii of the parts placed so far, so one draw is checked against all at once.
+    xs, ys, rs = (np.empty(len(parts)) for _ in range(3))
     placed: list[int] = []
     for i, p in enumerate(parts):
         r = body_radius(p)
         want_touch = bool(placed) and rng.random() < touch_share
-        for _ in range(tries):
+        for k in range(2 * tries if want_touch else tries):
             partner = None
-            if want_touch:
+            if want_touch and k < tries:
                 partner = int(rng.choice(placed))
                 q = parts[partner]
                 # Mean radii, so elongated bodies end up touching or slightly overlapping.
@@ -213,20 +222,15 @@ def place_scene(
                 p.cx, p.cy = rng.uniform(r + 1, width - r - 1), rng.uniform(r + 1, height - r - 1)
             if not (r + 1 <= p.cx <= width - r - 1 and r + 1 <= p.cy <= height - r - 1):
                 continue
-            clear = all(
-                j == partner
-                or np.hypot(p.cx - parts[j].cx, p.cy - parts[j].cy)
-                > r + body_radius(parts[j]) + gap_px
-                for j in placed
-            )
-            if clear:
+            clear = np.hypot(p.cx - xs[:i], p.cy - ys[:i]) > r + rs[:i] + gap_px
+            if partner is not None:
+                clear[partner] = True
+            if clear.all():
                 break
         else:
-            raise ValueError(
-                f"could not place {len(parts)} parts in a {width}x{height} px workspace: "
-                "use fewer objects per scene or a larger workspace_cm"
-            )
+            return None
         if partner is not None:
             touching[i] = touching[partner] = True
+        xs[i], ys[i], rs[i] = p.cx, p.cy, r
         placed.append(i)
     return touching
