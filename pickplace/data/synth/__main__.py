@@ -8,9 +8,9 @@ from collections import Counter
 from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
-from pickplace.errors import UserError
 from pickplace.data.synth.generate import SynthConfig, build, write
 from pickplace.data.synth.scene import Look
+from pickplace.errors import UserError
 
 
 def config_from(cfg: DictConfig) -> SynthConfig:
