@@ -33,19 +33,18 @@ data: $(VENV)
 train: $(VENV)
 	$(PY) -m pickplace.train model=mlp hidden=25 $(PYFLAGS)
 
-# Table 1: 10 configurations x 5 folds, on the synthetic default (with the paper's crops: the
-# extractor's blobs) and on partscounter (when present).
-# Fixed sweep folders, so a killed run resumes; the tables are copied to experiments/results/.
-TABLE1 := -m hidden=25,30,40,50,70 preprocess=resize,center
-# partscounter has 4x the crops, so each GD step costs ~16x (the m x m Gram product): 10000 steps
-# keep its table to ~15 min here; the paper's 2 x 20000 (drop PC_STEPS) takes over an hour.
+# Table 1: the paper's protocol (configs/experiment/table1.yaml: 10 configurations x 5 folds + the
+# final models, 2 x 20000 GD steps, the paper's blob crops) on the synthetic default, then on
+# partscounter's label-box crops (when present). Fixed sweep folders, so a killed run resumes;
+# the tables are copied to experiments/results/.
+# partscounter has 4x the crops: 10000 steps keep its table to a few minutes here.
 PC_STEPS := optim.iters=10000 optim.passes=1
 table1: $(VENV)
-	$(PY) -m pickplace.train $(TABLE1) data.crops=extractor hydra.sweep.dir=experiments/table1/synthetic progress=false
+	$(PY) -m pickplace.train -m +experiment=table1 progress=false
 	cp experiments/table1/synthetic/table1.md experiments/results/table1_synthetic.md
 	cp experiments/table1/synthetic/table1.csv experiments/results/table1_synthetic.csv
 	@if [ -d ../shared/data/partscounter ]; then \
-	  $(PY) -m pickplace.train $(TABLE1) data=partscounter $(PC_STEPS) hydra.sweep.dir=experiments/table1/partscounter_10k progress=false && \
+	  $(PY) -m pickplace.train -m +experiment=table1 data=partscounter data.crops=labels $(PC_STEPS) hydra.sweep.dir=experiments/table1/partscounter_10k progress=false && \
 	  cp experiments/table1/partscounter_10k/table1.md experiments/results/table1_partscounter.md && \
 	  cp experiments/table1/partscounter_10k/table1.csv experiments/results/table1_partscounter.csv; \
 	else echo "table1: ../shared/data/partscounter absent; skipped the real-photo table"; fi

@@ -1,99 +1,116 @@
-"""The Table 1 sweep's training time: our batched GD against a per-model PyTorch loop and sklearn.
+"""Training time: the README's commands as a user runs them, and our batched GD against baselines.
 
-    .venv/bin/python benchmarks/train.py [--iters 20000] [--full]
+    .venv/bin/python benchmarks/train.py [--iters 20000] [--skip-commands] [--both]
 
-The workload is the paper's: 10 configurations (hidden 25, 30, 40, 50, 70 x Model 1 resize /
-Model 2 center) x 5 folds, full-batch gradient descent at rate 0.1, lambda 1, on the default
-synthetic training crops. Ours trains all 50 models as one program. The baselines train one model
-at a time: an eager PyTorch loop (autograd + SGD, the same arithmetic) and scikit-learn's
-MLPClassifier (logistic units, full-batch SGD, no momentum); by default each times one model per
-hidden size (fold 0, Model 1) and scales by the 10 (preprocess, fold) pairs (`--full`: all 50).
-It checks that the eager loop reaches the same fold accuracies as ours and prints sklearn's.
+1. The commands, run exactly as the README prints them (fresh output folders, wall clock):
+   the Table 1 sweep `python -m pickplace.train -m +experiment=table1` (10 configurations x 5
+   folds + the 10 final models, 2 x 20000 GD steps, the paper's crops), and the paper's MLP on the
+   real crops `python -m pickplace.train data=partscounter` (5 folds + final, when
+   ../shared/data/partscounter is there). `--both` adds the same sweep on `data.crops=both`.
+2. The same Table 1 work in-process for `--iters` steps: ours (all 60 models as one program)
+   against one model at a time with an eager PyTorch loop (autograd, the same arithmetic) and
+   scikit-learn's MLPClassifier (logistic units, full-batch SGD, no momentum). The baselines time
+   one model per hidden size (fold 0, Model 1) and scale by the 12 (preprocess, fold or final)
+   pairs; the eager loop must reach the same fold accuracies as ours.
+3. The trainer's achieved float32 GFLOP/s (the products it computes, padding included) beside
+   this machine's float32 matmul GFLOP/s on a 2048 x 2048 product (the limit it could reach).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 import torch
+from hydra import compose, initialize_config_dir
 
-from pickplace.data.crops import CropSpec, load
-from pickplace.data.folds import kfold
-from pickplace.data.sources import resolve_root
-from pickplace.training.batched_gd import Job, ex4_init, train_gd
-from pickplace.training.kfold import job_seed
+from pickplace.cli import CONFIG_DIR
+from pickplace.training.batched_gd import Job, ex4_init, matmul_flops, train_gd
+from pickplace.training.data import load_train_data
+from pickplace.training.kfold import job_seed, make_folds
 from pickplace.training.reference import gd_one
 
+ROOT = Path(__file__).resolve().parent.parent
+PC = ROOT.parent / "shared" / "data" / "partscounter"
 HIDDEN = (25, 30, 40, 50, 70)
 PRE = ("resize", "center")
 
 
-def crops() -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
-    root = resolve_root("data/synthetic", "synthetic")
-    out = {}
-    for p in PRE:
-        cs = load(CropSpec(str(root), "train", preprocess=p), "data/cache")
-        out[p] = (torch.from_numpy(cs.x).flatten(1), torch.from_numpy(cs.y))
-    return out
+def matmul_gflops(threads: int) -> float:
+    """Median float32 GFLOP/s of a 2048^3 product: what this machine's cores can reach."""
+    torch.set_num_threads(threads)
+    a, b = torch.randn(2048, 2048), torch.randn(2048, 2048)
+    a @ b
+    ts = []
+    for _ in range(7):
+        t = time.perf_counter()
+        a @ b
+        ts.append(time.perf_counter() - t)
+    return 2 * 2048**3 / statistics.median(ts) / 1e9
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--iters", type=int, default=20000)
-    ap.add_argument("--full", action="store_true", help="time all 50 models in each baseline")
-    ap.add_argument("--threads", type=int, default=2)
-    args = ap.parse_args()
-    torch.set_num_threads(args.threads)
-    data = crops()
-    y = data["resize"][1].numpy()
-    folds = kfold(y, 5, seed=0)
-    everything = np.arange(len(y))
+def run_command(args: list[str]) -> tuple[float, dict]:
+    """Wall seconds of `python -m pickplace.train args` in a fresh folder; first run's metrics."""
+    with tempfile.TemporaryDirectory() as tmp:
+        multi = "-m" in args
+        where = f"hydra.sweep.dir={tmp}/sweep" if multi else f"hydra.run.dir={tmp}/run"
+        cmd = [sys.executable, "-m", "pickplace.train", *args, where, "progress=false"]
+        t = time.perf_counter()
+        p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        wall = time.perf_counter() - t
+        if p.returncode:
+            sys.exit(f"train.py: {' '.join(args)} failed:\n{p.stderr[-2000:]}")
+        found = sorted(Path(tmp).rglob("metrics.json"))
+        return wall, json.loads(found[0].read_text()) if found else {}
+
+
+def table1_work(iters: int):
+    """The sweep's jobs (10 configurations x (5 folds + final)) on the sweep's own crops."""
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose("train", overrides=["+experiment=table1"])
+    datas = [load_train_data(cfg, p) for p in PRE]
+    folds = make_folds(cfg, datas[0])
+    n = len(datas[0].y)
     jobs, keys = [], []
-    for d, p in enumerate(PRE):
+    for d in range(len(PRE)):
         for h in HIDDEN:
             for f, held in enumerate(folds):
-                jobs.append(Job(d, np.setdiff1d(everything, held), h, job_seed(0, f, h), held))
-                keys.append((p, h, f))
-    xs = [data[p][0] for p in PRE]
-    ys = [data[p][1] for p in PRE]
-    print(f"workload: {len(jobs)} models ({len(HIDDEN)} hidden x {len(PRE)} preprocessings x "
-          f"5 folds), {len(y)} crops, {args.iters} full-batch GD steps each, "
-          f"{args.threads} threads")
+                jobs.append(Job(d, np.setdiff1d(np.arange(n), held), h, job_seed(0, f, h), held))
+                keys.append((PRE[d], h, f))
+            jobs.append(Job(d, np.arange(n), h, job_seed(0, len(folds), h)))
+            keys.append((PRE[d], h, "final"))
+    xs = [dd.x.flatten(1) for dd in datas]
+    ys = [dd.y for dd in datas]
+    return xs, ys, jobs, keys
 
-    t0 = time.perf_counter()
-    res = train_gd(xs, ys, jobs, 2, lam=1.0, lr=0.1, iters=args.iters, log_every=100)
-    ours = time.perf_counter() - t0
-    acc = {}
-    for key, r in zip(keys, res, strict=True):
-        acc[key] = r.history[-1]["val_acc"]
 
-    # The timed baseline models: fold 0 of Model 1 at each hidden size, so that the cost of one
-    # model per hidden size, times the 10 (preprocess, fold) pairs, is the sweep's cost.
-    if args.full:
-        pick = list(range(len(jobs)))
-    else:
-        pick = [keys.index(("resize", h, 0)) for h in HIDDEN]
-    n_base = len(pick)
-    t_eager, t_sk, agree, rows = 0.0, 0.0, [], []
+def baselines(xs, ys, jobs, keys, acc, iters: int) -> tuple[float, float, list, int]:
+    """Eager loop and sklearn seconds for one model per hidden size, and their accuracies."""
+    from sklearn.neural_network import MLPClassifier
+
+    pick = [keys.index(("resize", h, 0)) for h in HIDDEN]
+    t_eager, t_sk, rows = 0.0, 0.0, []
     for i in pick:
         job, key = jobs[i], keys[i]
         x, yy = xs[job.data], ys[job.data]
         t1, t2 = ex4_init(job, x.shape[1], 2, torch.float32)
         t0 = time.perf_counter()
-        net = gd_one(x[job.train], yy[job.train], t1, t2, 1.0, 0.1, args.iters)
+        net = gd_one(x[job.train], yy[job.train], t1, t2, 1.0, 0.1, iters)
         t_eager += time.perf_counter() - t0
         with torch.no_grad():
             eager_acc = float((net(x[job.val]).argmax(1) == yy[job.val]).double().mean())
-        agree.append(abs(eager_acc - acc[key]) < 1e-6)  # float32 ratio vs float64 ratio
-        from sklearn.neural_network import MLPClassifier
-
         sk = MLPClassifier(hidden_layer_sizes=(job.hidden,), activation="logistic", solver="sgd",
                            learning_rate_init=0.1, momentum=0.0, batch_size=len(job.train),
-                           alpha=1.0 / len(job.train), max_iter=args.iters, tol=0.0,
-                           n_iter_no_change=args.iters + 1, shuffle=False, random_state=job.seed)
+                           alpha=1.0 / len(job.train), max_iter=iters, tol=0.0,
+                           n_iter_no_change=iters + 1, shuffle=False, random_state=job.seed)
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -101,21 +118,59 @@ def main() -> None:
         t_sk += time.perf_counter() - t0
         sk_acc = float(np.mean(sk.predict(x[job.val].numpy()) == yy[job.val].numpy()))
         rows.append((key, acc[key], eager_acc, sk_acc))
-    scale = len(jobs) / n_base
-    print("\n  fold accuracy of the timed baseline models (ours | eager loop | sklearn):")
+    return t_eager, t_sk, rows, len(pick)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--iters", type=int, default=20000, help="steps of the in-process comparison")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--skip-commands", action="store_true", help="only the in-process comparison")
+    ap.add_argument("--both", action="store_true", help="also time the data.crops=both sweep")
+    args = ap.parse_args()
+
+    peak = {t: matmul_gflops(t) for t in (1, args.threads)}
+    torch.set_num_threads(args.threads)
+    print(f"this machine, float32 2048^3 matmul: {peak[1]:.0f} GFLOP/s on 1 thread, "
+          f"{peak[args.threads]:.0f} on {args.threads}")
+
+    if not args.skip_commands:
+        print("\n1. the README's commands (wall clock, fresh folders, start-up and data included)")
+        cmds = [(["-m", "+experiment=table1"], "<= 150 s")]
+        if args.both:
+            cmds.append((["-m", "+experiment=table1", "data.crops=both"], "no target"))
+        if PC.is_dir():
+            cmds.append((["data=partscounter"], "<= 180 s"))
+        for cmd, target in cmds:
+            wall, m = run_command(cmd)
+            train_s = m.get("train_seconds")
+            inner = f", training {train_s:.1f} s" if train_s else ""
+            print(f"  python -m pickplace.train {' '.join(cmd):40s} {wall:7.1f} s{inner}  "
+                  f"(target {target})")
+
+    print(f"\n2. Table 1's 60 models in-process, {args.iters} GD steps each, "
+          f"{args.threads} threads")
+    xs, ys, jobs, keys = table1_work(args.iters)
+    t0 = time.perf_counter()
+    res = train_gd(xs, ys, jobs, 2, lam=1.0, lr=0.1, iters=args.iters, log_every=100)
+    ours = time.perf_counter() - t0
+    acc = {k: r.history[-1].get("val_acc") for k, r in zip(keys, res, strict=True)}
+    t_eager, t_sk, rows, n_timed = baselines(xs, ys, jobs, keys, acc, args.iters)
+    scale = len(jobs) / n_timed
+    print("  fold accuracy of the timed baseline models (ours | eager loop | sklearn):")
     for (p, h, f), a, e, s in rows:
         print(f"    {p:6s} h{h:<3d} fold {f}: {100 * a:6.2f} | {100 * e:6.2f} | {100 * s:6.2f}")
-    print(f"\n  eager loop reaches the same accuracy as ours: {all(agree)} "
-          f"({sum(agree)}/{len(agree)})")
-    mean = {p: np.mean([a for (pp, _, _), a in acc.items() if pp == p]) for p in PRE}
-    print(f"  our mean CV accuracy: resize {100 * mean['resize']:.2f} %, center "
-          f"{100 * mean['center']:.2f} %")
-    what = "measured" if args.full else f"{n_base} models timed, scaled x{scale:.0f}"
-    print(f"\n  {'ours: batched GD, 50 models at once':44s} {ours:8.1f} s   1.00x")
-    te, ts = t_eager * scale, t_sk * scale
-    for name, t in (("per-model eager PyTorch loop", te), ("sklearn MLPClassifier", ts)):
-        print(f"  {name + ' (' + what + ')':44s} {t:8.1f} s  {t / ours:5.1f}x slower")
-    print("  target: the whole sweep in <= 60 s on this 2-core machine")
+    same = sum(abs(e - a) < 1e-6 for _, a, e, _ in rows)
+    print(f"  eager loop reaches the same accuracy as ours: {same}/{len(rows)}")
+    print(f"  {'ours: batched GD, 60 models at once':50s} {ours:8.1f} s   1.00x")
+    what = f"{n_timed} models timed, scaled x{scale:.0f}"
+    for name, t in (("per-model eager PyTorch loop", t_eager), ("sklearn MLPClassifier", t_sk)):
+        print(f"  {name + ' (' + what + ')':50s} {t * scale:8.1f} s  {t * scale / ours:5.1f}x")
+
+    flops = matmul_flops(jobs, xs[0].shape[1], 2) * args.iters
+    print(f"\n3. achieved: {flops / ours / 1e9:.0f} GFLOP/s in the trainer's products "
+          f"({flops / 1e12:.2f} TFLOP in {ours:.1f} s) vs the {peak[args.threads]:.0f} GFLOP/s "
+          f"a {args.threads}-thread 2048^3 matmul reaches here")
 
 
 if __name__ == "__main__":

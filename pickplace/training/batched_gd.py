@@ -294,6 +294,19 @@ def plan(jobs: list[Job], d: int, layout: str = "auto", step: str = "auto"):
     return out
 
 
+def matmul_flops(jobs: list[Job], d: int, k: int, layout: str = "auto", step: str = "auto") -> int:
+    """Flops of one training step's products as planned (padding included): what the trainer
+    really computes, for its achieved GFLOP/s (benchmarks/train.py)."""
+    total = 0
+    for bin_, gram in plan(jobs, d, layout, step):
+        m = max(len(b.rows) for b in bin_)
+        h = max(sum(jobs[i].hidden for i in b.jobs) for b in bin_)
+        jk = max(len(b.jobs) for b in bin_) * k
+        first = 2 * m * m * h if gram else 4 * m * d * h  # Q update, or Z = X W1' and e' X
+        total += len(bin_) * (first + 3 * 2 * m * h * jk)  # A W2, d3 W2', A' d3
+    return total
+
+
 def train_gd(
     xs: list[torch.Tensor],
     ys: list[torch.Tensor],

@@ -29,14 +29,15 @@ from pickplace.paper import MODEL_NO, TABLE1, TABLE1_CHOICE, TABLE1_CHOICE_ACCUR
 def _sweep_values(overrides: list[str], key: str) -> list[str] | None:
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
+    found = None
     for o in OverridesParser.create().parse_overrides(overrides):
-        if o.get_key_element() == key:
-            return (
+        if o.get_key_element() == key:  # the last one wins, as in Hydra's basic sweeper
+            found = (
                 list(o.sweep_string_iterator())
                 if o.is_sweep_override()
                 else [o.get_value_element_as_str()]
             )
-    return None
+    return found
 
 
 def sweep_grid(cfg: DictConfig) -> tuple[list[str], list[int]] | None:
@@ -52,7 +53,10 @@ def sweep_grid(cfg: DictConfig) -> tuple[list[str], list[int]] | None:
     path = Path(hc.sweep.dir) / "multirun.yaml"
     if not path.is_file():
         return None
-    task = list(OmegaConf.load(path).hydra.overrides.task)
+    run = OmegaConf.load(path).hydra
+    # The sweeper's params (an experiment config's grid) first, the command line after them.
+    params = OmegaConf.select(run, "sweeper.params") or {}
+    task = [f"{k}={v}" for k, v in params.items()] + list(run.overrides.task)
     try:
         hid = _sweep_values(task, "hidden") or [str(cfg.hidden)]
         pre = _sweep_values(task, "preprocess") or [str(cfg.preprocess.method)]
