@@ -14,9 +14,9 @@ import cv2
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import hydra_main
-from pickplace.errors import UserError
 from pickplace.data.sources import keep_only, list_source, read_each, read_names
 from pickplace.detections import detection, draw, write_jsonl
+from pickplace.errors import UserError
 from pickplace.vision.extractors import make_extractor
 from pickplace.vision.locate import WorkspaceSpec, locate
 

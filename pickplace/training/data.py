@@ -10,10 +10,10 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from pickplace.errors import UserError
 from pickplace.data.crops import CropSet, CropSpec, load
 from pickplace.data.folds import capture_runs
 from pickplace.data.sources import resolve_root
+from pickplace.errors import UserError
 
 
 @dataclass

@@ -17,8 +17,8 @@ import torch
 from omegaconf import DictConfig
 from tqdm import tqdm
 
-from pickplace.errors import UserError
 from pickplace.data.folds import kfold
+from pickplace.errors import UserError
 from pickplace.models import MLP, SmallCNN
 from pickplace.training import trainers
 from pickplace.training.batched_gd import Job, train_gd
