@@ -1,0 +1,306 @@
+"""Every command's config is checked before any work: a bad value is one line, exit 2, no output.
+
+The bad overrides run in-process (each command's `main` with a patched `sys.argv`, in an empty
+working folder): the check stops them before Hydra starts, so no Hydra state is left behind. A
+few run as real subprocesses to prove the command line itself.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+
+import pytest
+
+from pickplace import schema
+from pickplace.errors import ConfigError
+from tests.conftest import ROOT, compose_cfg, run_module
+
+CONFIGS = ROOT / "configs"
+
+# command -> (module whose main() runs it, prog in its messages)
+COMMANDS = {
+    "train": ("pickplace.train", "train"),
+    "synth": ("pickplace.data.synth.__main__", "synth"),
+    "extract": ("pickplace.extract", "extract"),
+    "predict": ("pickplace.predict", "predict"),
+    "evaluate": ("pickplace.evaluate", "evaluate"),
+    "export": ("pickplace.export", "export"),
+    "deploy": ("pickplace.deploy", "deploy"),
+    "preview": ("pickplace.data.preview", "preview"),
+}
+
+# (command, overrides, the key the one line must name)
+BAD = [
+    # train: the issue's known failures first
+    ("train", ["hidden=-5"], "hidden=-5"),
+    ("train", ["hidden=0"], "hidden=0"),
+    ("train", ["seed=abc"], "seed=abc: expected an integer"),
+    ("train", ["lam=-1"], "lam=-1"),
+    ("train", ["optim.lr=-0.1"], "optim.lr=-0.1"),
+    ("train", ["optim.iters=0"], "optim.iters=0"),
+    ("train", ["optim.lr=nan"], "optim.lr=nan"),
+    ("train", ["folds=1"], "folds=1"),
+    ("train", ["hidden=2.5"], "hidden=2.5"),
+    ("train", ["optim.passes=0"], "optim.passes"),
+    ("train", ["optim=adam", "optim.batch_size=0"], "optim.batch_size=0"),
+    ("train", ["optim=lbfgs", "optim.history=0"], "optim.history=0"),
+    ("train", ["optim=cg", "optim.iters=-1"], "optim.iters=-1"),
+    ("train", ["model=cnn", "model.channels=[16]"], "model.channels"),
+    ("train", ["model=cnn", "preprocess.size=2"], "preprocess.size=2"),
+    ("train", ["model.init=xavier"], "model.init=xavier"),
+    ("train", ["preprocess.size=0"], "preprocess.size=0"),
+    ("train", ["data.holdout=1.0"], "data.holdout=1.0"),
+    ("train", ["data.crops=blobs"], "data.crops=blobs"),
+    ("train", ["data.px_per_cm=0"], "data.px_per_cm=0"),
+    ("train", ["data.group_by=day"], "data.group_by=day"),
+    ("train", ["data=yolo"], "data.root"),
+    ("train", ["device=gpu"], "device=gpu"),
+    ("train", ["dtype=float16"], "dtype=float16"),
+    ("train", ["log_every=0"], "log_every=0"),
+    ("train", ["final_model=maybe"], "final_model=maybe"),
+    ("train", ["extractor.work_scale=0"], "extractor.work_scale=0"),
+    ("train", ["extractor.min_side_cm=3"], "extractor.min_side_cm=3"),
+    ("train", ["extractor=paper", "extractor.sigma=-1"], "extractor.sigma=-1"),
+    # a sweep: every job is checked before the first one runs
+    ("train", ["-m", "hidden=25,-5"], "hidden=-5"),
+    ("train", ["-m", "hidden=25,30", "preprocess=resize,center", "lam=-1"], "lam=-1"),
+    ("train", ["-m", "optim=glob(*)", "optim.passes=0"], "optim.passes=0"),
+    ("train", ["-m", "seed=range(0,100)", "hidden=range(1,4)", "folds=0"], "folds=0"),
+    # synth
+    ("synth", ["seed=abc"], "seed=abc"),
+    ("synth", ["n_train=-1"], "n_train=-1"),
+    ("synth", ["n_scenes=1.5"], "n_scenes=1.5"),
+    ("synth", ["touch_share=1.5"], "touch_share=1.5"),
+    ("synth", ["workspace_cm=[30]"], "workspace_cm=[30]"),
+    ("synth", ["gap_cm=-0.1"], "gap_cm=-0.1"),
+    ("synth", ["px_per_cm=0"], "px_per_cm=0"),
+    ("synth", ["look.size_spread=1"], "look.size_spread=1"),
+    ("synth", ["look.jpeg_quality=[95,80]"], "look.jpeg_quality=[95,80]"),
+    ("synth", ["look.noise=[-1,2]"], "look.noise"),
+    ("synth", ["n_scenes=4", "n_scene_objects=2"], "n_scene_objects=2"),
+    # extract
+    ("extract", ["workspace.px_per_cm=0"], "workspace.px_per_cm=0"),
+    ("extract", ["workspace.size_cm=[30,0]"], "workspace.size_cm"),
+    ("extract", ["workspace.corners_px=[[0,0],[1,0]]"], "workspace.corners_px"),
+    ("extract", ["extractor.min_area_px=-1"], "extractor.min_area_px=-1"),
+    ("extract", ["extractor.canny=sobel"], "extractor.canny=sobel"),
+    ("extract", ["extractor=robust", "extractor.split=halves"], "extractor.split=halves"),
+    ("extract", ["debug_image=-1"], "debug_image=-1"),
+    ("extract", ["save_images=2"], "save_images=2"),
+    ("extract", ["out=null"], "out=null"),
+    # predict
+    ("predict", ["threads=0"], "threads=0"),
+    ("predict", ["detector=boxes"], "detector=boxes"),
+    ("predict", ["save_images=yes_please"], "save_images=yes_please"),
+    ("predict", ["workspace=default", "workspace.px_per_cm=-1"], "workspace.px_per_cm=-1"),
+    ("predict", ["extractor=paper", "extractor.dilate=[3]"], "extractor.dilate=[3]"),
+    ("predict", ["extractor=robust", "extractor.max_area_cm2=0"], "extractor.max_area_cm2=0"),
+    # evaluate
+    ("evaluate", ["partial=some"], "partial=some"),
+    ("evaluate", ["classes=[]"], "classes=[]"),
+    ("evaluate", ["classes=[CAP,CAP]"], "classes=[CAP,CAP]"),
+    ("evaluate", ["labelled_classes.3_=CAP"], "labelled_classes.3_=CAP"),
+    ("evaluate", ["out=3"], "out=3"),
+    # export
+    ("export", ["opset=6"], "opset=6"),
+    ("export", ["opset=99"], "opset=99"),
+    ("export", ["opset=abc"], "opset=abc"),
+    ("export", ["out=null"], "out=null"),
+    # deploy
+    ("deploy", ["passes=0"], "passes=0"),
+    ("deploy", ["frames=0"], "frames=0"),
+    ("deploy", ["min_score=2"], "min_score=2"),
+    ("deploy", ["threads=0"], "threads=0"),
+    ("deploy", ["dry_run=maybe"], "dry_run=maybe"),
+    ("deploy", ["arm.speed=-1"], "arm.speed=-1"),
+    ("deploy", ["arm.speed=5000"], "arm.speed=5000"),
+    ("deploy", ["arm.baud=0"], "arm.baud=0"),
+    ("deploy", ["arm.parity=mark"], "arm.parity=mark"),
+    ("deploy", ["arm.slow_share=0"], "arm.slow_share=0"),
+    ("deploy", ["arm.query_retries=-1"], "arm.query_retries=-1"),
+    ("deploy", ["arm.limits.x=[300,-300]"], "arm.limits.x=[300,-300]"),
+    ("deploy", ["arm.transform.scale=0"], "arm.transform.scale=0"),
+    ("deploy", ["arm.bins.CAP=[1,2]"], "arm.bins.CAP=[1,2]"),
+    ("deploy", ["arm.home=[0,150]"], "arm.home=[0,150]"),
+    ("deploy", ["arm.settings.grbl.reply_s=0"], "arm.settings.grbl.reply_s=0"),
+    ("deploy", ["arm.settings.acl.done_re='('"], "arm.settings.acl.done_re"),
+    ("deploy", ["arm.sim.time_scale=-1"], "arm.sim.time_scale=-1"),
+    ("deploy", ["arm.sim.transport=usb"], "arm.sim.transport=usb"),
+    ("deploy", ["arm.sim.faults.fail_after=-1"], "arm.sim.faults.fail_after=-1"),
+    ("deploy", ["arm=uarm", "arm.settings.uarm.motion_margin=0.5"], "arm.settings.uarm.motion"),
+    ("deploy", ["arm=grbl", "arm.protocol=ascii"], "arm.protocol=ascii"),
+    # preview
+    ("preview", ["scene=-1"], "scene=-1"),
+    ("preview", ["stages=[paper,fancy]"], "stages=[paper,fancy]"),
+    ("preview", ["root=null"], "root=null"),
+]
+
+
+def _main(command: str, args: list[str], monkeypatch, capfd, cwd: Path) -> tuple[int, str]:
+    """Run a command's main() as `python -m` would, in `cwd`; (exit status, stderr)."""
+    module, prog = COMMANDS[command]
+    main = importlib.import_module(module).main
+    monkeypatch.chdir(cwd)
+    monkeypatch.setattr(sys, "argv", [prog, *args])
+    capfd.readouterr()
+    with pytest.raises(SystemExit) as e:
+        main()
+    return e.value.code, capfd.readouterr().err
+
+
+@pytest.mark.parametrize("command, args, names", BAD, ids=[" ".join([c, *a]) for c, a, _ in BAD])
+def test_a_bad_value_is_one_line_exit_2_and_nothing_written(command, args, names, tmp_path,
+                                                            monkeypatch, capfd):
+    # Output paths default to relative ones (experiments/..., checkpoints/..., data/...): in an
+    # empty working folder anything a command wrote would show up there.
+    code, err = _main(command, args, monkeypatch, capfd, tmp_path)
+    lines = err.strip().splitlines()
+    assert code == 2, err
+    assert len(lines) == 1 and lines[0].startswith(f"{COMMANDS[command][1]}: error: "), err
+    assert names in lines[0], lines[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_every_command_has_bad_cases():
+    per = {c: sum(1 for b in BAD if b[0] == c) for c in COMMANDS}
+    assert min(per.values()) >= 3, per
+
+
+def test_the_messages_say_what_is_expected():
+    def msg(command, *overrides):
+        with pytest.raises(ConfigError) as e:
+            schema.check(command, compose_cfg(command, list(overrides)))
+        return str(e.value)
+
+    assert msg("train", "seed=abc") == "seed=abc: expected an integer >= 0"
+    assert msg("train", "hidden=-5") == "hidden=-5: expected an integer >= 1"
+    assert msg("train", "optim.lr=-0.1") == "optim.lr=-0.1: expected a number > 0"
+    assert msg("train", "optim.lr=inf") == (
+        "optim.lr=inf: expected a finite number > 0, not NaN or inf"
+    )
+    assert msg("synth", "touch_share=2") == "touch_share=2: expected a number in [0, 1]"
+    assert msg("train", "data.holdout=1") == "data.holdout=1: expected a number in [0, 1)"
+    assert msg("train", "optim=gd", "optim.name=sgd") == (
+        "optim.name=sgd: choose one of gd, cg, lbfgs, adam"
+    )
+    assert msg("train", "data.classes=[CAP]").startswith("data.classes=[CAP]: expected a list of")
+    assert "two classes" in msg("train", "data.classes=[CAP]")
+    assert msg("train", "data=yolo") == "data.root is required: give data.root=..."
+    assert msg("deploy", "arm.limits.z=[5,-5]").startswith("arm.limits.z=[5,-5]: expected [min,")
+
+
+# ---- every valid config passes --------------------------------------------------------------
+
+# The config groups each command composes, and a value a group option needs to be complete.
+GROUPS = {
+    "train": ["data", "preprocess", "model", "optim", "extractor"],
+    "extract": ["extractor", "workspace"],
+    "predict": ["extractor", "workspace"],
+    "deploy": ["arm", "extractor", "workspace"],
+}
+NEEDS = {("data", "yolo"): ["data.root=some/dataset"]}
+
+
+def _options():
+    for command, groups in GROUPS.items():
+        for group in groups:
+            for f in sorted((CONFIGS / group).glob("*.yaml")):
+                yield command, group, f.stem
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_default_config_passes(command):
+    schema.check(command, compose_cfg(command))
+
+
+@pytest.mark.parametrize("command, group, option", list(_options()))
+def test_every_group_option_passes(command, group, option):
+    cfg = compose_cfg(command, [f"{group}={option}", *NEEDS.get((group, option), [])])
+    schema.check(command, cfg)
+
+
+@pytest.mark.parametrize("overrides", [
+    ["model=cnn", "optim=adam", "preprocess=center", "device=cpu", "dtype=float64"],
+    ["data=partscounter", "optim=lbfgs", "extractor=paper", "cache_dir=null", "device=cuda:0"],
+    ["hidden=70", "lam=0", "folds=10", "seed=12345", "optim.lr=1e-3", "data.holdout=0.2"],
+    ["data.exclude=[1_178,abc]"],  # Hydra reads 1_178 as the number 1178: still an image name
+])
+def test_valid_training_settings_pass(overrides):
+    schema.check("train", compose_cfg("train", overrides))
+
+
+def test_valid_deploy_settings_pass():
+    for o in (["source=0"], ["arm.protocol=acl", "arm.sim.faults.fail_after=3"],
+              ["arm.limits.reach=null"],
+              ["arm=uarm", "workspace=partscounter", "extractor=robust", "min_score=0.5"],
+              ["+arm.settings.grbl.rapid=true", "+arm.settings.grbl.setup_lines=[G21]"]):
+        schema.check("deploy", compose_cfg("deploy", o))
+
+
+def test_every_key_of_every_config_file_has_a_rule():
+    """A key added to a YAML file gets its rule here too (or is knowingly free)."""
+
+    def keys(table, cfg, prefix=""):
+        for k, v in cfg.items():
+            rule = table.get(k) if isinstance(table, dict) else None
+            if rule is None:
+                yield prefix + k
+            elif isinstance(rule, schema.Pick):
+                yield from keys(rule.options[v[rule.by]], v, f"{prefix}{k}.")
+            elif isinstance(rule, schema.ByKey):
+                for opt, sub in v.items():
+                    yield from keys(rule.options[opt], sub, f"{prefix}{k}.{opt}.")
+            elif isinstance(rule, dict) and isinstance(v, dict):
+                yield from keys(rule, v, f"{prefix}{k}.")
+
+    missing = set()
+    for command in COMMANDS:
+        runs = [[]] + [[f"{g}={o}", *NEEDS.get((g, o), [])] for c, g, o in _options()
+                       if c == command]
+        for o in runs:
+            cfg = schema.plain(compose_cfg(command, o))
+            missing |= {f"{command}: {k}" for k in keys(schema.COMMANDS[command], cfg)}
+    assert not missing, sorted(missing)
+
+
+# ---- the real command line ------------------------------------------------------------------
+
+def test_the_real_cli_stops_a_bad_value_before_the_crops_load(tmp_path):
+    r = run_module("pickplace.train", "hidden=-5", cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr == "train: error: hidden=-5: expected an integer >= 1\n"
+    assert r.stdout == "" and list(tmp_path.iterdir()) == []
+
+
+def test_a_sweep_with_one_bad_job_starts_no_job(tmp_path):
+    r = run_module("pickplace.train", "-m", "hidden=25,30,0", "preprocess=resize,center",
+                   cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.strip() == (
+        "train: error: hidden=0: expected an integer >= 1"
+    )
+    assert list(tmp_path.iterdir()) == []  # no sweep folder, no multirun.yaml
+
+
+def test_each_job_checks_again_when_the_first_check_is_skipped(tmp_path):
+    """--config-dir adds configs the first check cannot see; the job's own check still stops."""
+    extra = tmp_path / "extra"
+    extra.mkdir()
+    r = run_module("pickplace.export", "--config-dir", str(extra), "opset=3", cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.strip() == (
+        "export: error: opset=3: expected an integer in [7, 20]"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["extra"]
+
+
+def test_more_folds_than_samples_is_one_line_after_the_data_loads(tmp_path):
+    from pickplace.data.synth import SynthConfig, build, write
+
+    cfg = SynthConfig(n_train=6, n_scenes=0, n_scene_objects=0)
+    root = write(cfg, build(cfg), tmp_path / "tiny")
+    r = run_module("pickplace.train", f"data.root={root}", "folds=10", "progress=false",
+                   f"cache_dir={tmp_path}/c", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith("train: error: folds=10: only 6 "), r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "run" / "model.pt").exists()
