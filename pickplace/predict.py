@@ -12,36 +12,25 @@ import time
 from pathlib import Path
 
 import cv2
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
-from pickplace.errors import UserError
 from pickplace.data.sources import keep_only, list_source, read_each, read_names
-from pickplace.data.yolo import label_path, parse_labels
+from pickplace.data.yolo import pixel_box, read_labels
 from pickplace.detections import draw, write_jsonl
+from pickplace.errors import UserError
 from pickplace.runtime.load import predictor_from
 
 
 def _label_boxes(
     root: Path, split: str, path: Path, w: int, h: int, classes: list[str], names: list[str]
 ) -> list[tuple[int, int, int, int]]:
-    lp = label_path(root, split, path)
-    if not lp.is_file():
-        return []
-    boxes = []
-    for b in parse_labels(lp.read_text(), w, h, str(lp)):
-        if b.cls < len(names) and names[b.cls] in classes:
-            x, y, bw, bh = b.bbox
-            x0, y0 = max(int(x), 0), max(int(y), 0)
-            boxes.append(
-                (
-                    x0,
-                    y0,
-                    max(min(int(round(x + bw)), w) - x0, 1),
-                    max(min(int(round(y + bh)), h) - y0, 1),
-                )
-            )
-    return boxes
+    """The image's label boxes of the model's classes, in whole pixels cut as in training."""
+    return [
+        pixel_box(b.bbox, w, h)
+        for b in read_labels(root, split, path, w, h)
+        if b.cls < len(names) and names[b.cls] in classes
+    ]
 
 
 def run(cfg: DictConfig) -> None:

@@ -23,14 +23,15 @@ import torch
 from torch.utils.data import Dataset
 
 from pickplace.atomic import write_file
-from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
+from pickplace.data.yolo import pixel_box, read_data_yaml, read_labels, split_images
 from pickplace.paper import PX_PER_CM_96DPI
 from pickplace.vision.geometry import centres_in_boxes
 from pickplace.vision.image import read_image
 from pickplace.vision.preprocess import preprocess
 
 CROP_SOURCES = ("extractor", "labels", "both")
-CROP_VERSION = 1  # bump when the crop code changes in a way that the settings do not show
+CROP_VERSION = 2  # bump when the crop code changes in a way that the settings do not show
+# 2: label boxes by yolo.pixel_box (an edge within 0.01 px of a whole pixel is on it)
 
 
 @dataclass(frozen=True)
@@ -69,14 +70,6 @@ class CropSet:
     stats: dict[str, int] = field(default_factory=dict)
 
 
-def _int_box(b, width: int, height: int) -> tuple[int, int, int, int]:
-    """A label box (float px) as the smallest whole-pixel box holding it, inside the image."""
-    x0, y0 = max(int(np.floor(b[0])), 0), max(int(np.floor(b[1])), 0)
-    x1 = min(int(np.ceil(b[0] + b[2])), width)
-    y1 = min(int(np.ceil(b[1] + b[3])), height)
-    return x0, y0, max(x1 - x0, 1), max(y1 - y0, 1)
-
-
 def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> CropSet:
     """Read every image of the split and cut its crops (no cache)."""
     from pickplace.vision.extractors import make_extractor
@@ -96,9 +89,7 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
         try:
             bgr = read_image(path)
             h, w = bgr.shape[:2]
-            lp = label_path(root, spec.split, path)
-            text = lp.read_text() if lp.exists() else ""
-            labels = [b for b in parse_labels(text, w, h, str(lp)) if b.cls in wanted]
+            labels = [b for b in read_labels(root, spec.split, path, w, h) if b.cls in wanted]
         except ValueError as e:
             print(f"crops: skipped {path}: {e}", file=log)
             stats["skipped_images"] += 1
@@ -107,12 +98,13 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
         stats["objects"] += len(labels)
         if not labels:
             continue
+        label_boxes = [pixel_box(b.bbox, w, h) for b in labels]
         if ex is not None:
             blobs = ex(bgr)
             centres = np.array([b.center for b in blobs]).reshape(-1, 2)
-            inside = centres_in_boxes(np.array([b.bbox for b in labels]), centres)
+            inside = centres_in_boxes(np.array(label_boxes), centres)
         for k, lab in enumerate(labels):
-            crop_boxes = [_int_box(lab.bbox, w, h)] if spec.crops != "extractor" else []
+            crop_boxes = [label_boxes[k]] if spec.crops != "extractor" else []
             if ex is not None:
                 hit = np.nonzero(inside[k])[0]
                 if len(hit) == 1:

@@ -6,12 +6,16 @@ with one `class cx cy w h` line per box, normalised to [0, 1].
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
+# A box edge this close to a whole pixel is on it: a label line prints 6 decimals of the image
+# size, so an edge drawn on pixel 100 reads back as 99.9997 and must not take in pixel 99 too.
+EDGE_TOL_PX = 0.01
 
 
 @dataclass(frozen=True)
@@ -51,6 +55,20 @@ def parse_labels(text: str, width: int, height: int, source: str = "labels") -> 
     return boxes
 
 
+def pixel_box(bbox, width: int, height: int) -> tuple[int, int, int, int]:
+    """The label box as whole pixels `[x, y, w, h]`: every pixel the labelled body touches (edges
+    floor / ceil, `EDGE_TOL_PX` from a whole pixel counting as on it), inside the image, >= 1 px.
+
+    The one rounding rule for a label box: the crop a model is trained on (`crops.py`), the crop
+    it is served for a label box (`predict detector=labels`) and the box evaluation scores in."""
+    x, y, w, h = (float(v) for v in bbox)
+    x0 = min(max(math.floor(x + EDGE_TOL_PX), 0), width - 1)
+    y0 = min(max(math.floor(y + EDGE_TOL_PX), 0), height - 1)
+    x1 = min(max(math.ceil(x + w - EDGE_TOL_PX), x0 + 1), width)
+    y1 = min(max(math.ceil(y + h - EDGE_TOL_PX), y0 + 1), height)
+    return x0, y0, x1 - x0, y1 - y0
+
+
 def read_data_yaml(root: Path) -> dict:
     """The dataset's `data.yaml` with `names` as a list; a clear error when it is missing or odd."""
     path = Path(root) / "data.yaml"
@@ -79,6 +97,12 @@ def split_images(root: Path, split: str) -> list[Path]:
 
 def label_path(root: Path, split: str, image: Path) -> Path:
     return Path(root) / "labels" / split / f"{Path(image).stem}.txt"
+
+
+def read_labels(root: Path, split: str, image: Path, width: int, height: int) -> list[Box]:
+    """An image's labelled boxes; no label file is a background image (no boxes)."""
+    lp = label_path(root, split, image)
+    return parse_labels(lp.read_text(), width, height, str(lp)) if lp.is_file() else []
 
 
 def data_yaml_text(names: list[str], splits: list[str], comment: str = "") -> str:

@@ -23,7 +23,7 @@ import numpy as np
 
 from pickplace.atomic import write_file
 from pickplace.data.sources import keep_only
-from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images
+from pickplace.data.yolo import label_path, pixel_box, read_data_yaml, read_labels, split_images
 from pickplace.evaluation.match import match_frame
 from pickplace.paper import TABLE2, TABLE2_TOTALS, TEXT
 from pickplace.vision.geometry import centres_in_boxes
@@ -313,13 +313,11 @@ def read_frame(
 ) -> tuple[Frame, str | None]:
     """One image's frame (boxes of the classes it labels) and a warning, if any."""
     size = rec or meta or {"width": 1, "height": 1}  # sizes matter only to place detections
-    lp = label_path(root, split, image)
-    # A missing label file is a background image in the YOLO layout: no objects.
-    boxes = (
-        parse_labels(lp.read_text(), size["width"], size["height"], str(lp)) if lp.is_file() else []
-    )
+    w, h = size["width"], size["height"]
+    boxes = read_labels(root, split, image, w, h)
     for b in boxes:
         if b.cls >= len(names):
+            lp = label_path(root, split, image)
             raise ValueError(f"{lp}: class id {b.cls} is not among data.yaml names {names}")
     keep = [k for k, b in enumerate(boxes) if names[b.cls] in labelled]
     centers, warning = None, None
@@ -331,7 +329,8 @@ def read_frame(
             warning = f"{image.name}: meta lists {len(objs)} objects, labels {len(boxes)}; no cm"
     frame = Frame(
         image=image.name,
-        boxes=np.array([boxes[k].bbox for k in keep], np.float64).reshape(-1, 4),
+        # The label box in whole pixels, as the model was trained on and is served for it.
+        boxes=np.array([pixel_box(boxes[k].bbox, w, h) for k in keep], np.float64).reshape(-1, 4),
         labels=tuple(names[boxes[k].cls] for k in keep),
         labelled=labelled,
         detections=None if rec is None else rec["detections"],

@@ -42,8 +42,8 @@ class Predictor:
         self.extractor = make_extractor(extractor or bundle.meta["extractor"], self.ws.px_per_cm)
         self.method = bundle.meta["preprocess"]["method"]
 
-    def classify(self, gray: np.ndarray, boxes: list[tuple[int, int, int, int]]):
-        """Labels and scores of crops `gray[y:y+h, x:x+w]`."""
+    def crops(self, gray: np.ndarray, boxes: list[tuple[int, int, int, int]]) -> np.ndarray:
+        """The model's inputs, (n, size, size) float32: crops `gray[y:y+h, x:x+w]` preprocessed."""
         crops = np.array(
             [
                 preprocess(gray[y : y + h, x : x + w], self.method, self.bundle.size)
@@ -51,7 +51,11 @@ class Predictor:
             ],
             np.float32,
         )
-        p = self.bundle.probs(crops.reshape(-1, self.bundle.size, self.bundle.size))
+        return crops.reshape(-1, self.bundle.size, self.bundle.size)
+
+    def classify(self, gray: np.ndarray, boxes: list[tuple[int, int, int, int]]):
+        """Labels and scores of crops `gray[y:y+h, x:x+w]`."""
+        p = self.bundle.probs(self.crops(gray, boxes))
         k = p.argmax(1) if len(p) else np.zeros(0, int)
         return [self.bundle.classes[i] for i in k], [float(p[j, i]) for j, i in enumerate(k)]
 
