@@ -80,12 +80,19 @@ extract: $(VENV)
 	$(PY) -m pickplace.extract source=data/synthetic extractor=robust out=experiments/extract/scenes.jsonl save_images=true debug=true
 
 # Every speed and accuracy claim of the README, each printed side by side with its baseline.
-bench: $(VENV)
+# predict and deploy need an export: the demo's (made by `make demo` when missing).
+bench: $(VENV) checkpoints/demo/pickplace.json
 	$(PY) benchmarks/synth.py
 	$(PY) benchmarks/canny_agreement.py
 	$(PY) benchmarks/extract.py
 	$(PY) benchmarks/extract_accuracy.py --extractor both --dataset both
-	$(PY) benchmarks/train.py
+	$(PY) benchmarks/train.py --both
+	$(PY) benchmarks/predict.py
+	@if [ -f checkpoints/partscounter/pickplace.json ]; then $(PY) benchmarks/predict.py --weights checkpoints/partscounter; fi
+	taskset -c 0 $(PY) benchmarks/deploy.py
+
+checkpoints/demo/pickplace.json: | $(VENV)
+	$(PY) -m pickplace.demo $(PYFLAGS)
 
 tb: $(VENV)
 	$(PY) -m tensorboard.main --logdir experiments --bind_all
