@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import cv2
@@ -85,6 +86,77 @@ def test_video_source(scene, tmp_path):
                "frames=1")
     assert r.returncode == 0, r.stderr
     assert "#frame0" in r.stdout and summary(tmp_path / "o")["sim_right_share"] >= 0.98
+
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    """Three synthetic scenes of separate parts, a tiny export trained beside them, and a video
+    of the scenes (.mp4 as mp4v, or .avi as MJPG where this OpenCV cannot write mp4v)."""
+    base = tmp_path_factory.mktemp("clip")
+    cfg = SynthConfig(n_train=40, n_scenes=3, n_scene_objects=18, touch_share=0.0)
+    root = write(cfg, build(cfg), base / "ds")
+    r = run_module("pickplace.train", f"data.root={root}", f"hydra.run.dir={base}/run",
+                   f"cache_dir={base}/cache", "data.crops=labels", "optim.iters=300",
+                   "optim.passes=1", "folds=2", "progress=false", "log_every=100")
+    assert r.returncode == 0, r.stderr
+    r = run_module("pickplace.export", f"run={base}/run", f"out={base}/exp")
+    assert r.returncode == 0, r.stderr
+    scenes = sorted((root / "images" / "scenes").glob("scene_*.jpg"))
+    first = cv2.imread(str(scenes[0]))
+    for name, fourcc in (("clip.mp4", "mp4v"), ("clip.avi", "MJPG")):
+        w = cv2.VideoWriter(str(base / name), cv2.VideoWriter_fourcc(*fourcc), 5,
+                            (first.shape[1], first.shape[0]))
+        if w.isOpened():
+            break
+    for p in scenes:
+        w.write(cv2.imread(str(p)))
+    w.release()
+    n = len(json.loads((root / "meta" / "scenes.json").read_text())["images"][0]["objects"])
+    return {"video": base / name, "weights": base / "exp", "n_first": n, "n": 18}
+
+
+def test_a_video_of_synthetic_scenes_sorts_on_the_sim(clip, tmp_path):
+    """Issue 10: a video source on arm=sim ended in FileNotFoundError, then ArmFault. Each frame
+    is a job on one session; with no ground truth the sim holds no objects, and it says so."""
+    r = deploy(f"weights={clip['weights']}", f"source={clip['video']}", f"out={tmp_path}",
+               "frames=5")  # more than the video holds: it ends after its three
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr
+    name = str(clip["video"])
+    planned = {k: int(re.search(rf"{re.escape(name)}#frame{k}: \d+ detections, (\d+) picks",
+                                r.stdout)[1]) for k in range(3)}
+    done = {k: int(re.search(rf"{re.escape(name)}#frame{k}: (\d+) picks done", r.stdout)[1])
+            for k in range(3)}
+    assert done == planned  # every frame sorted, none skipped
+    assert f"{name}#frame3: no frame to read: the stream ended" in r.stdout
+    assert "#frame4" not in r.stdout
+    assert sum(done.values()) >= 0.8 * clip["n"]  # most of the 18 parts found and moved
+    assert "no ground truth" in r.stdout
+    s = summary(tmp_path)
+    assert sum(s["picks_by_label"].values()) == sum(done.values())
+    assert s["sim_without_truth"] == 1 and s["sim_present"] == 0
+    assert s["sim_right_share"] is None and "sim: no ground truth, not scored" in s["line"]
+    state = json.loads((tmp_path / "sim" / "stream.state.json").read_text())
+    closes = [c for c in state["commands"] if c.get("line") == "M3 S1000" and c["executed"]]
+    assert state["homed"] and len(closes) == sum(done.values())  # the sim saw every grip
+    jobs = {e["job"] for e in jr.read(tmp_path / "journal.jsonl") if e["event"] == "pick"}
+    assert len(jobs) == 3
+
+
+def test_a_video_with_its_first_scene_as_ground_truth_is_scored(clip, tmp_path):
+    """scene=FILE gives a stream's sim its world: the first frame's parts are sorted and scored."""
+    meta = json.loads((clip["weights"].parent / "ds" / "meta" / "scenes.json").read_text())
+    truth = tmp_path / "truth.json"
+    truth.write_text(json.dumps({"objects": meta["images"][0]["objects"]}))
+    r = deploy(f"weights={clip['weights']}", f"source={clip['video']}", f"out={tmp_path}/o",
+               f"scene={truth}")  # frames=1: the first scene only
+    assert r.returncode == 0, r.stderr
+    s = summary(tmp_path / "o")
+    assert s["sim_present"] == clip["n_first"] and s["sim_without_truth"] == 0
+    state = json.loads((tmp_path / "o" / "sim" / "stream.state.json").read_text())
+    assert all(o["where"].startswith("bin:") for o in state["objects"])  # none left on the table
+    assert s["sim_right"] >= clip["n_first"] - 2  # a 300-step model: most in the right bin
 
 
 def test_dry_run_sends_nothing(scene, tmp_path):

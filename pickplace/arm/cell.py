@@ -268,7 +268,13 @@ def report_sim(name: str, state: dict | None, bins) -> dict:
         print(f"deploy: {name}: the simulator left no state file")
         return {}
     s = score(state, bins)
-    print(f"deploy: {name}: sim final state {dict(sorted(s['counts'].items()))}; "
+    s["truth"] = bool(state.get("objects"))  # a sim without ground truth holds no objects
+    counts = dict(sorted(s["counts"].items()))
+    if not s["truth"]:
+        print(f"deploy: {name}: sim final state {counts}; it held no objects (no ground truth), "
+              "so the sorting is not scored")
+        return s
+    print(f"deploy: {name}: sim final state {counts}; "
           f"{s['right']}/{s['present']} objects in the right bin, {s['wrong']} wrong, "
           f"{s['left']} left on the table")
     return s
@@ -285,6 +291,11 @@ def summarize(totals: Counter, latencies: list[float], sims: list[dict]) -> dict
         line += f"; frame to first command median {med:.1f} ms"
     if present:
         line += f"; sim: {right}/{present} objects in the right bin ({100 * right / present:.1f} %)"
+    blind = sum(1 for s in sims if s.get("truth") is False)
+    if blind:
+        line += ("; sim: no ground truth" + (f" for {blind} of {len(sims)} scenes"
+                                             if blind < len(sims) else "") + ", not scored")
     return {"picks_by_label": dict(totals), "first_command_ms_median": med,
             "sim_present": present, "sim_right": right,
-            "sim_right_share": right / present if present else None, "line": line}
+            "sim_right_share": right / present if present else None,
+            "sim_without_truth": blind, "line": line}
