@@ -19,7 +19,7 @@ class Journal:
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.f = open(self.path, "a")  # noqa: SIM115 - closed in close()
+        self.f = open(self.path, "a")  # closed in close()
 
     def write(self, sync: bool = True, **rec) -> None:
         """Append a record; `sync` makes it durable now (before a command leaves, say)."""

@@ -43,7 +43,7 @@ class Link:
         self.log: IO[str] | None = None
         if log:
             Path(log).parent.mkdir(parents=True, exist_ok=True)
-            self.log = open(log, "a")  # noqa: SIM115 - closed in close()
+            self.log = open(log, "a")  # closed in close()
 
     def _note(self, way: str, data: bytes) -> None:
         if self.log and data:
