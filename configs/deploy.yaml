@@ -11,6 +11,7 @@ source: null                 # an image, a folder or YOLO root, a camera index (
                              #   detections .jsonl (predict's output): required
 split: null                  # for a YOLO root: the split to read (default: scenes)
 frames: 1                    # camera/video: jobs to run, each on the next frame read after the last job
+                             #   (a camera drops the frame it buffered meanwhile); a video ends at its last
 passes: 3                    # arm=sim on a synthetic scene: after a job the sim camera re-renders the
                              #   scene without the parts taken and the arm sorts again, up to this many
                              #   looks (a part hidden by a touching neighbour stands alone then); 1: once
@@ -21,7 +22,8 @@ resume: false                # continue the journal's jobs: a pick journalled do
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
 out: experiments/deploy      # journal.jsonl, bytes.log, sim state files and the summary go here
 scene: auto                  # sim ground truth: auto (meta/<split>.json beside the image), a scene
-                             #   JSON ({"objects": [{id, label, center_cm}]}), or null (none)
+                             #   JSON ({"objects": [{id, label, center_cm}]}), or null (none); a video
+                             #   or camera has none unless a file is given: it runs, not scored
 
 hydra:
   output_subdir: null        # no .hydra folder
