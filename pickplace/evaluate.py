@@ -2,7 +2,8 @@
 [classes=[CAP,RES]] [partial=auto|none|prefix]`: the paper's Table 2 for a detections file.
 
 Writes `table2.md`, `metrics.json` and `table2.png` to `out` (default `<stem>_eval/` beside the
-predictions). Scoring lives in `pickplace.evaluation.table2`; this file only wires it to Hydra.
+predictions). Scoring, loading and rendering live in `pickplace.evaluation` (`score.py`,
+`load.py`, `render.py`); this file only wires them to Hydra.
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import hydra_main
-from pickplace.errors import UserError
 from pickplace.data.sources import list_source, read_names
 from pickplace.detections import read_jsonl
-from pickplace.evaluation.table2 import evaluate_split, pct, summarize, write_outputs
+from pickplace.errors import UserError
+from pickplace.evaluation.load import evaluate_split
+from pickplace.evaluation.render import pct, write_outputs
+from pickplace.evaluation.score import summarize
 
 
 def options(cfg: DictConfig) -> tuple[list[str], dict[str, list[str]]]:

@@ -8,14 +8,8 @@ import numpy as np
 import pytest
 
 from pickplace.detections import detection
-from pickplace.evaluation.table2 import (
-    Evaluation,
-    Frame,
-    evaluate_split,
-    resolve_partial,
-    score_frame,
-    summarize,
-)
+from pickplace.evaluation.load import evaluate_split, resolve_partial
+from pickplace.evaluation.score import Evaluation, Frame, score_frame, summarize
 
 CLASSES = ["CAP", "RES"]
 

@@ -1,0 +1,141 @@
+"""Reading a split for Table 2: its label boxes, which classes each frame labels, the predictions
+line of each image and the generator's true centres (`meta/`), scored by `score.py`."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from pickplace.data.sources import keep_only
+from pickplace.data.yolo import label_path, pixel_box, read_data_yaml, read_labels, split_images
+from pickplace.evaluation.score import Evaluation, Frame, score_frame
+
+
+def resolve_partial(
+    images: Sequence[str], classes: Sequence[str], partial: str, mapping: Mapping[str, Sequence]
+) -> tuple[str, dict[str, tuple[str, ...]]]:
+    """('none'|'prefix', image name -> classes it labels). `auto`: prefix when all names match."""
+    if partial not in ("auto", "none", "prefix"):
+        raise ValueError(f"partial={partial!r}: choose auto, none or prefix")
+    if partial == "auto":
+        fits = bool(images) and all(any(n.startswith(k) for k in mapping) for n in images)
+        partial = "prefix" if fits else "none"
+    out = {}
+    for name in images:
+        keys = [k for k in mapping if partial == "prefix" and name.startswith(k)]
+        # The longest prefix wins; a frame no prefix names is taken as fully labelled.
+        want = set(mapping[max(keys, key=len)]) if keys else set(classes)
+        out[name] = tuple(c for c in classes if c in want)
+    return partial, out
+
+
+def match_records(images: Sequence[Path], records: Sequence[dict]):
+    """(image name -> record, warnings, unknown image strings): by file name, else by stem."""
+    by_name = {p.name: p.name for p in images}
+    by_stem = {p.stem: p.name for p in images}
+    got, warnings, unknown = {}, [], []
+    for rec in records:
+        p = Path(rec["image"])
+        name = by_name.get(p.name) or by_stem.get(p.stem)
+        if name is None:
+            unknown.append(rec["image"])
+        elif name in got:
+            warnings.append(f"{rec['image']}: a second line for {name}, ignored")
+        else:
+            got[name] = rec
+    if unknown:
+        more = f" (+{len(unknown) - 3} more)" if len(unknown) > 3 else ""
+        warnings.append(
+            f"{len(unknown)} predictions line(s) for images not in the split, ignored: "
+            + ", ".join(unknown[:3])
+            + more
+        )
+    return got, warnings, unknown
+
+
+def read_meta(root: Path, split: str) -> dict[str, dict] | None:
+    """meta/<split>.json (the synthetic generator's truth) by image file name, when present."""
+    path = Path(root) / "meta" / f"{split}.json"
+    if not path.is_file():
+        return None
+    try:
+        meta = json.loads(path.read_text())
+        return {Path(im["file"]).name: im for im in meta["images"]}
+    except (json.JSONDecodeError, KeyError, TypeError) as e:
+        raise ValueError(f"{path}: not a meta file with images[].file ({e})") from None
+
+
+def read_frame(
+    root: Path,
+    split: str,
+    image: Path,
+    names: list[str],
+    labelled: tuple[str, ...],
+    rec: dict | None,
+    meta: dict | None,
+) -> tuple[Frame, str | None]:
+    """One image's frame (boxes of the classes it labels) and a warning, if any."""
+    size = rec or meta or {"width": 1, "height": 1}  # sizes matter only to place detections
+    w, h = size["width"], size["height"]
+    boxes = read_labels(root, split, image, w, h)
+    for b in boxes:
+        if b.cls >= len(names):
+            lp = label_path(root, split, image)
+            raise ValueError(f"{lp}: class id {b.cls} is not among data.yaml names {names}")
+    keep = [k for k, b in enumerate(boxes) if names[b.cls] in labelled]
+    centers, warning = None, None
+    if meta is not None:
+        objs = meta.get("objects", [])
+        if len(objs) == len(boxes):
+            centers = np.array([objs[k]["center_cm"] for k in keep], np.float64).reshape(-1, 2)
+        else:
+            warning = f"{image.name}: meta lists {len(objs)} objects, labels {len(boxes)}; no cm"
+    frame = Frame(
+        image=image.name,
+        # The label box in whole pixels, as the model was trained on and is served for it.
+        boxes=np.array([pixel_box(boxes[k].bbox, w, h) for k in keep], np.float64).reshape(-1, 4),
+        labels=tuple(names[boxes[k].cls] for k in keep),
+        labelled=labelled,
+        detections=None if rec is None else rec["detections"],
+        centers_cm=centers,
+    )
+    return frame, warning
+
+
+def evaluate_split(
+    records: Sequence[dict],
+    root: str | Path,
+    split: str,
+    classes: Sequence[str],
+    partial: str = "auto",
+    mapping: Mapping[str, Sequence] | None = None,
+    only: set[str] | None = None,
+) -> Evaluation:
+    """Score predictions records (the JSONL contract) against a YOLO split's labels.
+
+    `only` (image names or stems) restricts the split, e.g. to a run's held-out frames."""
+    root = Path(root)
+    names = read_data_yaml(root)["names"]
+    bad = [c for c in classes if c not in names]
+    if not classes or bad:
+        raise ValueError(f"classes={list(classes)}: {bad or 'none'} not in {root}/data.yaml names")
+    images = keep_only(split_images(root, split), only)
+    mode, labelled = resolve_partial([p.name for p in images], classes, partial, mapping or {})
+    got, warnings, unknown = match_records(images, records)
+    meta = read_meta(root, split)
+    scenes = []
+    for p in images:
+        m = None if meta is None else meta.get(p.name)
+        frame, warn = read_frame(root, split, p, names, labelled[p.name], got.get(p.name), m)
+        warnings += [warn] if warn else []
+        scenes.append(score_frame(frame, classes))
+    missing = [p.name for p in images if p.name not in got]
+    if missing:
+        warnings.append(
+            f"{len(missing)} image(s) without a predictions line, counted as all "
+            f"missed: " + ", ".join(missing[:3]) + (" ..." if len(missing) > 3 else "")
+        )
+    return Evaluation(scenes, list(classes), mode, warnings, missing, unknown)
