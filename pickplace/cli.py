@@ -92,20 +92,26 @@ def _precheck(config_name: str, argv: list[str]) -> str | None:
     ns = _hydra_args(argv)
     if ns is None:
         return None
+    if ns.multirun and any(o.lstrip("+~").startswith("hydra/sweeper=") for o in ns.overrides):
+        return None  # another sweeper reads the overrides its own way: each job checks itself
     try:
         with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-            jobs = [ns.overrides]
-            if ns.multirun:
-                if any(o.lstrip("+~").startswith("hydra/sweeper=") for o in ns.overrides):
-                    return None  # another sweeper reads the overrides its own way: jobs check
-                try:
-                    jobs = sweep_jobs(ns.overrides, GlobalHydra.instance().config_loader())
-                except Exception as e:  # Hydra's grammar and sweep errors
-                    return _compose_problem(e, ns.overrides)
+            loader = GlobalHydra.instance().config_loader()
+            try:
+                jobs = sweep_jobs(ns.overrides, loader) if ns.multirun else [ns.overrides]
+                params = None
+                if ns.multirun:  # the basic sweeper puts the config's sweeper params first
+                    first = compose(config_name, overrides=jobs[0], return_hydra_config=True)
+                    params = first.hydra.sweeper.get("params")
+                if params:
+                    line = [f"{k}={v}" for k, v in params.items()] + ns.overrides
+                    jobs = sweep_jobs(line, loader)
+            except Exception as e:  # Hydra's grammar, sweep and composition errors
+                return _compose_problem(e, ns.overrides)
             for job in jobs:
                 try:
                     cfg = compose(config_name, overrides=job, return_hydra_config=True)
-                except Exception as e:  # Hydra raises several types; all mean the same to a user
+                except Exception as e:  # Hydra raises several types; all mean one thing here
                     return _compose_problem(e, job)
                 try:
                     check(config_name, cfg)

@@ -68,6 +68,8 @@ BAD = [
     ("train", ["-m", "hidden=25,30", "preprocess=resize,center", "lam=-1"], "lam=-1"),
     ("train", ["-m", "optim=glob(*)", "optim.passes=0"], "optim.passes=0"),
     ("train", ["-m", "seed=range(0,100)", "hidden=range(1,4)", "folds=0"], "folds=0"),
+    ("train", ["-m", "+experiment=table1", "lam=-1"], "lam=-1"),
+    ("train", ["-m", "+experiment=table1", "hydra.sweeper.params.hidden='25,0'"], "hidden=0"),
     # synth
     ("synth", ["seed=abc"], "seed=abc"),
     ("synth", ["n_train=-1"], "n_train=-1"),
@@ -208,6 +210,8 @@ def _options():
         for group in groups:
             for f in sorted((CONFIGS / group).glob("*.yaml")):
                 yield command, group, f.stem
+    for f in sorted((CONFIGS / "experiment").glob("*.yaml")):  # +experiment=NAME
+        yield "train", "+experiment", f.stem
 
 
 @pytest.mark.parametrize("command", COMMANDS)
