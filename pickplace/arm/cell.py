@@ -99,6 +99,8 @@ class Session:
 
 
 class Cell:
+    """The arm, its layout (transform, limits, heights, bins) and a run's options; `run` sorts."""
+
     def __init__(self, arm: Mapping[str, Any], transform: Transform, limits: Limits,
                  heights: Heights, opts: Options, predictor=None):
         self.arm, self.transform, self.limits, self.heights = arm, transform, limits, heights
@@ -162,7 +164,8 @@ class Cell:
             return True
         fin = self.hang_up()
         # Look again: the sim camera re-renders the scene without what the arm took away.
-        cam = looks.camera_for(name, scene) if self.o.passes > 1 and self.predictor else None
+        can = self.o.passes > 1 and self.predictor is not None
+        cam = looks.camera_for(name, scene) if can else None
         for k in range(2, self.o.passes + 1 if cam is not None else 2):
             again = looks.next_look(name, k, fin, cam, done)
             if again is None:
