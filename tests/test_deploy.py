@@ -180,6 +180,15 @@ def test_fault_then_resume(scene, tmp_path):
     assert summary(tmp_path)["sim_right_share"] >= 0.98
 
 
+
+def test_a_fault_while_connecting_is_one_line_and_exit_3(scene, tmp_path):
+    """The line goes away during homing: no traceback (it was one), the fault said once."""
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "arm.sim.faults.disconnect_after=0")
+    assert r.returncode == 3 and "Traceback" not in r.stderr
+    err = [x for x in r.stderr.splitlines() if x.startswith("deploy: fault:")]
+    assert len(err) == 1 and "disconnected" in err[0] and "no pick was started" in err[0]
+    assert not (tmp_path / "summary.json").exists()
+
 def test_limits_reject_the_job(scene, tmp_path):
     r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "arm.limits.y=[60,200]")
     assert r.returncode == 2
