@@ -308,3 +308,24 @@ def test_more_folds_than_samples_is_one_line_after_the_data_loads(tmp_path):
     assert r.returncode == 2 and len(lines) == 1, r.stderr
     assert lines[0].startswith("train: error: folds=10: only 6 "), r.stderr
     assert "Traceback" not in r.stderr and not (tmp_path / "run" / "model.pt").exists()
+
+
+def test_only_the_entry_points_import_the_cli():
+    import ast
+
+    entry = {"train.py", "extract.py", "predict.py", "evaluate.py", "export.py", "deploy.py",
+             "data/synth/__main__.py", "data/preview.py", "cli.py"}
+    pkg = ROOT / "pickplace"
+    below = []
+    for p in sorted(pkg.rglob("*.py")):
+        if str(p.relative_to(pkg)) in entry:
+            continue
+        for node in ast.walk(ast.parse(p.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            if any(n == "pickplace.cli" for n in names) or (
+                isinstance(node, ast.ImportFrom) and node.module == "pickplace"
+                and any(a.name == "cli" for a in node.names)
+            ):
+                below.append(str(p.relative_to(pkg)))
+    assert below == []
