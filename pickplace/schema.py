@@ -335,7 +335,7 @@ OPTIM = Pick("name", {
              "passes": COUNT},
 })
 
-MARGIN = Float(1)  # a wait may take this many times the estimated motion time: at least 1
+MARGIN = POSITIVE  # a wait for motion may take this many times the estimated time
 PROTOCOL_SETTINGS: Mapping[str, Table] = {
     "grbl": {
         "grip_close": Text(), "grip_open": Text(), "grip_dwell_s": NONNEG,
@@ -396,6 +396,7 @@ PATH = Text(hint="a path")
 MAYBE = Text(null=True, hint="a path or a name")  # null: not given (the command says if required)
 OUT = Text(hint="an output path")
 SEED = Int(0)
+THREADS = Int(0)  # onnxruntime threads; 0: onnxruntime picks
 
 COMMANDS: Mapping[str, Table] = {
     "train": {
@@ -428,7 +429,7 @@ COMMANDS: Mapping[str, Table] = {
         "look": {
             "size_spread": Float(0, lt=1),
             "lead_len_cm": pair(NONNEG),
-            "lead_w_cm": POSITIVE,
+            "lead_w_cm": NONNEG,
             "blue_resistor_share": SHARE,
             "shadow": SHARE,
             "lighting": SHARE,
@@ -446,7 +447,7 @@ COMMANDS: Mapping[str, Table] = {
         "extractor": EXTRACTOR, "workspace": WORKSPACE,
         "weights": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
         "detector": choice("pipeline", "labels"),
-        "out": OUT, "save_images": Bool(), "threads": COUNT,
+        "out": OUT, "save_images": Bool(), "threads": THREADS,
     },
     "evaluate": {
         "predictions": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
@@ -467,7 +468,7 @@ COMMANDS: Mapping[str, Table] = {
         "passes": COUNT,
         "min_score": SHARE,
         "dry_run": Bool(), "resume": Bool(), "yes": Bool(),
-        "threads": COUNT,
+        "threads": THREADS,
         "out": OUT,
         "scene": MAYBE,
     },
@@ -517,7 +518,7 @@ CROSS: Mapping[str, list[Callable[[Mapping], tuple[str, str] | None]]] = {
     "synth": [_one_per_scene],
     "extract": _ROBUST_ORDER,
     "predict": _ROBUST_ORDER,
-    "deploy": [*_ROBUST_ORDER, _not_above("arm.speed", "arm.speed_cap")],
+    "deploy": _ROBUST_ORDER,  # arm.speed above arm.speed_cap is valid: the planner caps it
 }
 
 

@@ -93,7 +93,8 @@ BAD = [
     ("extract", ["save_images=2"], "save_images=2"),
     ("extract", ["out=null"], "out=null"),
     # predict
-    ("predict", ["threads=0"], "threads=0"),
+    ("predict", ["threads=-1"], "threads=-1"),
+    ("predict", ["threads=1.5"], "threads=1.5"),
     ("predict", ["detector=boxes"], "detector=boxes"),
     ("predict", ["save_images=yes_please"], "save_images=yes_please"),
     ("predict", ["workspace=default", "workspace.px_per_cm=-1"], "workspace.px_per_cm=-1"),
@@ -114,10 +115,10 @@ BAD = [
     ("deploy", ["passes=0"], "passes=0"),
     ("deploy", ["frames=0"], "frames=0"),
     ("deploy", ["min_score=2"], "min_score=2"),
-    ("deploy", ["threads=0"], "threads=0"),
+    ("deploy", ["threads=-1"], "threads=-1"),
     ("deploy", ["dry_run=maybe"], "dry_run=maybe"),
     ("deploy", ["arm.speed=-1"], "arm.speed=-1"),
-    ("deploy", ["arm.speed=5000"], "arm.speed=5000"),
+    ("deploy", ["arm.speed_cap=0"], "arm.speed_cap=0"),
     ("deploy", ["arm.baud=0"], "arm.baud=0"),
     ("deploy", ["arm.parity=mark"], "arm.parity=mark"),
     ("deploy", ["arm.slow_share=0"], "arm.slow_share=0"),
@@ -131,7 +132,7 @@ BAD = [
     ("deploy", ["arm.sim.time_scale=-1"], "arm.sim.time_scale=-1"),
     ("deploy", ["arm.sim.transport=usb"], "arm.sim.transport=usb"),
     ("deploy", ["arm.sim.faults.fail_after=-1"], "arm.sim.faults.fail_after=-1"),
-    ("deploy", ["arm=uarm", "arm.settings.uarm.motion_margin=0.5"], "arm.settings.uarm.motion"),
+    ("deploy", ["arm=uarm", "arm.settings.uarm.motion_margin=0"], "arm.settings.uarm.motion"),
     ("deploy", ["arm=grbl", "arm.protocol=ascii"], "arm.protocol=ascii"),
     # preview
     ("preview", ["scene=-1"], "scene=-1"),
@@ -236,8 +237,8 @@ def test_valid_training_settings_pass(overrides):
 
 
 def test_valid_deploy_settings_pass():
-    for o in (["source=0"], ["arm.protocol=acl", "arm.sim.faults.fail_after=3"],
-              ["arm.limits.reach=null"],
+    for o in (["source=0"], ["arm.speed=5000", "threads=0"],  # the planner caps the speed
+              ["arm.protocol=acl", "arm.sim.faults.fail_after=3"], ["arm.limits.reach=null"],
               ["arm=uarm", "workspace=partscounter", "extractor=robust", "min_score=0.5"],
               ["+arm.settings.grbl.rapid=true", "+arm.settings.grbl.setup_lines=[G21]"]):
         schema.check("deploy", compose_cfg("deploy", o))
