@@ -31,7 +31,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from pickplace.data.yolo import label_path, parse_labels, read_data_yaml, split_images  # noqa: E402
+from pickplace.data.yolo import pixel_box, read_data_yaml, read_labels, split_images  # noqa: E402
 from pickplace.evaluation.match import match_frame, score  # noqa: E402
 from pickplace.vision.geometry import centres_in_boxes  # noqa: E402
 from pickplace.vision.robust import (  # noqa: E402
@@ -71,7 +71,10 @@ def load_synthetic(limit: int | None) -> Dataset | None:
     frames = []
     for rec in meta["images"][:limit]:
         bgr = cv2.imread(str(SYNTHETIC / "images" / "scenes" / rec["file"]), cv2.IMREAD_COLOR)
-        boxes = np.array([o["bbox"] for o in rec["objects"]], np.float64).reshape(-1, 4)
+        h, w = bgr.shape[:2]
+        # Scored in the whole-pixel label boxes that evaluate uses (one rounding rule).
+        boxes = np.array([pixel_box(o["bbox"], w, h) for o in rec["objects"]],
+                         np.float64).reshape(-1, 4)
         frames.append(Frame(Path(rec["file"]).stem, bgr, boxes))
     return Dataset("synthetic", frames, float(meta["px_per_cm"]), RobustConfig())
 
@@ -86,9 +89,8 @@ def load_partscounter(limit: int | None, px_per_cm: float | None) -> Dataset | N
     for img in split_images(PARTSCOUNTER, "train")[:limit]:
         bgr = cv2.imread(str(img), cv2.IMREAD_COLOR)
         h, w = bgr.shape[:2]
-        lp = label_path(PARTSCOUNTER, "train", img)
-        boxes = parse_labels(lp.read_text() if lp.is_file() else "", w, h, str(lp))
-        frames.append(Frame(img.stem, bgr, np.array([b.bbox for b in boxes]).reshape(-1, 4)))
+        boxes = [pixel_box(b.bbox, w, h) for b in read_labels(PARTSCOUNTER, "train", img, w, h)]
+        frames.append(Frame(img.stem, bgr, np.array(boxes, np.float64).reshape(-1, 4)))
     return Dataset("partscounter", frames, px_per_cm or PARTSCOUNTER_PX_PER_CM,
                    ROBUST_PARTSCOUNTER)
 

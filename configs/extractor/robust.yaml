@@ -1,4 +1,4 @@
-# The robust extractor for real cluttered photos (pickplace/vision/robust*.py). Lengths in cm, at
+# The robust extractor for real cluttered photos (pickplace/vision/robust/). Lengths in cm, at
 # the workspace scale (workspace.px_per_cm / data.px_per_cm), so one setting serves any camera.
 name: robust
 work_scale: 0.5            # process at this fraction of the frame (4x fewer pixels at 0.5)

@@ -25,6 +25,7 @@ from pickplace.data.synth.scene import (
 )
 from pickplace.data.yolo import data_yaml_text, format_label
 from pickplace.errors import UserError
+from pickplace.paper import PX_PER_CM_96DPI
 
 NAMES = list(CLASS_IDS)  # CAP = 0, RES = 1, OTHER = 2 (distractors)
 
@@ -42,7 +43,7 @@ class SynthConfig:
     workspace_cm: tuple[float, float] = (30.0, 20.0)
     train_size_cm: tuple[float, float] = (5.0, 3.75)
     gap_cm: float = 0.15
-    look: Look = Look(px_per_cm=96 / 2.54)
+    look: Look = Look(px_per_cm=PX_PER_CM_96DPI)
 
     def validate(self) -> None:
         """Raise ValueError naming the first setting that cannot make a dataset."""
