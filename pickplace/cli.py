@@ -92,7 +92,8 @@ def _precheck(config_name: str, argv: list[str]) -> str | None:
     ns = _hydra_args(argv)
     if ns is None:
         return None
-    if ns.multirun and any(o.lstrip("+~").startswith("hydra/sweeper=") for o in ns.overrides):
+    sweeper = [o.split("=", 1)[1] for o in ns.overrides if o.startswith("hydra/sweeper=")]
+    if ns.multirun and set(sweeper) - {"basic"}:
         return None  # another sweeper reads the overrides its own way: each job checks itself
     try:
         with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):

@@ -69,6 +69,7 @@ BAD = [
     ("train", ["-m", "optim=glob(*)", "optim.passes=0"], "optim.passes=0"),
     ("train", ["-m", "seed=range(0,100)", "hidden=range(1,4)", "folds=0"], "folds=0"),
     ("train", ["-m", "+experiment=table1", "lam=-1"], "lam=-1"),
+    ("train", ["-m", "hydra/sweeper=basic", "hidden=25,0"], "hidden=0"),
     ("train", ["-m", "+experiment=table1", "hydra.sweeper.params.hidden='25,0'"], "hidden=0"),
     # synth
     ("synth", ["seed=abc"], "seed=abc"),
