@@ -83,7 +83,7 @@ def _precheck(config_name: str, argv: list[str]) -> str | None:
     """Compose the config of each job the command line asks for and check its values.
 
     Returns the first problem as one line (Hydra's complaint about an override, or the first
-    key out of its range, see pickplace/schema.py), or None. A `-m` sweep is expanded first, so
+    key out of its range, see pickplace/schema/), or None. A `-m` sweep is expanded first, so
     a bad value in any of its jobs stops it before the first job starts.
     """
     from hydra import compose, initialize_config_dir
@@ -127,7 +127,7 @@ def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str
     """Run `task` as a Hydra app whose user errors come out as one line.
 
     Hydra reports a bad override over several lines; composing first lets us say it in one, and
-    checking the composed values (pickplace/schema.py) stops a bad value before Hydra makes a
+    checking the composed values (pickplace/schema/) stops a bad value before Hydra makes a
     run folder. A `-m` sweep is checked job by job before its first job starts. Each job checks
     its config again before its task (flags such as `--config-dir` skip the first check).
     """

@@ -1,0 +1,101 @@
+"""What each command's config may hold: a typed rule with a range per key, checked before any work.
+
+In the spirit of Ultralytics' `check_cfg`: a table per config group and per command, mirroring
+the YAML files in `configs/`, checked by one small walker. `check(command, cfg)` raises
+`ConfigError` naming the first bad key as the user types it (`hidden=-5: expected an integer
+>= 1`); `pickplace/cli.py` runs it after composing the config and before Hydra starts the run,
+so a bad value writes nothing. A key the table does not know is left alone (Hydra already
+rejects unknown keys); a key the config lacks is skipped (groups differ in their keys).
+What can only be checked against the data (folds <= samples, classes in data.yaml) is checked
+where the data is read.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from pickplace.errors import ConfigError
+from pickplace.schema.rules import MISSING, ByKey, Each, Pick, Rule, Table, show
+from pickplace.schema.tables import COMMANDS, CROSS, _at
+
+__all__ = ["COMMANDS", "check", "message", "plain", "show"]
+
+# ---- the walker -----------------------------------------------------------------------------
+
+def _walk(table: Table, cfg: Mapping, prefix: str) -> tuple[str, Any, str] | None:
+    for key, rule in table.items():
+        if not isinstance(cfg, Mapping) or key not in cfg:
+            continue  # this option of the group has no such key
+        v, name = cfg[key], prefix + key
+        if isinstance(v, str) and v == MISSING:
+            return name, v, "required"
+        if isinstance(rule, Each) and isinstance(v, Mapping):
+            for k, x in v.items():
+                p = rule.value.problem(x)
+                if p:
+                    return f"{name}.{k}", x, p
+        elif isinstance(rule, Rule):
+            p = rule.problem(v)
+            if p:
+                return name, v, p
+        elif isinstance(rule, Pick):
+            if not isinstance(v, Mapping):
+                continue
+            which = v.get(rule.by)
+            sub = rule.options.get(which) if isinstance(which, str) else None
+            if sub is None:
+                return f"{name}.{rule.by}", which, f"choose one of {', '.join(rule.options)}"
+            found = _walk(sub, v, name + ".")
+            if found:
+                return found
+        elif isinstance(rule, ByKey):
+            if v is None:
+                continue
+            for opt, sv in v.items():
+                if opt not in rule.options:
+                    return f"{name}.{opt}", sv, f"unknown; known: {', '.join(rule.options)}"
+                found = _walk(rule.options[opt], sv, f"{name}.{opt}.")
+                if found:
+                    return found
+        elif v is not None:  # a nested table
+            found = _walk(rule, v, name + ".")
+            if found:
+                return found
+    return None
+
+
+def message(key: str, value: Any, problem: str) -> str:
+    if problem == "required":
+        return f"{key} is required: give {key}=..."
+    return f"{key}={show(value)}: {problem}"
+
+
+def plain(cfg: DictConfig | Mapping) -> dict:
+    """The config as plain values, interpolations resolved, Hydra's own settings left out."""
+    if not isinstance(cfg, DictConfig):
+        return dict(cfg)
+    mine = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
+    try:
+        return OmegaConf.to_container(mine, resolve=True, throw_on_missing=False)
+    except OmegaConfBaseException as e:
+        key = getattr(e, "full_key", None) or "config"
+        raise ConfigError(f"{key}: {' '.join(str(e).split())}") from None
+
+
+def check(command: str, cfg: DictConfig | Mapping) -> None:
+    """Raise ConfigError naming the first key of `cfg` out of its type or range."""
+    table = COMMANDS.get(command)
+    if table is None:
+        return
+    c = plain(cfg)
+    found = _walk(table, c, "")
+    if found:
+        raise ConfigError(message(*found))
+    for rule in CROSS.get(command, []):
+        bad = rule(c)
+        if bad:
+            raise ConfigError(message(bad[0], _at(c, bad[0]), bad[1]))

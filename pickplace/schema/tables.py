@@ -1,0 +1,300 @@
+"""The schema's tables: one per config group (configs/<group>/) and one per command."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from pickplace.schema.rules import (
+    COUNT,
+    NONNEG,
+    POSITIVE,
+    SHARE,
+    Bool,
+    ByKey,
+    Each,
+    Float,
+    Int,
+    Pick,
+    Seq,
+    Table,
+    Text,
+    choice,
+    pair,
+    show,
+    xy,
+)
+
+# ---- config groups (configs/<group>/*.yaml) -------------------------------------------------
+
+WORKSPACE: Table = {
+    "px_per_cm": POSITIVE,
+    "size_cm": Seq(POSITIVE, n=2, null=True),  # [w, h]
+    "corners_px": Seq(xy(), n=4, null=True),  # TL, TR, BR, BL
+}
+
+PAPER: Table = {
+    "name": choice("paper"),
+    "canny_input": choice("binary", "gray"),
+    "canny": choice("matlab", "fast"),
+    "sigma": POSITIVE,
+    "dilate": Seq(COUNT, n=2),  # [rows, cols] of the rectangle
+    "min_area_px": Int(0),
+    "max_area_frac": Float(gt=0, hi=1),
+    "gray_weights": choice("matlab", "paper"),
+}
+
+ROBUST: Table = {
+    "name": choice("robust"),
+    "work_scale": Float(gt=0, hi=1),
+    "workspace": choice("auto", "full", "none"),
+    "workspace_rel": SHARE,
+    "workspace_margin_cm": NONNEG,
+    "workspace_close_cm": NONNEG,
+    "workspace_full_share": SHARE,
+    "foreground": choice("contrast", "edges", "both"),
+    "background_cm": POSITIVE,
+    "dark_rel": SHARE,
+    "core_dark_rel": SHARE,  # <= dark_rel: no cores
+    "core_reach_cm": NONNEG,
+    "chroma_above": Float(),  # <= 0: colour off
+    "edge_close_cm": NONNEG,
+    "lead_open_cm": NONNEG,
+    "join_cm": NONNEG,
+    "split": choice("dents", "necks", "none"),
+    "split_min_area_cm2": NONNEG,
+    "split_dent_cm": NONNEG,
+    "split_waist_cm": NONNEG,
+    "split_solidity": SHARE,
+    "split_lone_solidity": NONNEG,  # >= 1: always cut
+    "split_one_body_cm2": NONNEG,
+    "split_neck": SHARE,
+    "split_min_radius_cm": NONNEG,
+    "min_area_cm2": NONNEG,
+    "max_area_cm2": POSITIVE,
+    "min_side_cm": NONNEG,
+    "max_side_cm": POSITIVE,
+    "max_aspect": Float(),  # <= 0: off
+    "reopen": Float(),  # <= 1: off
+    "reject_edge": Bool(),
+}
+
+EXTRACTOR = Pick("name", {"paper": PAPER, "robust": ROBUST})
+
+DATA: Table = {
+    "name": Text(),
+    "root": Text(hint="a dataset root folder"),
+    "split": Text(),
+    "scene_split": Text(),
+    "classes": Seq(Text(hint="a class name"), min_n=2, unique=True,
+                   why="a classifier needs two classes or more"),
+    "crops": choice("both", "extractor", "labels"),
+    "px_per_cm": POSITIVE,
+    "group_by": choice("none", "run"),
+    "run_gap_s": NONNEG,
+    "holdout": Float(0, lt=1),
+    "exclude": Seq(Text(numbers=True, hint="image names")),
+}
+
+PREPROCESS = Pick("method", {
+    m: {"method": choice(m), "size": COUNT} for m in ("resize", "center")
+})
+
+MODEL = Pick("name", {
+    "mlp": {"name": choice("mlp"), "init": choice("ex4", "torch")},
+    "cnn": {"name": choice("cnn"), "channels": Seq(COUNT, n=2)},
+})
+
+OPTIM = Pick("name", {
+    "gd": {"name": choice("gd"), "lr": POSITIVE, "iters": COUNT, "passes": COUNT},
+    "cg": {"name": choice("cg"), "iters": COUNT, "passes": COUNT},
+    "lbfgs": {"name": choice("lbfgs"), "iters": COUNT, "passes": COUNT, "history": COUNT},
+    "adam": {"name": choice("adam"), "lr": POSITIVE, "epochs": COUNT, "batch_size": COUNT,
+             "passes": COUNT},
+})
+
+MARGIN = POSITIVE  # a wait for motion may take this many times the estimated time
+PROTOCOL_SETTINGS: Mapping[str, Table] = {
+    "grbl": {
+        "grip_close": Text(), "grip_open": Text(), "grip_dwell_s": NONNEG,
+        "home_command": Text(), "setup_lines": Seq(Text()), "rapid": Bool(),
+        "reply_s": POSITIVE, "home_s": POSITIVE, "startup_s": POSITIVE, "motion_margin": MARGIN,
+    },
+    "acl": {
+        "prompt_re": Text(regex=True), "prompt_token": Text(), "done_re": Text(regex=True),
+        "error_re": Text(regex=True), "point": Text(), "max_speed": POSITIVE,
+        "grip_waits": Bool(), "reply_s": POSITIVE, "home_min": POSITIVE, "startup_s": POSITIVE,
+        "motion_margin": MARGIN,
+    },
+    "uarm": {
+        "home_pose": xy(3), "grip_close": Text(), "grip_open": Text(), "moving_query": Text(),
+        "moving_re": Text(regex=True), "abort_line": Text(), "grip_dwell_s": NONNEG,
+        "reply_s": POSITIVE, "home_s": POSITIVE, "startup_s": POSITIVE, "motion_margin": MARGIN,
+    },
+}
+
+FAULT = Int(0, null=True)  # the N+1-th command gets the fault; null: none
+ARM: Table = {
+    "protocol": choice(*PROTOCOL_SETTINGS),
+    "port": Text(hint="sim, a device path or a URL"),
+    "baud": COUNT,
+    "parity": choice("none", "even", "odd"),
+    "query_retries": Int(0),
+    "settings": ByKey(PROTOCOL_SETTINGS),
+    "home": xy(3),
+    "limits": {"x": pair(), "y": pair(), "z": pair(), "reach": pair(NONNEG, null=True)},
+    "transform": {
+        "offset": xy(),
+        "rotation_deg": Float(),
+        "scale": POSITIVE,
+        "mirror": Bool(),
+        "points_ws_cm": Seq(xy(), null=True),
+        "points_arm": Seq(xy(), null=True),
+    },
+    "bins": Each(xy(3)),
+    "heights": {k: Float() for k in ("travel_z", "approach_z", "pick_z", "lift_z")},
+    "speed": POSITIVE,
+    "speed_cap": POSITIVE,
+    "slow_share": Float(gt=0, hi=1),
+    "sim": {
+        "transport": choice("pty", "socket"),
+        "time_scale": NONNEG,
+        "homing_s": NONNEG,
+        "grip_radius": POSITIVE,
+        "bin_radius": POSITIVE,
+        "echo": Bool(),
+        "faults": {k: FAULT for k in ("fail_after", "alarm_after", "garbage_after",
+                                       "silent_after", "disconnect_after")},
+    },
+}
+
+# ---- commands (configs/<command>.yaml) ------------------------------------------------------
+
+PATH = Text(hint="a path")
+MAYBE = Text(null=True, hint="a path or a name")  # null: not given (the command says if required)
+OUT = Text(hint="an output path")
+SEED = Int(0)
+THREADS = Int(0)  # onnxruntime threads; 0: onnxruntime picks
+
+COMMANDS: Mapping[str, Table] = {
+    "train": {
+        "data": DATA, "preprocess": PREPROCESS, "model": MODEL, "optim": OPTIM,
+        "extractor": EXTRACTOR,
+        "hidden": COUNT,
+        "lam": NONNEG,
+        "folds": Int(2),  # and at most the samples: checked when the crops are loaded
+        "seed": SEED,
+        "final_model": Bool(),
+        "device": Text(pattern=r"auto|cpu|cuda(:\d+)?|mps", hint="auto, cpu, cuda or cuda:N"),
+        "dtype": choice("float32", "float64"),
+        "log_every": COUNT,
+        "batch_sweep": Bool(),
+        "cache_dir": Text(null=True, hint="a folder"),
+        "progress": Bool(),
+    },
+    "synth": {
+        "out": OUT,
+        "seed": SEED,
+        "n_train": Int(0),  # 0: a dataset of scenes only
+        "n_scenes": Int(0),
+        "n_scene_objects": Int(0),
+        "touch_share": SHARE,
+        "distractors_per_scene": Int(0),
+        "workspace_cm": Seq(POSITIVE, n=2),
+        "train_size_cm": Seq(POSITIVE, n=2),
+        "gap_cm": NONNEG,
+        "px_per_cm": POSITIVE,
+        "look": {
+            "size_spread": Float(0, lt=1),
+            "lead_len_cm": pair(NONNEG),
+            "lead_w_cm": NONNEG,
+            "blue_resistor_share": SHARE,
+            "shadow": SHARE,
+            "lighting": SHARE,
+            "noise": pair(NONNEG),
+            "blur": pair(NONNEG),
+            "jpeg_quality": pair(Int(1, 100)),
+        },
+    },
+    "extract": {
+        "extractor": EXTRACTOR, "workspace": WORKSPACE,
+        "source": MAYBE, "split": MAYBE, "only": MAYBE, "out": OUT,
+        "save_images": Bool(), "debug": Bool(), "debug_image": Int(0),
+    },
+    "predict": {
+        "extractor": EXTRACTOR, "workspace": WORKSPACE,
+        "weights": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
+        "detector": choice("pipeline", "labels"),
+        "out": OUT, "save_images": Bool(), "threads": THREADS,
+    },
+    "evaluate": {
+        "predictions": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
+        "out": Text(null=True, hint="an output path"),
+        "classes": Seq(Text(hint="a class name"), min_n=1, unique=True),
+        "partial": choice("none", "prefix", "auto"),
+        "labelled_classes": Each(Seq(Text()), null=True),
+    },
+    "export": {
+        "run": MAYBE, "out": OUT,
+        "opset": Int(7, 20),  # the range of torch's TorchScript-based ONNX exporter
+    },
+    "deploy": {
+        "arm": ARM, "extractor": EXTRACTOR, "workspace": WORKSPACE,
+        "weights": MAYBE, "split": MAYBE,
+        "source": Text(null=True, numbers=True, hint="a path or a camera index"),
+        "frames": COUNT,
+        "passes": COUNT,
+        "min_score": SHARE,
+        "dry_run": Bool(), "resume": Bool(), "yes": Bool(),
+        "threads": THREADS,
+        "out": OUT,
+        "scene": MAYBE,
+    },
+    "preview": {
+        "root": PATH, "out": OUT, "scene": Int(0),
+        "stages": Seq(choice("paper", "robust")),
+    },
+}
+
+
+# ---- checks across keys ---------------------------------------------------------------------
+
+def _at(cfg: Mapping, key: str) -> Any:
+    for part in key.split("."):
+        if not isinstance(cfg, Mapping) or part not in cfg:
+            return None
+        cfg = cfg[part]
+    return cfg
+
+
+def _not_above(small: str, big: str) -> Callable[[Mapping], tuple[str, str] | None]:
+    def rule(c: Mapping):
+        a, b = _at(c, small), _at(c, big)
+        if a is not None and b is not None and a > b:
+            return small, f"must not exceed {big}={show(b)}"
+        return None
+
+    return rule
+
+
+def _cnn_size(c: Mapping):
+    if _at(c, "model.name") == "cnn" and (_at(c, "preprocess.size") or 4) < 4:
+        return "preprocess.size", "expected an integer >= 4 with model=cnn (two 2x2 poolings)"
+    return None
+
+
+def _one_per_scene(c: Mapping):
+    if c.get("n_scenes") and c.get("n_scene_objects", 0) < c["n_scenes"]:
+        return "n_scene_objects", f"need at least one per scene (n_scenes={c['n_scenes']})"
+    return None
+
+
+_ROBUST_ORDER = [_not_above(f"extractor.min_{k}", f"extractor.max_{k}")
+                 for k in ("area_cm2", "side_cm")]
+CROSS: Mapping[str, list[Callable[[Mapping], tuple[str, str] | None]]] = {
+    "train": [_cnn_size, *_ROBUST_ORDER],
+    "synth": [_one_per_scene],
+    "extract": _ROBUST_ORDER,
+    "predict": _ROBUST_ORDER,
+    "deploy": _ROBUST_ORDER,  # arm.speed above arm.speed_cap is valid: the planner caps it
+}
