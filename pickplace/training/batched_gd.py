@@ -32,6 +32,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from pickplace.errors import UserError
 from pickplace.models.mlp import EX4_EPSILON
 
 KERNEL_COLS = 64  # a product narrower than this costs about as much as one this wide
@@ -72,6 +73,11 @@ def ex4_init(job: Job, n_in: int, n_out: int, dtype=torch.float64):
     return t1.to(dtype), t2.to(dtype)
 
 
+def _renorm_every(c_min: float) -> int:
+    """Steps between folding the decay back in: c^-steps stays <= 2 (at most 256 steps)."""
+    return 256 if c_min >= 1 else max(1, min(256, int(math.log(0.5) / math.log(c_min))))
+
+
 def step_flops(m: int, d: int, h: int) -> tuple[int, int]:
     """(Gram, direct) flops of the first layer's products in one step of an m-row, H-unit block."""
     w = math.ceil(h / KERNEL_COLS) * KERNEL_COLS
@@ -86,7 +92,9 @@ class _Bin:
         self.gram = gram
         nb = len(blocks)
         n_max = max(len(b.rows) for b in blocks)
-        h_max = max(sum(jobs[i].hidden for i in b.jobs) for b in blocks)
+        # Units padded to a multiple of 32: matmul kernels run ~20 % faster on 224 than on 215
+        # columns (padded units have no output weights, so they never move).
+        h_max = -(-max(sum(jobs[i].hidden for i in b.jobs) for b in blocks) // 32) * 32
         j_max = max(len(b.jobs) for b in blocks)
         d_in = xs[0].shape[1]
         kw = dict(dtype=dtype, device=dev)
@@ -94,7 +102,9 @@ class _Bin:
         self.X, self.Y = z(nb, n_max, d_in), z(nb, n_max, j_max * k)
         self.row = z(nb, n_max, j_max)  # a job's training rows
         self.vin = z(nb, n_max, j_max)  # a job's validation rows inside X (shared layout)
-        self.m_job, self.m_unit = torch.ones(nb, 1, j_max, **kw), torch.ones(nb, 1, h_max, **kw)
+        # Padding (a block with fewer jobs or units than the bin) counts no rows: no step, no decay.
+        self.m_job = torch.full((nb, 1, j_max), math.inf, **kw)
+        self.m_unit = torch.full((nb, 1, h_max), math.inf, **kw)
         self.W1, self.b1 = z(nb, h_max, d_in), z(nb, 1, h_max)
         self.W2, self.b2 = z(nb, h_max, j_max * k), z(nb, 1, j_max * k)
         self.mask2 = z(nb, h_max, j_max * k)
@@ -141,14 +151,32 @@ class _Bin:
         # Per output column: its job's row mask and count.
         self.row_col = self.row.repeat_interleave(k, dim=2)
         self.m_col = self.m_job.repeat_interleave(k, dim=2)
-        self.c = 1 - lr * lam / self.m_unit  # the regularised step's weight decay factor, per unit
-        self.a_unit, self.a_col = lr / self.m_unit, lr / self.m_col
+        # The regularised step's weight decay factors, per unit and per output column.
+        self.c, self.c_col = 1 - lr * lam / self.m_unit, 1 - lr * lam / self.m_col
+        if bool((self.c <= 0).any()):
+            raise UserError(f"optim.lr={lr:g} x lam={lam:g} is at least the number of training "
+                            "crops: each step would decay the weights by 100 % or more")
+        self.c64 = self.c.double()
+        self.a_col = lr / self.m_col
         if gram:
             self.G = torch.bmm(self.X, self.X.transpose(1, 2))
             self.Q0 = torch.bmm(self.X, self.W1.transpose(1, 2))
-            self.Q, self.D = self.Q0.clone(), torch.zeros_like(self.Q0)
+            # Q = c^tau * P and D = c^tau * R: the decay becomes a per-unit scale instead of two
+            # full passes a step; folded back into P and R every `renorm` steps (c^-tau <= 2).
+            self.P, self.R = self.Q0.clone(), torch.zeros_like(self.Q0)
+            self.tau, self.renorm = 0, _renorm_every(float(self.c64.min()))
         self.Z = torch.empty(nb, n_max, h_max, **kw)  # reused buffers
         self.E = torch.empty_like(self.Z)
+
+    def _scale(self, power: int, col: bool = False) -> torch.Tensor:
+        """c ** power per unit (or per output column), exact in float64."""
+        c = self.c_col if col else self.c
+        return (c.double() ** power).to(c.dtype)
+
+    def _qd(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """The recursion's Q and D now (Gram step)."""
+        s = self._scale(self.tau)
+        return s * self.P, s * self.R
 
     def _outside_val(self, b: Block) -> np.ndarray:
         v = self.jobs[b.jobs[0]].val
@@ -156,38 +184,47 @@ class _Bin:
             return np.empty(0, np.int64)
         return v
 
-    def _hidden_pre(self) -> torch.Tensor:
-        if self.gram:
-            return torch.add(self.Q, self.b1, out=self.Z)
-        return torch.baddbmm(self.b1, self.X, self.W1.transpose(1, 2), out=self.Z)
-
     def step(self) -> None:
-        A = torch.sigmoid(self._hidden_pre(), out=self.Z)
-        d3 = (torch.sigmoid(torch.baddbmm(self.b2, A, self.W2)) - self.Y) * self.row_col
-        torch.bmm(d3, self.W2.transpose(1, 2), out=self.E)
-        e = torch.ops.aten.sigmoid_backward(self.E, A)  # E * A * (1 - A) in one pass
-        gW2 = (torch.bmm(A.transpose(1, 2), d3) + self.lam * self.W2) / self.m_col * self.mask2
-        self.b2 = self.b2 - self.a_col * d3.sum(1, keepdim=True)
-        self.b1 = self.b1 - self.a_unit * e.sum(1, keepdim=True)
-        self.W2 = self.W2 - self.lr * gW2
-        e.mul_(self.a_unit)
         if self.gram:
-            self.Q.mul_(self.c).baddbmm_(self.G, e, alpha=-1)
-            self.D.mul_(self.c).add_(e)
+            pre = torch.addcmul(self.b1, self.P, self._scale(self.tau), out=self.Z)
         else:
+            pre = torch.baddbmm(self.b1, self.X, self.W1.transpose(1, 2), out=self.Z)
+        A = torch.sigmoid(pre, out=self.Z)
+        d3 = (torch.sigmoid(torch.baddbmm(self.b2, A, self.W2)) - self.Y) * self.row_col
+        d3a = d3 * self.a_col  # the rate over m, per job: e comes out of E already scaled
+        # Gram: e is made c^-(tau+1) times larger, so that P and R need no decay pass.
+        d3e = d3a / self._scale(self.tau + 1, col=True) if self.gram else d3a
+        torch.bmm(d3e, self.W2.transpose(1, 2), out=self.E)
+        e = torch.ops.aten.sigmoid_backward(self.E, A)  # E * A * (1 - A) in one pass
+        self.W2 = self.W2 - (torch.bmm(A.transpose(1, 2), d3a) + self.a_col * self.lam * self.W2
+                             ) * self.mask2
+        self.b2 = self.b2 - d3a.sum(1, keepdim=True)
+        if self.gram:
+            self.b1 = self.b1 - self._scale(self.tau + 1) * e.sum(1, keepdim=True)
+            self.P.baddbmm_(self.G, e, alpha=-1)
+            self.R.add_(e)
+            self.tau += 1
+            if self.tau == self.renorm:
+                s = self._scale(self.tau)
+                self.P.mul_(s)
+                self.R.mul_(s)
+                self.tau = 0
+        else:
+            self.b1 = self.b1 - e.sum(1, keepdim=True)
             self.W1.mul_(self.c.transpose(1, 2)).baddbmm_(e.transpose(1, 2), self.X, alpha=-1)
 
     def evaluate(self, t: int) -> dict[int, dict]:
         """Loss (eq. 7-8) and train / validation accuracy of every job at step t."""
         k = self.k
         if self.gram:
-            ct = self.c**t
-            A = torch.sigmoid(self.Q + self.b1)
+            ct = self._scale(t)
+            Q, D = self._qd()
+            A = torch.sigmoid(Q + self.b1)
             # Squared first-layer weights per unit at step t from the recursion's own terms.
             w1sq = (
                 (ct * ct)[:, 0] * (self.W1 * self.W1).sum(2)
-                - 2 * ct[:, 0] * (self.Q0 * self.D).sum(1)
-                + (self.D * torch.bmm(self.G, self.D)).sum(1)
+                - 2 * ct[:, 0] * (self.Q0 * D).sum(1)
+                + (D * torch.bmm(self.G, D)).sum(1)
             )
         else:
             A = torch.sigmoid(torch.baddbmm(self.b1, self.X, self.W1.transpose(1, 2)))
@@ -203,7 +240,7 @@ class _Bin:
         if self.Xv is not None:
             if self.gram:
                 qv = ct * torch.bmm(self.Xv, self.W1.transpose(1, 2)) - torch.bmm(
-                    torch.bmm(self.Xv, self.X.transpose(1, 2)), self.D
+                    torch.bmm(self.Xv, self.X.transpose(1, 2)), D
                 )
             else:
                 qv = torch.bmm(self.Xv, self.W1.transpose(1, 2))
@@ -232,8 +269,8 @@ class _Bin:
     def unpack(self, t: int) -> dict[int, tuple[torch.Tensor, torch.Tensor]]:
         """Each job's final Theta1, Theta2 in the ex4 layout."""
         if self.gram:
-            ct = (self.c**t).transpose(1, 2)
-            W1T = ct * self.W1 - torch.bmm(self.D.transpose(1, 2), self.X)
+            ct = self._scale(t).transpose(1, 2)
+            W1T = ct * self.W1 - torch.bmm(self._qd()[1].transpose(1, 2), self.X)
         else:
             W1T = self.W1
         out = {}
