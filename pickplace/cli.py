@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from pickplace.errors import ConfigError, UserError  # UserError: older scripts import it here
 from pickplace.schema import check
@@ -79,6 +79,34 @@ def _compose_problem(e: Exception, overrides: list[str]) -> str:
     return f"invalid option {key!r}: {msg}" if key else msg
 
 
+def _split_groups(job: list[str]) -> tuple[list[str], list[str]]:
+    """A job's overrides that pick a config group (a folder of configs/, or hydra/...) and the
+    plain `key=value` ones."""
+    groups, values = [], []
+    for o in job:
+        key = o.split("=", 1)[0].lstrip("+~")
+        plain = "=" in o and not o.startswith(("+", "~")) and not key.startswith("hydra")
+        is_group = (Path(CONFIG_DIR) / key).is_dir() or key.startswith("hydra/")
+        (values if plain and not is_group else groups).append(o)
+    return groups, values
+
+
+def _with_values(base: DictConfig | None, values: list[str]) -> DictConfig | None:
+    """`base` (a sweep job's groups, composed once) with its plain overrides set, as Hydra would
+    set them; None where that cannot be done here (then the job is composed in full)."""
+    if base is None:
+        return None
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    cfg = base.copy()
+    for o in OverridesParser.create().parse_overrides(values):
+        key = o.key_or_group
+        if OmegaConf.select(cfg, key, default="<absent>") == "<absent>":
+            return None  # Hydra would refuse it: let compose say so
+        OmegaConf.update(cfg, key, o.value(), merge=False)
+    return cfg
+
+
 def _precheck(config_name: str, argv: list[str]) -> str | None:
     """Compose the config of each job the command line asks for and check its values.
 
@@ -109,9 +137,19 @@ def _precheck(config_name: str, argv: list[str]) -> str | None:
                     jobs = sweep_jobs(line, loader)
             except Exception as e:  # Hydra's grammar, sweep and composition errors
                 return _compose_problem(e, ns.overrides)
+            composed: dict[tuple[str, ...], DictConfig] = {}
             for job in jobs:
+                groups, values = _split_groups(job)
                 try:
-                    cfg = compose(config_name, overrides=job, return_hydra_config=True)
+                    cfg = None
+                    if len(jobs) > 1:  # a sweep: compose each choice of groups once
+                        key = tuple(groups)
+                        if key not in composed:
+                            composed[key] = compose(config_name, overrides=groups,
+                                                    return_hydra_config=True)
+                        cfg = _with_values(composed[key], values)
+                    if cfg is None:
+                        cfg = compose(config_name, overrides=job, return_hydra_config=True)
                 except Exception as e:  # Hydra raises several types; all mean one thing here
                     return _compose_problem(e, job)
                 try:

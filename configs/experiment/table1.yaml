@@ -13,6 +13,7 @@ data:
 lam: 1.0                     # ex4's lambda (the paper gives none)
 folds: 5                     # the paper's 5-fold cross-validation
 final_model: true            # every configuration's model on all the crops, as the paper deploys one
+log_every: 400               # 100 points per TensorBoard curve over the 40000 steps
 
 hydra:
   sweeper:

@@ -165,6 +165,11 @@ class _Bin:
             # full passes a step; folded back into P and R every `renorm` steps (c^-tau <= 2).
             self.P, self.R = self.Q0.clone(), torch.zeros_like(self.Q0)
             self.tau, self.renorm = 0, _renorm_every(float(self.c64.min()))
+            # c^j for j = 0..renorm, exact in float64, so that a step only indexes them; and
+            # a / c^(j+1) per output column, the factor that scales e up.
+            j = torch.arange(self.renorm + 1, dtype=torch.float64).view(-1, 1, 1, 1)
+            self.pows = (self.c64[None] ** j).to(dtype)
+            self.up = (self.a_col.double()[None] / self.c_col.double()[None] ** (j + 1)).to(dtype)
         self.Z = torch.empty(nb, n_max, h_max, **kw)  # reused buffers
         self.E = torch.empty_like(self.Z)
 
@@ -186,28 +191,27 @@ class _Bin:
 
     def step(self) -> None:
         if self.gram:
-            pre = torch.addcmul(self.b1, self.P, self._scale(self.tau), out=self.Z)
+            pre = torch.addcmul(self.b1, self.P, self.pows[self.tau], out=self.Z)
         else:
             pre = torch.baddbmm(self.b1, self.X, self.W1.transpose(1, 2), out=self.Z)
         A = torch.sigmoid(pre, out=self.Z)
         d3 = (torch.sigmoid(torch.baddbmm(self.b2, A, self.W2)) - self.Y) * self.row_col
         d3a = d3 * self.a_col  # the rate over m, per job: e comes out of E already scaled
         # Gram: e is made c^-(tau+1) times larger, so that P and R need no decay pass.
-        d3e = d3a / self._scale(self.tau + 1, col=True) if self.gram else d3a
+        d3e = d3 * self.up[self.tau] if self.gram else d3a
         torch.bmm(d3e, self.W2.transpose(1, 2), out=self.E)
         e = torch.ops.aten.sigmoid_backward(self.E, A)  # E * A * (1 - A) in one pass
         self.W2 = self.W2 - (torch.bmm(A.transpose(1, 2), d3a) + self.a_col * self.lam * self.W2
                              ) * self.mask2
         self.b2 = self.b2 - d3a.sum(1, keepdim=True)
         if self.gram:
-            self.b1 = self.b1 - self._scale(self.tau + 1) * e.sum(1, keepdim=True)
+            self.b1 = self.b1 - self.pows[self.tau + 1] * e.sum(1, keepdim=True)
             self.P.baddbmm_(self.G, e, alpha=-1)
             self.R.add_(e)
             self.tau += 1
             if self.tau == self.renorm:
-                s = self._scale(self.tau)
-                self.P.mul_(s)
-                self.R.mul_(s)
+                self.P.mul_(self.pows[self.tau])
+                self.R.mul_(self.pows[self.tau])
                 self.tau = 0
         else:
             self.b1 = self.b1 - e.sum(1, keepdim=True)
