@@ -19,7 +19,7 @@
 from __future__ import annotations
 
 import argparse
-import json
+import re
 import statistics
 import subprocess
 import sys
@@ -57,8 +57,9 @@ def matmul_gflops(threads: int) -> float:
     return 2 * 2048**3 / statistics.median(ts) / 1e9
 
 
-def run_command(args: list[str]) -> tuple[float, dict]:
-    """Wall seconds of `python -m pickplace.train args` in a fresh folder; first run's metrics."""
+def run_command(args: list[str]) -> tuple[float, float | None]:
+    """Wall seconds of `python -m pickplace.train args` in a fresh folder, and the seconds its
+    trainer reported (the batched training of every model, start-up and reports excluded)."""
     with tempfile.TemporaryDirectory() as tmp:
         multi = "-m" in args
         where = f"hydra.sweep.dir={tmp}/sweep" if multi else f"hydra.run.dir={tmp}/run"
@@ -68,8 +69,8 @@ def run_command(args: list[str]) -> tuple[float, dict]:
         wall = time.perf_counter() - t
         if p.returncode:
             sys.exit(f"train.py: {' '.join(args)} failed:\n{p.stderr[-2000:]}")
-        found = sorted(Path(tmp).rglob("metrics.json"))
-        return wall, json.loads(found[0].read_text()) if found else {}
+        trained = re.search(r"^train: .* in ([0-9.]+) s", p.stdout, re.M)
+        return wall, float(trained.group(1)) if trained else None
 
 
 def table1_work(iters: int):
@@ -142,9 +143,8 @@ def main() -> None:
         if PC.is_dir():
             cmds.append((["data=partscounter"], "<= 180 s"))
         for cmd, target in cmds:
-            wall, m = run_command(cmd)
-            train_s = m.get("train_seconds")
-            inner = f", training {train_s:.1f} s" if train_s else ""
+            wall, train_s = run_command(cmd)
+            inner = f" (training {train_s:.1f} s)" if train_s else ""
             print(f"  python -m pickplace.train {' '.join(cmd):40s} {wall:7.1f} s{inner}  "
                   f"(target {target})")
 

@@ -73,6 +73,11 @@ def ex4_init(job: Job, n_in: int, n_out: int, dtype=torch.float64):
     return t1.to(dtype), t2.to(dtype)
 
 
+def _sigmoid_backward(grad: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """grad * y * (1 - y) in one pass, written over grad."""
+    return torch.ops.aten.sigmoid_backward.grad_input(grad, y, grad_input=grad)
+
+
 def _renorm_every(c_min: float) -> int:
     """Steps between folding the decay back in: c^-steps stays <= 2 (at most 256 steps)."""
     return 256 if c_min >= 1 else max(1, min(256, int(math.log(0.5) / math.log(c_min))))
@@ -170,6 +175,7 @@ class _Bin:
             j = torch.arange(self.renorm + 1, dtype=torch.float64).view(-1, 1, 1, 1)
             self.pows = (self.c64[None] ** j).to(dtype)
             self.up = (self.a_col.double()[None] / self.c_col.double()[None] ** (j + 1)).to(dtype)
+        self.decay2 = 1 - self.a_col * lam * self.mask2  # the output layer's weight decay
         self.Z = torch.empty(nb, n_max, h_max, **kw)  # reused buffers
         self.E = torch.empty_like(self.Z)
 
@@ -190,22 +196,23 @@ class _Bin:
         return v
 
     def step(self) -> None:
+        # In place where it can be: a step is ~20 small tensor calls, and each call costs.
         if self.gram:
             pre = torch.addcmul(self.b1, self.P, self.pows[self.tau], out=self.Z)
         else:
             pre = torch.baddbmm(self.b1, self.X, self.W1.transpose(1, 2), out=self.Z)
         A = torch.sigmoid(pre, out=self.Z)
-        d3 = (torch.sigmoid(torch.baddbmm(self.b2, A, self.W2)) - self.Y) * self.row_col
+        d3 = torch.sigmoid(torch.baddbmm(self.b2, A, self.W2)).sub_(self.Y).mul_(self.row_col)
         d3a = d3 * self.a_col  # the rate over m, per job: e comes out of E already scaled
         # Gram: e is made c^-(tau+1) times larger, so that P and R need no decay pass.
-        d3e = d3 * self.up[self.tau] if self.gram else d3a
+        d3e = d3.mul_(self.up[self.tau]) if self.gram else d3a
         torch.bmm(d3e, self.W2.transpose(1, 2), out=self.E)
-        e = torch.ops.aten.sigmoid_backward(self.E, A)  # E * A * (1 - A) in one pass
-        self.W2 = self.W2 - (torch.bmm(A.transpose(1, 2), d3a) + self.a_col * self.lam * self.W2
-                             ) * self.mask2
-        self.b2 = self.b2 - d3a.sum(1, keepdim=True)
+        e = _sigmoid_backward(self.E, A)  # E * A * (1 - A), into E
+        self.W2.mul_(self.decay2).addcmul_(torch.bmm(A.transpose(1, 2), d3a), self.mask2,
+                                           value=-1)
+        self.b2.sub_(d3a.sum(1, keepdim=True))
         if self.gram:
-            self.b1 = self.b1 - self.pows[self.tau + 1] * e.sum(1, keepdim=True)
+            self.b1.addcmul_(self.pows[self.tau + 1], e.sum(1, keepdim=True), value=-1)
             self.P.baddbmm_(self.G, e, alpha=-1)
             self.R.add_(e)
             self.tau += 1
@@ -214,7 +221,7 @@ class _Bin:
                 self.R.mul_(self.pows[self.tau])
                 self.tau = 0
         else:
-            self.b1 = self.b1 - e.sum(1, keepdim=True)
+            self.b1.sub_(e.sum(1, keepdim=True))
             self.W1.mul_(self.c.transpose(1, 2)).baddbmm_(e.transpose(1, 2), self.X, alpha=-1)
 
     def evaluate(self, t: int) -> dict[int, dict]:
