@@ -37,7 +37,7 @@ train: $(VENV)
 # final models, 2 x 20000 GD steps, the paper's blob crops) on the synthetic default, then on
 # partscounter's label-box crops (when present). Fixed sweep folders, so a killed run resumes;
 # the tables are copied to experiments/results/.
-# partscounter has 4x the crops: 10000 steps keep its table to a few minutes here.
+# partscounter has 4x the crops: 10000 steps keep its table to ~5 min here (the paper's 2 x 20000: ~18 min).
 PC_STEPS := optim.iters=10000 optim.passes=1
 table1: $(VENV)
 	$(PY) -m pickplace.train -m +experiment=table1 progress=false
