@@ -36,6 +36,17 @@ def run_module(module: str, *args: str, cwd: Path | None = None, timeout: float 
     )
 
 
+def tiny_export(root: Path, work: Path) -> Path:
+    """A small MLP trained on `root`'s label boxes and exported: `work`/exp, for arm tests."""
+    r = run_module("pickplace.train", f"data.root={root}", f"hydra.run.dir={work}/run",
+                   f"cache_dir={work}/cache", "data.crops=labels", "optim.iters=300",
+                   "optim.passes=1", "folds=2", "progress=false", "log_every=100")
+    assert r.returncode == 0, r.stderr
+    r = run_module("pickplace.export", f"run={work}/run", f"out={work}/exp")
+    assert r.returncode == 0, r.stderr
+    return work / "exp"
+
+
 @pytest.fixture
 def compose_config():
     return compose_cfg

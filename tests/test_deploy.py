@@ -15,7 +15,7 @@ from pickplace.arm.limits import check
 from pickplace.arm.planner import Heights, plan
 from pickplace.data.synth import SynthConfig, build, write
 from pickplace.deploy import limits_from, transform_from
-from tests.conftest import ROOT, compose_cfg, run_module
+from tests.conftest import ROOT, compose_cfg, run_module, tiny_export
 
 DEMO = ROOT / "checkpoints" / "demo"
 
@@ -96,12 +96,7 @@ def clip(tmp_path_factory):
     base = tmp_path_factory.mktemp("clip")
     cfg = SynthConfig(n_train=40, n_scenes=3, n_scene_objects=18, touch_share=0.0)
     root = write(cfg, build(cfg), base / "ds")
-    r = run_module("pickplace.train", f"data.root={root}", f"hydra.run.dir={base}/run",
-                   f"cache_dir={base}/cache", "data.crops=labels", "optim.iters=300",
-                   "optim.passes=1", "folds=2", "progress=false", "log_every=100")
-    assert r.returncode == 0, r.stderr
-    r = run_module("pickplace.export", f"run={base}/run", f"out={base}/exp")
-    assert r.returncode == 0, r.stderr
+    tiny_export(root, base)
     scenes = sorted((root / "images" / "scenes").glob("scene_*.jpg"))
     first = cv2.imread(str(scenes[0]))
     for name, fourcc in (("clip.mp4", "mp4v"), ("clip.avi", "MJPG")):

@@ -11,7 +11,7 @@ import pytest
 from pickplace.arm.sim.camera import Camera, still_in_place
 from pickplace.data.synth import SynthConfig, build, write
 from pickplace.data.synth.generate import config_dict, config_from_dict
-from tests.conftest import run_module
+from tests.conftest import run_module, tiny_export
 
 
 @pytest.fixture(scope="module")
@@ -66,13 +66,7 @@ def test_still_in_place_tells_taken_kept_and_moved_parts():
 
 
 def test_deploy_looks_again_and_sorts_what_the_first_look_missed(ds, tmp_path):
-    run = tmp_path / "run"
-    r = run_module("pickplace.train", f"data.root={ds}", f"hydra.run.dir={run}",
-                   f"cache_dir={tmp_path}/cache", "data.crops=labels", "optim.iters=300",
-                   "optim.passes=1", "folds=2", "progress=false", "log_every=100")
-    assert r.returncode == 0, r.stderr
-    r = run_module("pickplace.export", f"run={run}", f"out={tmp_path}/exp")
-    assert r.returncode == 0, r.stderr
+    tiny_export(ds, tmp_path)
     image = ds / "images" / "scenes" / "scene_000.jpg"
     got = {}
     for passes in (1, 3):
