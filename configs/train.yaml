@@ -1,11 +1,12 @@
 # python -m pickplace.train model=mlp hidden=25 — k-fold CV, then a final model on all the data.
-# Sweep Table 1: python -m pickplace.train -m hidden=25,30,40,50,70 preprocess=resize,center
+# Table 1, the paper's protocol (configs/experiment/table1.yaml):
+#   python -m pickplace.train -m +experiment=table1
 defaults:
   - data: synthetic          # synthetic | partscounter | yolo (data.root=PATH)
   - preprocess: resize       # resize (Model 1) | center (Model 2)
   - model: mlp               # mlp (the paper) | cnn
   - optim: gd                # gd (the paper) | cg | lbfgs | adam
-  - extractor: robust        # cuts the crops when data.crops=extractor (paper: 96.9 % CV, robust 99.0 %)
+  - extractor: robust        # cuts the crops when data.crops=extractor (paper: 96.5 % CV, robust 99.0 %)
   - override hydra/job_logging: stdout  # the run folder holds metrics.json and TensorBoard events
   - _self_
 

@@ -1,7 +1,7 @@
 """`python -m pickplace.train model=mlp hidden=25`: k-fold CV, then a final model on all data.
 
 The run folder (`hydra.run.dir=DIR` pins it) gets metrics.json, model.pt and TensorBoard events.
-With `-m` it sweeps (Table 1: `-m hidden=25,30,40,50,70 preprocess=resize,center`); a sweep that
+With `-m` it sweeps (Table 1: `-m +experiment=table1`, configs/experiment/table1.yaml); a sweep that
 was killed can be rerun with the same `hydra.sweep.dir=` and skips the jobs that finished.
 """
 

@@ -1,8 +1,9 @@
 """Hydra sweeps: one batched program for a whole Table 1 grid, and the aggregated table after it.
 
-`python -m pickplace.train -m hidden=25,30,40,50,70 preprocess=resize,center` launches 10 jobs. The
-first job to start reads the sweep's grid from `multirun.yaml` (Hydra writes it before any job
-runs), trains every (preprocess, hidden) of it in one batched tensor program and leaves the results
+`python -m pickplace.train -m +experiment=table1` (or `-m hidden=25,30,40,50,70
+preprocess=resize,center`) launches 10 jobs. The first job to start reads the sweep's grid from
+`multirun.yaml` (Hydra writes it before any job runs: the sweeper's params, then the command
+line), trains every (preprocess, hidden) of it in one batched tensor program and leaves the results
 in the sweep folder; the other jobs, run in turn or in parallel, wait on a file lock and take
 theirs from there. Each job still writes its own metrics.json, model.pt and TensorBoard events.
 """
