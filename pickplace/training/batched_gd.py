@@ -96,11 +96,10 @@ class _Bin:
         self.blocks, self.jobs, self.k, self.lam, self.lr = blocks, jobs, k, lam, lr
         self.gram = gram
         nb = len(blocks)
-        n_max = max(len(b.rows) for b in blocks)
+        n_max, h_max, j_max = _bin_shape(blocks, jobs)
         # Units padded to a multiple of 32: matmul kernels run ~20 % faster on 224 than on 215
         # columns (padded units have no output weights, so they never move).
-        h_max = -(-max(sum(jobs[i].hidden for i in b.jobs) for b in blocks) // 32) * 32
-        j_max = max(len(b.jobs) for b in blocks)
+        h_max = -(-h_max // 32) * 32
         d_in = xs[0].shape[1]
         kw = dict(dtype=dtype, device=dev)
         z = lambda *s: torch.zeros(*s, **kw)  # noqa: E731
@@ -179,14 +178,13 @@ class _Bin:
         self.Z = torch.empty(nb, n_max, h_max, **kw)  # reused buffers
         self.E = torch.empty_like(self.Z)
 
-    def _scale(self, power: int, col: bool = False) -> torch.Tensor:
-        """c ** power per unit (or per output column), exact in float64."""
-        c = self.c_col if col else self.c
-        return (c.double() ** power).to(c.dtype)
+    def _scale(self, power: int) -> torch.Tensor:
+        """c ** power per unit, exact in float64 (any power; a step uses the tabled `pows`)."""
+        return (self.c64**power).to(self.c.dtype)
 
     def _qd(self) -> tuple[torch.Tensor, torch.Tensor]:
         """The recursion's Q and D now (Gram step)."""
-        s = self._scale(self.tau)
+        s = self.pows[self.tau]
         return s * self.P, s * self.R
 
     def _outside_val(self, b: Block) -> np.ndarray:
@@ -294,7 +292,14 @@ class _Bin:
         return out
 
 
-def _binned(blocks: list[Block], jobs, slack: float = 1.15) -> list[list[Block]]:
+def _bin_shape(bin_: list[Block], jobs: list[Job]) -> tuple[int, int, int]:
+    """(rows, hidden units, jobs) of a bin's largest block: what every block is padded to."""
+    return (max(len(b.rows) for b in bin_),
+            max(sum(jobs[i].hidden for i in b.jobs) for b in bin_),
+            max(len(b.jobs) for b in bin_))
+
+
+def _binned(blocks: list[Block], slack: float = 1.15) -> list[list[Block]]:
     """Blocks sorted by row count and binned so that padding never costs more than `slack`."""
     blocks = sorted(blocks, key=lambda b: len(b.rows))
     bins: list[list[Block]] = []
@@ -308,8 +313,7 @@ def _binned(blocks: list[Block], jobs, slack: float = 1.15) -> list[list[Block]]
 
 def _bin_cost(bin_: list[Block], jobs, d: int) -> tuple[int, bool]:
     """(flops per step, use Gram) of one bin: every block padded to the bin's largest."""
-    m = max(len(b.rows) for b in bin_)
-    h = max(sum(jobs[i].hidden for i in b.jobs) for b in bin_)
+    m, h, _ = _bin_shape(bin_, jobs)
     gram, direct = step_flops(m, d, h)
     return len(bin_) * min(gram, direct), gram <= direct
 
@@ -331,25 +335,25 @@ def plan(jobs: list[Job], d: int, layout: str = "auto", step: str = "auto"):
         shared.append([Block(idx, np.unique(np.concatenate(used)))])
     chosen: list[Block] = []
     for fold_blocks, shared_blocks in zip(per_fold, shared, strict=True):
-        cost = {name: sum(_bin_cost(b, jobs, d)[0] for b in _binned(bl, jobs))
+        cost = {name: sum(_bin_cost(b, jobs, d)[0] for b in _binned(bl))
                 for name, bl in (("fold", fold_blocks), ("shared", shared_blocks))}
         pick = layout if layout != "auto" else min(cost, key=cost.get)
         chosen += fold_blocks if pick == "fold" else shared_blocks
     out = []
-    for b in _binned(chosen, jobs):
+    for b in _binned(chosen):
         use_gram = _bin_cost(b, jobs, d)[1] if step == "auto" else step == "gram"
         out.append((b, use_gram))
     return out
 
 
 def matmul_flops(jobs: list[Job], d: int, k: int, layout: str = "auto", step: str = "auto") -> int:
-    """Flops of one training step's products as planned (padding included): what the trainer
-    really computes, for its achieved GFLOP/s (benchmarks/train.py)."""
+    """Flops of one training step's products as planned, for the trainer's achieved GFLOP/s
+    (benchmarks/train.py): rows padded to each bin's largest block, the models' own hidden units
+    (not the padding to 32 columns, which is no work the models need)."""
     total = 0
     for bin_, gram in plan(jobs, d, layout, step):
-        m = max(len(b.rows) for b in bin_)
-        h = max(sum(jobs[i].hidden for i in b.jobs) for b in bin_)
-        jk = max(len(b.jobs) for b in bin_) * k
+        m, h, j = _bin_shape(bin_, jobs)
+        jk = j * k
         first = 2 * m * m * h if gram else 4 * m * d * h  # Q update, or Z = X W1' and e' X
         total += len(bin_) * (first + 3 * 2 * m * h * jk)  # A W2, d3 W2', A' d3
     return total
