@@ -80,14 +80,13 @@ def _compose_problem(e: Exception, overrides: list[str]) -> str:
 
 
 def _split_groups(job: list[str]) -> tuple[list[str], list[str]]:
-    """A job's overrides that pick a config group (a folder of configs/, or hydra/...) and the
-    plain `key=value` ones."""
+    """A job's overrides that need composing (a group, a folder of configs/; `+` / `~`; Hydra's
+    own `hydra...` keys) and the plain `key=value` ones that can be set on a composed config."""
     groups, values = [], []
     for o in job:
-        key = o.split("=", 1)[0].lstrip("+~")
-        plain = "=" in o and not o.startswith(("+", "~")) and not key.startswith("hydra")
-        is_group = (Path(CONFIG_DIR) / key).is_dir() or key.startswith("hydra/")
-        (values if plain and not is_group else groups).append(o)
+        key = o.split("=", 1)[0]
+        plain = "=" in o and not key.startswith(("+", "~", "hydra"))
+        (values if plain and not (Path(CONFIG_DIR) / key).is_dir() else groups).append(o)
     return groups, values
 
 
