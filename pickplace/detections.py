@@ -1,8 +1,11 @@
 """The detections JSONL contract (design.md), shared by extract, predict, evaluate and deploy.
 
 One line per image: `{"image": str, "width": int, "height": int, "detections": [{"label": str|null,
-"score": float|null, "bbox": [xmin, ymin, w, h], "center_px": [x, y], "center_cm": [x, y]}]}`, in
-pixels of the image as given. `label` and `score` are null until a classifier has run.
+"score": float|null, "bbox": [xmin, ymin, w, h], "center_px": [x, y], "center_cm": [x, y],
+"probs": {class: float}}]}`, in pixels of the image as given. `label` and `score` are null until a
+classifier has run; `label` is `OTHER` when the classifier rejects the detection as neither class
+(its `score` is then its largest output), and `probs` (optional) holds every class's output, which
+the evaluation's precision-recall curves are drawn from.
 """
 
 from __future__ import annotations
@@ -17,18 +20,23 @@ import numpy as np
 
 from pickplace.atomic import write_file
 
-COLOURS = {"CAP": (40, 40, 220), "RES": (200, 110, 20), None: (0, 160, 0)}
+OTHER = "OTHER"  # the reject label: found, but neither class; a robot leaves it on the table
+COLOURS = {"CAP": (40, 40, 220), "RES": (200, 110, 20), OTHER: (150, 150, 150), None: (0, 160, 0)}
 
 
-def detection(bbox, center_px, center_cm, label: str | None = None, score: float | None = None):
+def detection(bbox, center_px, center_cm, label: str | None = None, score: float | None = None,
+              probs: dict[str, float] | None = None):
     """One detection as the contract spells it (plain floats/ints, JSON-ready)."""
-    return {
+    d = {
         "label": label,
         "score": None if score is None else round(float(score), 6),
         "bbox": [int(v) for v in bbox],
         "center_px": [round(float(v), 3) for v in center_px],
         "center_cm": [round(float(v), 4) for v in center_cm],
     }
+    if probs is not None:
+        d["probs"] = {k: round(float(v), 6) for k, v in probs.items()}
+    return d
 
 
 def write_jsonl(path: str | Path, records: Iterable[dict[str, Any]]) -> Path:
@@ -59,6 +67,9 @@ def _check(rec: Any, where: str) -> dict:
         )
         ok = ok and (d.get("label") is None or isinstance(d["label"], str))
         ok = ok and (d.get("score") is None or isinstance(d["score"], int | float))
+        pr = d.get("probs") if isinstance(d, dict) else None
+        ok = ok and (pr is None or (isinstance(pr, dict) and all(
+            isinstance(v, int | float) for v in pr.values())))
         if not ok:
             raise ValueError(f"{where}: detection {j} does not follow the contract")
     return rec
@@ -82,11 +93,15 @@ def read_jsonl(path: str | Path) -> list[dict]:
 
 
 def draw(bgr: np.ndarray, dets: list[dict]) -> np.ndarray:
-    """A copy of the image with boxes, labels, scores and centres in cm."""
+    """A copy of the image with boxes, labels, scores and centres in cm; rejected (`OTHER`)
+    detections as thin grey boxes without text, drawn first so that the picks stay readable."""
     out = bgr.copy()
     thick = max(1, round(max(out.shape[:2]) / 800))
-    for d in dets:
+    for d in sorted(dets, key=lambda d: d.get("label") != OTHER):
         x, y, w, h = d["bbox"]
+        if d.get("label") == OTHER:
+            cv2.rectangle(out, (x, y), (x + w - 1, y + h - 1), COLOURS[OTHER], 1, cv2.LINE_AA)
+            continue
         col = COLOURS.get(d.get("label"), (0, 160, 0))
         cv2.rectangle(out, (x, y), (x + w - 1, y + h - 1), col, thick, cv2.LINE_AA)
         cx, cy = d["center_px"]
