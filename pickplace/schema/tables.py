@@ -200,6 +200,7 @@ COMMANDS: Mapping[str, Table] = {
         "n_scene_objects": Int(0),
         "touch_share": SHARE,
         "distractors_per_scene": Int(0),
+        "n_train_other": Int(0),  # single OTHER parts in split 'train': what "neither" looks like
         "workspace_cm": Seq(POSITIVE, n=2),
         "train_size_cm": Seq(POSITIVE, n=2),
         "gap_cm": NONNEG,
@@ -233,6 +234,7 @@ COMMANDS: Mapping[str, Table] = {
         "classes": Seq(Text(hint="a class name"), min_n=1, unique=True),
         "partial": choice("none", "prefix", "auto"),
         "labelled_classes": Each(Seq(Text()), null=True),
+        "pr_thresholds": Seq(SHARE, min_n=1),  # the precision-recall table's rows
     },
     "export": {
         "run": MAYBE, "out": OUT,
