@@ -121,18 +121,25 @@ class _Bin:
         nv = max((len(v) for v in outside), default=0)
         if nv:
             self.Xv, self.Yv, self.rowv = z(nb, nv, d_in), z(nb, nv, j_max * k), z(nb, nv, 1)
+        self.known = z(nb, n_max, k)  # which (row, class) targets are known (partial labels)
+        self.is_cls = z(nb, n_max, 1)  # rows that are one of the classes: accuracy counts them
+        self.is_clsv = None if self.Xv is None else z(nb, self.Xv.shape[1], 1)
+        self.m_data = torch.full((nb, 1, j_max), math.inf, **kw)  # known pairs / K, per job
         for bi, b in enumerate(blocks):
             data = jobs[b.jobs[0]].data
             n = len(b.rows)
             self.X[bi, :n] = xs[data][torch.as_tensor(b.rows)].to(**kw)
-            onehot = F.one_hot(ys[data][torch.as_tensor(b.rows)].long(), k).to(**kw)
-            self.Y[bi, :n, : len(b.jobs) * k] = onehot.repeat(1, len(b.jobs))
+            t, known = _targets(ys[data], k, kw)
+            rows = torch.as_tensor(b.rows)
+            self.Y[bi, :n, : len(b.jobs) * k] = t[rows].repeat(1, len(b.jobs))
+            self.known[bi, :n] = known[rows]
+            self.is_cls[bi, :n, 0] = (t[rows].max(1).values >= 1).to(dtype)
             if len(outside[bi]):
                 v = torch.as_tensor(outside[bi])
                 self.Xv[bi, : len(v)] = xs[data][v].to(**kw)
-                oh = F.one_hot(ys[data][v].long(), k).to(**kw)
-                self.Yv[bi, : len(v), : len(b.jobs) * k] = oh.repeat(1, len(b.jobs))
+                self.Yv[bi, : len(v), : len(b.jobs) * k] = t[v].repeat(1, len(b.jobs))
                 self.rowv[bi, : len(v)] = 1
+                self.is_clsv[bi, : len(v), 0] = (t[v].max(1).values >= 1).to(dtype)
             h0, sp, hv = 0, [], []
             for jj, i in enumerate(b.jobs):
                 job = jobs[i]
@@ -141,6 +148,9 @@ class _Bin:
                     self.vin[bi, :n, jj] = torch.as_tensor(np.isin(b.rows, job.val), **kw)
                 hv.append(job.val is not None and len(job.val) > 0)
                 m = float(len(job.train))
+                # Eq. 7-8 over the known pairs: their count over K is what m is to the full cost.
+                self.m_data[bi, 0, jj] = float(
+                    (self.known[bi, :n] * self.row[bi, :n, jj, None]).sum()) / k
                 t1, t2 = ex4_init(job, d_in, k, dtype)
                 h, cols = job.hidden, slice(jj * k, (jj + 1) * k)
                 self.W1[bi, h0 : h0 + h], self.b1[bi, 0, h0 : h0 + h] = t1[:, 1:], t1[:, 0]
@@ -152,16 +162,18 @@ class _Bin:
                 h0 += h
             self.spans.append(sp)
             self.has_val.append(hv)
-        # Per output column: its job's row mask and count.
-        self.row_col = self.row.repeat_interleave(k, dim=2)
+        # Per output column: its job's row mask (times the known targets) and counts.
+        self.row_col = self.row.repeat_interleave(k, dim=2) * self.known.repeat(1, 1, j_max)
         self.m_col = self.m_job.repeat_interleave(k, dim=2)
+        m_data_col = self.m_data.repeat_interleave(k, dim=2)
         # The regularised step's weight decay factors, per unit and per output column.
         self.c, self.c_col = 1 - lr * lam / self.m_unit, 1 - lr * lam / self.m_col
         if bool((self.c <= 0).any()):
             raise UserError(f"optim.lr={lr:g} x lam={lam:g} is at least the number of training "
                             "crops: each step would decay the weights by 100 % or more")
         self.c64 = self.c.double()
-        self.a_col = lr / self.m_col
+        self.a_col = lr / m_data_col  # the data term's rate; the decay's is lr / m (crops)
+        self.r_col = lr / self.m_col
         if gram:
             self.G = torch.bmm(self.X, self.X.transpose(1, 2))
             self.Q0 = torch.bmm(self.X, self.W1.transpose(1, 2))
@@ -174,7 +186,7 @@ class _Bin:
             j = torch.arange(self.renorm + 1, dtype=torch.float64).view(-1, 1, 1, 1)
             self.pows = (self.c64[None] ** j).to(dtype)
             self.up = (self.a_col.double()[None] / self.c_col.double()[None] ** (j + 1)).to(dtype)
-        self.decay2 = 1 - self.a_col * lam * self.mask2  # the output layer's weight decay
+        self.decay2 = 1 - self.r_col * lam * self.mask2  # the output layer's weight decay
         self.Z = torch.empty(nb, n_max, h_max, **kw)  # reused buffers
         self.E = torch.empty_like(self.Z)
 
@@ -243,9 +255,9 @@ class _Bin:
         ce = ((F.softplus(Z) - self.Y * Z) * self.row_col).sum(1).view(nb, -1, k).sum(2)
         reg = torch.bmm((w1sq + (self.W2 * self.W2).sum(2))[:, None], self.unit_job)[:, 0]
         m = self.m_job[:, 0]
-        loss = ce / m + reg * self.lam / (2 * m)
-        train_acc = self._accuracy(Z, self.Y, self.row)
-        val_acc = self._accuracy(Z, self.Y, self.vin)
+        loss = ce / self.m_data[:, 0] + reg * self.lam / (2 * m)
+        train_acc = self._accuracy(Z, self.Y, self.row * self.is_cls)
+        val_acc = self._accuracy(Z, self.Y, self.vin * self.is_cls)
         if self.Xv is not None:
             if self.gram:
                 qv = ct * torch.bmm(self.Xv, self.W1.transpose(1, 2)) - torch.bmm(
@@ -254,7 +266,7 @@ class _Bin:
             else:
                 qv = torch.bmm(self.Xv, self.W1.transpose(1, 2))
             zv = torch.baddbmm(self.b2, torch.sigmoid(qv + self.b1), self.W2)
-            rowv = self.rowv.expand(-1, -1, self.row.shape[2])
+            rowv = (self.rowv * self.is_clsv).expand(-1, -1, self.row.shape[2])
             outside = self.rowv.sum((1, 2)) > 0
             val_acc = torch.where(outside[:, None], self._accuracy(zv, self.Yv, rowv), val_acc)
         out = {}
@@ -290,6 +302,14 @@ class _Bin:
                 t2 = torch.cat([self.b2[bi, 0, cols, None], self.W2[bi, h0:h1, cols].T], 1)
                 out[i] = (t1.cpu(), t2.cpu())
         return out
+
+
+def _targets(y: torch.Tensor, k: int, kw: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    """(n, K) targets with unknowns as 0, and (n, K) 1/0 known mask, from class indices or
+    (n, K) targets with NaN where unknown."""
+    t = F.one_hot(y.long(), k).to(**kw) if y.ndim == 1 else y.to(**kw)
+    known = ~torch.isnan(t)
+    return torch.nan_to_num(t, nan=0.0), known.to(t.dtype)
 
 
 def _bin_shape(bin_: list[Block], jobs: list[Job]) -> tuple[int, int, int]:
@@ -376,10 +396,11 @@ def train_gd(
 ) -> list[Result]:
     """Train every job with `iters` full-batch GD steps on the paper's cost (eq. 7-8).
 
-    `xs[d]` is an (n, D) input matrix, `ys[d]` its (n,) class indices. `on_log(step, rows)` gets
-    one row per job (`step`, `loss`, `train_acc`, `val_acc` when the job has validation rows)
-    every `log_every` steps and after the last. `layout` and `step` force the batching (see the
-    module's docstring); the default picks the cheaper.
+    `xs[d]` is an (n, D) input matrix, `ys[d]` its (n,) class indices or (n, K) targets 1/0 with
+    NaN where unknown (partial labels: those pairs leave the cost, `models/cost.py`).
+    `on_log(step, rows)` gets one row per job (`step`, `loss`, `train_acc`, `val_acc` when the
+    job has validation rows) every `log_every` steps and after the last. `layout` and `step`
+    force the batching (see the module's docstring); the default picks the cheaper.
     """
     dev = torch.device(device)
     d = xs[0].shape[1]

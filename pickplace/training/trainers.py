@@ -1,7 +1,9 @@
 """Per-model training for what the batched GD does not cover: cg, lbfgs, adam, and the CNN.
 
-All minimise the paper's cost (eq. 7-8) of the model's logits. Each returns its history as rows
-`{"step", "loss", "train_acc", "val_acc"}` like the batched trainer, so logging treats both alike.
+All minimise the paper's cost (eq. 7-8) of the model's logits; `y` is (m,) class indices or (m, K)
+targets with NaN where unknown (partial labels, `models/cost.py`). Each returns its history as rows
+`{"step", "loss", "train_acc", "val_acc"}` like the batched trainer, so logging treats both alike;
+accuracy is over the crops that are one of the classes.
 """
 
 from __future__ import annotations
@@ -12,9 +14,16 @@ import numpy as np
 import scipy.optimize
 import torch
 
-from pickplace.models.cost import paper_cost
+from pickplace.models.cost import labels_of, paper_cost
 
 Log = Callable[[dict], None]
+
+
+def accuracy(z: torch.Tensor, y: torch.Tensor) -> float:
+    """Share of the crops that are a class (not OTHER) whose largest output is that class."""
+    lab = labels_of(y)
+    cls = lab >= 0
+    return float((z.argmax(1)[cls] == lab[cls]).double().mean()) if bool(cls.any()) else 0.0
 
 
 def _row(step: int, model, x, y, lam, val) -> dict:
@@ -23,10 +32,10 @@ def _row(step: int, model, x, y, lam, val) -> dict:
         r = {
             "step": step,
             "loss": float(paper_cost(z, y, model.non_bias_weights(), lam)),
-            "train_acc": float((z.argmax(1) == y).double().mean()),
+            "train_acc": accuracy(z, y),
         }
         if val is not None:
-            r["val_acc"] = float((model(val[0]).argmax(1) == val[1]).double().mean())
+            r["val_acc"] = accuracy(model(val[0]), val[1])
     return r
 
 

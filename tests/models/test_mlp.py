@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 
 from pickplace.models import MLP, SmallCNN, paper_cost
 
@@ -41,12 +42,19 @@ def test_cost_matches_a_hand_computation():
     assert got == pytest.approx(j, rel=1e-12)
 
 
-def test_gradient_check_3_5_3():
-    """ex4's check: a 3-5-3 net, m = 5, central differences e = 1e-4, float64."""
+NAN = float("nan")
+PARTIAL = torch.tensor(  # a crop of class 0; blobs that are no class; targets not known (NaN)
+    [[1, 0, 0], [0, NAN, 0], [NAN, NAN, 0], [0, 0, 0], [0, 1, NAN]], dtype=torch.float64
+)
+
+
+@pytest.mark.parametrize("y", [torch.tensor([0, 1, 2, 0, 1]), PARTIAL], ids=["full", "masked"])
+def test_gradient_check_3_5_3(y):
+    """ex4's check: a 3-5-3 net, m = 5, central differences e = 1e-4, float64; with a mask of
+    unknown targets too (the cost then sums only the known pairs)."""
     torch.manual_seed(0)
     net = MLP(3, 5, 3).double()
     x = torch.randn(5, 3, dtype=torch.float64)
-    y = torch.tensor([0, 1, 2, 0, 1])
     lam = 3.0
 
     def cost():
@@ -71,6 +79,28 @@ def test_gradient_check_3_5_3():
     num = np.array(num)
     rel = np.linalg.norm(num - grad) / np.linalg.norm(num + grad)
     assert rel < 1e-9
+
+
+def test_full_mask_is_exactly_the_old_cost_and_unknown_pairs_leave_it():
+    torch.manual_seed(1)
+    net = MLP(4, 3, 2).double()
+    x = torch.randn(6, 4, dtype=torch.float64)
+    y = torch.tensor([0, 1, 1, 0, 1, 0])
+    z, w = net(x), net.non_bias_weights()
+    old = (F.softplus(z) - F.one_hot(y, 2) * z).sum() / 6 + sum((v * v).sum() for v in w) / 12
+    t = F.one_hot(y, 2).double()
+    assert paper_cost(z, t, w, 1.0).item() == old.item()  # bit for bit, as (m, K) targets
+    assert paper_cost(z, y, w, 1.0).item() == old.item()
+    # Unknown pairs: the data term is the mean over the known pairs times K; lambda/(2m) stays.
+    t[0, 1] = t[3, 0] = t[3, 1] = NAN
+    known = ~torch.isnan(t)
+    per = F.softplus(z) - torch.nan_to_num(t) * z
+    want = per[known].sum() / (known.sum() / 2) + sum((v * v).sum() for v in w) / 12
+    assert paper_cost(z, t, w, 1.0).item() == pytest.approx(want.item(), rel=1e-14)
+    t2 = t.clone()
+    t2[3] = torch.tensor([0.0, 1.0])  # a row all unknown cannot move the cost's data term
+    t[3] = t2[3] = NAN
+    assert paper_cost(z, t, w, 1.0).item() == paper_cost(z, t2, w, 1.0).item()
 
 
 def test_cnn_takes_crops_and_flat_inputs():

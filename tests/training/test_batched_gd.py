@@ -51,6 +51,38 @@ def test_batched_equals_per_model_loop_float64(layout, step):
 
 
 @pytest.mark.parametrize("layout,step", LAYOUTS)
+def test_batched_with_unknown_targets_equals_per_model_loop(layout, step):
+    """Partial labels: rows that are no class (0, 0) and (row, class) targets unknown (NaN)
+    train the same in the batched program as in the per-model autograd loop."""
+    x, y = _data(n=40)
+    t = torch.nn.functional.one_hot(y, 2).double()
+    t[::5] = 0.0  # junk: known to be neither class
+    t[1::7, 1] = float("nan")  # a frame that does not label class 1
+    t[2::9, 0] = float("nan")
+    rng = np.random.default_rng(1)
+    perm = rng.permutation(40)
+    jobs = [Job(0, np.sort(perm[:30]), 4, seed=1, val=np.sort(perm[30:])),
+            Job(0, np.sort(perm[8:]), 3, seed=2, val=np.sort(perm[:8]))]
+    res = train_gd([x], [t], jobs, n_out=2, lam=0.7, lr=0.5, iters=200, log_every=100,
+                   dtype=torch.float64, layout=layout, step=step)
+    for job, r in zip(jobs, res, strict=True):
+        t1, t2 = ex4_init(job, 16, 2)
+        ref = gd_one(x[job.train], t[job.train], t1, t2, lam=0.7, lr=0.5, iters=200)
+        assert torch.allclose(r.theta1, ref.theta1.detach(), atol=1e-10, rtol=0)
+        assert torch.allclose(r.theta2, ref.theta2.detach(), atol=1e-10, rtol=0)
+        from pickplace.models.cost import paper_cost
+
+        loss = paper_cost(ref(x[job.train]), t[job.train], ref.non_bias_weights(), 0.7).item()
+        assert abs(r.history[-1]["loss"] - loss) < 1e-10
+    # A full-mask job is the index-label job exactly.
+    full = train_gd([x], [torch.nn.functional.one_hot(y, 2).double()], jobs[:1], 2, 0.7, 0.5, 50,
+                    dtype=torch.float64, layout=layout, step=step)[0]
+    idx = train_gd([x], [y], jobs[:1], 2, 0.7, 0.5, 50, dtype=torch.float64, layout=layout,
+                   step=step)[0]
+    assert torch.equal(full.theta1, idx.theta1) and torch.equal(full.theta2, idx.theta2)
+
+
+@pytest.mark.parametrize("layout,step", LAYOUTS)
 def test_logged_loss_and_val_accuracy_match_direct_computation(layout, step):
     from pickplace.models.cost import paper_cost
     from pickplace.models.mlp import MLP
