@@ -7,10 +7,11 @@ defaults:
 out: data/synthetic          # dataset root; written to a temp folder, then swapped in whole
 seed: 0                      # same seed and settings -> byte-identical labels and meta
 n_train: 312                 # split 'train': single parts on white, half CAP half RES (paper: 312)
+n_train_other: 104           # and after them, single OTHER parts (class 2): what "neither" looks like
 n_scenes: 32                 # split 'scenes': cluttered test scenes (paper: 32)
 n_scene_objects: 448         # CAP + RES objects over all scenes, >= 1 per scene (paper: 448)
 touch_share: 0.1             # share of scene objects placed touching or overlapping a neighbour
-distractors_per_scene: 0     # transistors/diodes added per scene, class OTHER (id 2), not counted above
+distractors_per_scene: 3     # transistors/diodes added per scene, class OTHER (id 2), not counted above
 workspace_cm: [30.0, 20.0]   # scene workspace width, height in cm (eq. 1-2 turn it into pixels)
 train_size_cm: [5.0, 3.75]   # training photo width, height in cm
 gap_cm: 0.15                 # least gap between bodies that are not meant to touch

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -11,10 +12,10 @@ import pytest
 
 from pickplace.data.synth import SynthConfig, build, generate, write
 from pickplace.data.synth.__main__ import config_from
-from pickplace.data.synth.generate import render_scene, scene_layout, scene_seeds
+from pickplace.data.synth.generate import render_scene, root_streams, scene_layout, scene_seeds
 from pickplace.data.synth.parts import Part, local_grid, render_local
 from pickplace.data.synth.scene import Look, body_radius, sample_part
-from pickplace.data.yolo import parse_labels, read_data_yaml
+from pickplace.data.yolo import parse_labels, read_data_yaml, split_images
 from pickplace.errors import UserError
 from tests.conftest import compose_cfg, run_module
 
@@ -52,17 +53,23 @@ def test_default_counts_and_class_balance(default_dataset):
     train = json.loads((default_dataset / "meta" / "train.json").read_text())
     scenes = json.loads((default_dataset / "meta" / "scenes.json").read_text())
     labels = [r["objects"][0]["label"] for r in train["images"]]
-    assert len(labels) == 312 and labels.count("CAP") == 156 and labels.count("RES") == 156
+    # 312 CAP/RES photos as in the paper, then 104 OTHER ones ("neither") after them.
+    assert labels[:312].count("CAP") == 156 and labels[:312].count("RES") == 156
+    assert labels[312:] == ["OTHER"] * 104
     assert all(len(r["objects"]) == 1 for r in train["images"])
     assert len(scenes["images"]) == 32
-    objs = [o for r in scenes["images"] for o in r["objects"]]
-    assert len(objs) == 448 and all(len(r["objects"]) >= 1 for r in scenes["images"])
+    # Every scene: one or more CAP/RES and 3 distractors (OTHER), 448 CAP/RES in all.
+    n_other = [sum(o["label"] == "OTHER" for o in r["objects"]) for r in scenes["images"]]
+    assert n_other == [3] * 32
+    assert all(len(r["objects"]) >= 1 + 3 for r in scenes["images"])
+    objs = [o for r in scenes["images"] for o in r["objects"] if o["label"] != "OTHER"]
+    assert len(objs) == 448
     share = sum(o["label"] == "CAP" for o in objs) / len(objs)
     assert 0.25 < share < 0.75  # mixed classes
     assert 0.05 < np.mean([o["touching"] for o in objs]) < 0.4
     positions = {r["position"] for r in train["images"]}
     assert positions == {"centre", "top-left", "top-right", "bottom-left", "bottom-right"}
-    for split, n in (("train", 312), ("scenes", 32)):
+    for split, n in (("train", 312 + 104), ("scenes", 32)):
         assert len(list((default_dataset / "images" / split).glob("*.jpg"))) == n
         assert len(list((default_dataset / "labels" / split).glob("*.txt"))) == n
 
@@ -158,10 +165,12 @@ def test_local_grid_puts_pixel_centres_at_half_integers():
     "override, culprit",
     [
         ("n_train=-1", "n_train"),
+        ("n_train_other=-1", "n_train_other"),
         ("workspace_cm=[0,20]", "workspace_cm"),
         ("px_per_cm=0", "px_per_cm"),
         ("no_such_option=1", "no_such_option"),
-        ("n_scene_objects=5000", "cannot place 5000 parts in one scene: their bodies cover"),
+        # 5000 CAP/RES and the 3 default distractors
+        ("n_scene_objects=5000", "cannot place 5003 parts in one scene: their bodies cover"),
     ],
 )
 def test_bad_input_is_one_line_and_leaves_nothing(tmp_path, override, culprit):
@@ -206,7 +215,10 @@ def test_failed_write_keeps_the_old_dataset(tmp_path, monkeypatch):
 
 
 def test_default_scenes_place_for_50_seeds():
-    """Seed 7 once failed ("could not place 18 parts"): every seed lays out, nothing rendered."""
+    """Seed 7 once failed ("could not place 18 parts"): every seed lays out, nothing rendered.
+
+    The default scenes hold their 3 distractors too, so those must find room as well.
+    """
     touches = parts = 0
     for seed in range(50):
         cfg = SynthConfig(seed=seed)
@@ -216,7 +228,8 @@ def test_default_scenes_place_for_50_seeds():
         assert sum(counts) == 448
         for n, ss in zip(counts, seeds, strict=True):
             lay = scene_layout(cfg, n, ss)
-            assert len(lay.parts) == len(lay.touching) == n  # every requested part placed
+            # every requested part placed, the distractors included
+            assert len(lay.parts) == len(lay.touching) == n + cfg.distractors_per_scene
             xy = np.array([(p.cx, p.cy) for p in lay.parts])
             r = np.array([body_radius(p) for p in lay.parts])
             assert (xy - r[:, None] >= 1).all() and (xy + r[:, None] <= (w - 1, h - 1)).all()
@@ -227,12 +240,19 @@ def test_default_scenes_place_for_50_seeds():
             i, j = np.nonzero(close)
             t = np.array(lay.touching)
             assert t[i].all() and t[j].all() and len(i) <= t.sum()
-            touches, parts = touches + len(i), parts + n
+            touches, parts = touches + len(i), parts + len(lay.parts)
     assert 0.05 < touches / parts < 0.15  # touch_share 0.1 of the parts, less the first of each
 
 
 # 8 parts in 4 x 4 cm: seed 0's first three layouts leave a part no room; the fourth fits.
-CRAMPED = SynthConfig(n_train=0, n_scenes=1, n_scene_objects=8, workspace_cm=(4.0, 4.0))
+CRAMPED = SynthConfig(
+    n_train=0,
+    n_train_other=0,
+    n_scenes=1,
+    n_scene_objects=8,
+    distractors_per_scene=0,
+    workspace_cm=(4.0, 4.0),
+)
 
 
 def test_a_fresh_layout_is_drawn_when_a_part_finds_no_spot_and_rerenders_alike():
@@ -260,3 +280,71 @@ def test_a_scene_that_cannot_fit_fails_at_once_with_the_areas(monkeypatch):
     monkeypatch.setattr(generate, "LAYOUTS", 3)  # one short of what CRAMPED needs
     with pytest.raises(UserError, match=r"^could not place, in 3 layouts, 8 parts in one scene"):
         build(CRAMPED)
+
+
+# Small, with scenes and distractors, so every split has something to compare.
+TINY = SynthConfig(
+    seed=5, n_train=6, n_train_other=0, n_scenes=2, n_scene_objects=8, distractors_per_scene=1
+)
+
+
+def test_adding_a_stream_keeps_the_first_three():
+    """spawn(4) hands out the same first three children as spawn(3) did before it."""
+    old = np.random.SeedSequence(5).spawn(3)
+    new = root_streams(5)
+    assert len(new) == 4
+    for a, b in zip(old, new[:3], strict=True):
+        assert a.spawn_key == b.spawn_key
+        assert np.array_equal(a.generate_state(8), b.generate_state(8))
+
+
+@pytest.fixture(scope="module")
+def with_and_without_other(tmp_path_factory) -> tuple[Path, Path]:
+    """TINY written with no OTHER photos and with 5."""
+    tmp = tmp_path_factory.mktemp("other")
+    a = write(TINY, build(TINY), tmp / "a")
+    more = replace(TINY, n_train_other=5)
+    return a, write(more, build(more), tmp / "b")
+
+
+def test_other_photos_leave_the_rest_byte_identical(with_and_without_other):
+    a, b = with_and_without_other
+    for pattern in ("images/train/*", "labels/train/*", "images/scenes/*", "labels/scenes/*"):
+        fa = _files(a, pattern)
+        fb = {k: v for k, v in _files(b, pattern).items() if "train_other_" not in k}
+        assert len(fa) == (6 if "train" in pattern else 2) and fa == fb, pattern
+    for split in ("train", "scenes"):
+        ma = json.loads((a / "meta" / f"{split}.json").read_text())["images"]
+        mb = json.loads((b / "meta" / f"{split}.json").read_text())["images"]
+        assert ma == mb[: len(ma)]  # the same records, in the same order, first
+    # The OTHER photos sort after the CAP/RES ones, in the order meta lists them.
+    names = [p.name for p in split_images(b, "train")]
+    assert names == [f"train_{i:04d}.jpg" for i in range(6)] + [
+        f"train_other_{i:04d}.jpg" for i in range(5)
+    ]
+
+
+def test_other_photos_hold_one_class_2_box_each(with_and_without_other):
+    _, b = with_and_without_other
+    meta = json.loads((b / "meta" / "train.json").read_text())
+    others = [r for r in meta["images"] if r["file"].startswith("train_other_")]
+    assert [r["file"] for r in others] == [f"train_other_{i:04d}.jpg" for i in range(5)]
+    assert meta["config"]["n_train_other"] == 5
+    for rec in others:
+        (o,) = rec["objects"]
+        assert (o["label"], o["class_id"]) == ("OTHER", 2)
+        assert o["kind"] in ("transistor", "diode")
+        text = (b / "labels" / "train" / rec["file"].replace(".jpg", ".txt")).read_text()
+        (box,) = parse_labels(text, rec["width"], rec["height"])
+        assert box.cls == 2
+        assert np.allclose(box.bbox, o["bbox"], atol=1e-3 * rec["width"])
+    # The CAP/RES photos still carry only their own classes.
+    rest = [r["objects"][0]["class_id"] for r in meta["images"] if r not in others]
+    assert rest == [0, 1, 0, 1, 0, 1]
+
+
+def test_defaults_teach_other_in_train_and_scenes():
+    cfg = SynthConfig()
+    assert (cfg.n_train, cfg.n_train_other) == (312, 104)
+    assert (cfg.n_scene_objects, cfg.distractors_per_scene) == (448, 3)
+    assert config_from(compose_cfg("synth")) == cfg  # the yaml says the same

@@ -35,6 +35,7 @@ def config_from(cfg: DictConfig) -> SynthConfig:
             n_scene_objects=cfg.n_scene_objects,
             touch_share=float(cfg.touch_share),
             distractors_per_scene=cfg.distractors_per_scene,
+            n_train_other=cfg.n_train_other,
             workspace_cm=tuple(float(v) for v in cfg.workspace_cm),
             train_size_cm=tuple(float(v) for v in cfg.train_size_cm),
             gap_cm=float(cfg.gap_cm),

@@ -28,6 +28,8 @@ from pickplace.errors import UserError
 from pickplace.paper import PX_PER_CM_96DPI
 
 NAMES = list(CLASS_IDS)  # CAP = 0, RES = 1, OTHER = 2 (distractors)
+# The settings that count things: each a whole number >= 0.
+COUNTS = ("n_train", "n_train_other", "n_scenes", "n_scene_objects", "distractors_per_scene")
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,8 @@ class SynthConfig:
     n_scenes: int = 32
     n_scene_objects: int = 448
     touch_share: float = 0.1
-    distractors_per_scene: int = 0
+    distractors_per_scene: int = 3
+    n_train_other: int = 104
     workspace_cm: tuple[float, float] = (30.0, 20.0)
     train_size_cm: tuple[float, float] = (5.0, 3.75)
     gap_cm: float = 0.15
@@ -47,7 +50,7 @@ class SynthConfig:
 
     def validate(self) -> None:
         """Raise ValueError naming the first setting that cannot make a dataset."""
-        for name in ("n_train", "n_scenes", "n_scene_objects", "distractors_per_scene"):
+        for name in COUNTS:
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name}={v!r}: must be a whole number >= 0")
@@ -98,29 +101,34 @@ def _record(name: str, img: np.ndarray, parts, boxes, touching, px_per_cm: float
 
 def make_train(cfg: SynthConfig, rng_seeds) -> list[tuple[str, np.ndarray, dict, int]]:
     """Single parts on white, half capacitors and half resistors (the paper's 312 photos)."""
+    labels = ["CAP" if i % 2 == 0 else "RES" for i in range(cfg.n_train)]
+    return [
+        _photo(cfg, label, ss, f"train_{i:04d}")
+        for i, (label, ss) in enumerate(zip(labels, rng_seeds, strict=True))
+    ]
+
+
+def make_train_other(cfg: SynthConfig, rng_seeds) -> list[tuple[str, np.ndarray, dict, int]]:
+    """Single OTHER parts on white: what "neither class" looks like, to be learnt as class 2.
+
+    Named train_other_NNNN: digits sort before letters, so they follow every train_NNNN photo.
+    """
+    return [_photo(cfg, "OTHER", ss, f"train_other_{i:04d}") for i, ss in enumerate(rng_seeds)]
+
+
+def _photo(cfg: SynthConfig, label: str, seed, stem: str) -> tuple[str, np.ndarray, dict, int]:
+    """One part of class `label` on white from its own seed -> (stem, image, record, quality)."""
     look = cfg.look
     w, h = _size_px(cfg.train_size_cm, look.px_per_cm)
-    labels = ["CAP" if i % 2 == 0 else "RES" for i in range(cfg.n_train)]
-    out = []
-    for i, (label, ss) in enumerate(zip(labels, rng_seeds, strict=True)):
-        rng = np.random.default_rng(ss)
-        p = sample_part(rng, label, look)
-        if 2 * 0.5 * np.hypot(p.length, p.width) + 4 > min(w, h):
-            raise ValueError(f"train_size_cm={list(cfg.train_size_cm)}: too small to hold one part")
-        spot = place_single(rng, p, h, w)
-        img, boxes = compose(rng, [p], h, w, look)
-        q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
-        out.append(
-            (
-                f"train_{i:04d}",
-                img,
-                _record(
-                    f"train_{i:04d}.jpg", img, [p], boxes, None, look.px_per_cm, {"position": spot}
-                ),
-                q,
-            )
-        )
-    return out
+    rng = np.random.default_rng(seed)
+    p = sample_part(rng, label, look)
+    if 2 * 0.5 * np.hypot(p.length, p.width) + 4 > min(w, h):
+        raise ValueError(f"train_size_cm={list(cfg.train_size_cm)}: too small to hold one part")
+    spot = place_single(rng, p, h, w)
+    img, boxes = compose(rng, [p], h, w, look)
+    q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
+    rec = _record(f"{stem}.jpg", img, [p], boxes, None, look.px_per_cm, {"position": spot})
+    return stem, img, rec, q
 
 
 # Discs scattered at random jam near 55 % of the plane (random sequential adsorption); the walls
@@ -210,9 +218,18 @@ def draw_scene(cfg: SynthConfig, i: int, layout: Layout, keep: Collection[int] |
     return name, img, _record(f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm), q
 
 
+def root_streams(seed: int) -> list[np.random.SeedSequence]:
+    """The seed's child streams: [train, scenes, scene counts, OTHER training photos].
+
+    A new stream is only ever appended: spawn(n) hands out children 0..n-1 whatever n is, so
+    the older streams, and all they made, stay byte-identical when one is added.
+    """
+    return np.random.SeedSequence(seed).spawn(4)
+
+
 def scene_seeds(cfg: SynthConfig) -> tuple[list[int], list]:
     """(objects per scene, seed per scene) exactly as `build` draws them."""
-    _, s_scenes, s_counts = np.random.SeedSequence(cfg.seed).spawn(3)
+    _, s_scenes, s_counts, _ = root_streams(cfg.seed)
     counts = scene_counts(np.random.default_rng(s_counts), cfg.n_scenes, cfg.n_scene_objects)
     return counts, s_scenes.spawn(cfg.n_scenes)
 
@@ -240,12 +257,14 @@ def scene_counts(rng: np.random.Generator, n_scenes: int, n_objects: int) -> lis
 def build(cfg: SynthConfig) -> dict[str, list]:
     """Render every split in memory: {split: [(stem, image, record, jpeg_quality)]}."""
     cfg.validate()
-    s_train = np.random.SeedSequence(cfg.seed).spawn(3)[0]
+    s_train, _, _, s_other = root_streams(cfg.seed)
     counts, seeds = scene_seeds(cfg)
     # Every scene is laid out before anything is drawn, so a request that cannot fit fails fast.
     layouts = [scene_layout(cfg, n, ss) for n, ss in zip(counts, seeds, strict=True)]
     return {
-        "train": make_train(cfg, s_train.spawn(cfg.n_train)),
+        # The OTHER photos come after the CAP/RES ones, each from its own stream's children.
+        "train": make_train(cfg, s_train.spawn(cfg.n_train))
+        + make_train_other(cfg, s_other.spawn(cfg.n_train_other)),
         "scenes": make_scenes(cfg, layouts),
     }
 
