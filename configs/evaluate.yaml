@@ -10,10 +10,11 @@ only: null                  # a file of image names (e.g. a run's holdout.txt): 
 out: null                   # output folder (default: <predictions stem>_eval/ beside the JSONL)
 classes: [CAP, RES]         # classes scored; the first is the paper's "capacitor", the rest not
 partial: auto               # none: every frame labels every class | prefix: by labelled_classes |
-                            # auto: prefix when every image name starts with a key below, else none
-labelled_classes:           # image name prefix -> the classes such frames label (partscounter)
-  "3_": [CAP]               # 3_* frames box every capacitor and no resistor
+                            # auto: prefix when every image name matches a key below, else none
+labelled_classes:           # image-name pattern (glob 3_* or prefix 3_; longest wins) -> the
+  "3_": [CAP]               # classes such frames label: 3_* frames box every capacitor, no resistor
   "1_": [RES]               # 1_* frames box every resistor and no capacitor
+pr_thresholds: [0.5, 0.9, 0.99]  # precision-recall table rows: called c when argmax and p_c >= t
 
 hydra:
   output_subdir: null       # no .hydra folder: the command line says it all

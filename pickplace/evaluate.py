@@ -1,8 +1,9 @@
 """`python -m pickplace.evaluate predictions=FILE.jsonl source=YOLO_ROOT [split=NAME] [out=DIR]
-[classes=[CAP,RES]] [partial=auto|none|prefix]`: the paper's Table 2 for a detections file.
+[classes=[CAP,RES]] [partial=auto|none|prefix] [pr_thresholds=[0.5,0.9,0.99]]`: the paper's Table 2
+for a detections file, each class's precision-recall curve and what a sorting robot would do.
 
-Writes `table2.md`, `metrics.json` and `table2.png` to `out` (default `<stem>_eval/` beside the
-predictions). Scoring, loading and rendering live in `pickplace.evaluation` (`score.py`,
+Writes `table2.md`, `metrics.json`, `table2.png` and `pr.png` to `out` (default `<stem>_eval/`
+beside the predictions). Scoring, loading and rendering live in `pickplace.evaluation` (`score.py`,
 `load.py`, `render.py`); this file only wires them to Hydra.
 """
 
@@ -19,7 +20,7 @@ from pickplace.detections import read_jsonl
 from pickplace.errors import UserError
 from pickplace.evaluation.load import evaluate_split
 from pickplace.evaluation.render import pct, write_outputs
-from pickplace.evaluation.score import summarize
+from pickplace.evaluation.score import PR_THRESHOLDS, summarize
 
 
 def options(cfg: DictConfig) -> tuple[list[str], dict[str, list[str]]]:
@@ -29,8 +30,23 @@ def options(cfg: DictConfig) -> tuple[list[str], dict[str, list[str]]]:
         raise UserError(f"classes={cfg.classes}: give a list of class names, e.g. [CAP,RES]")
     mapping = OmegaConf.to_container(cfg.labelled_classes, resolve=True) or {}
     if not isinstance(mapping, dict) or not all(isinstance(v, list) for v in mapping.values()):
-        raise UserError("labelled_classes: map image name prefixes to lists of classes")
+        raise UserError("labelled_classes: map image-name patterns (3_* or 3_) to lists of classes")
     return classes, {str(k): v for k, v in mapping.items()}
+
+
+def thresholds(cfg: DictConfig) -> list[float]:
+    """`pr_thresholds` (the schema checked each is a share), sorted; the default when unset."""
+    t = cfg.get("pr_thresholds")
+    return sorted({float(v) for v in t}) if t else list(PR_THRESHOLDS)
+
+
+def sorting_line(s: dict) -> str:
+    return (
+        f"sorting: {s['picks']} picks, {s['sorted_right']} sorted right, {s['sorted_wrong']} "
+        f"wrong bin, {s['unchecked']} unchecked; {s['left']} left on the table "
+        f"({s['left_parts']} parts, {s['left_junk']} junk); {s['objects_left']} of "
+        f"{s['objects']} objects not sorted right"
+    )
 
 
 def summary(m: dict, out: Path) -> str:
@@ -44,6 +60,7 @@ def summary(m: dict, out: Path) -> str:
         f"  FE accuracy {pct(m['fe_accuracy'])} (paper {pct(p['text']['fe_accuracy'])}), "
         f"classifier {pct(m['classifier_accuracy'])}, whole system "
         f"{pct(m['whole_system_accuracy'])} (paper {pct(p['text']['whole_system_accuracy'])})\n"
+        f"  {sorting_line(m['sorting'])}\n"
         f"  {per} -> {out}/"
     )
 
@@ -70,7 +87,7 @@ def run(cfg: DictConfig) -> None:
         print(f"evaluate: warning: {w}", file=sys.stderr)
     out = Path(cfg.out) if cfg.out else pred.with_name(pred.stem + "_eval")
     extra = {"predictions": str(pred), "source": str(root), "split": split}
-    m = summarize(ev, extra)
+    m = summarize(ev, extra, thresholds(cfg))
     try:
         write_outputs(out, m)
     except OSError as e:

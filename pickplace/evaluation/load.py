@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pickplace.data.exhaustive import rule_for
 from pickplace.data.sources import keep_only
 from pickplace.data.yolo import label_path, pixel_box, read_data_yaml, read_labels, split_images
 from pickplace.evaluation.score import Evaluation, Frame, score_frame
@@ -17,17 +18,20 @@ from pickplace.evaluation.score import Evaluation, Frame, score_frame
 def resolve_partial(
     images: Sequence[str], classes: Sequence[str], partial: str, mapping: Mapping[str, Sequence]
 ) -> tuple[str, dict[str, tuple[str, ...]]]:
-    """('none'|'prefix', image name -> classes it labels). `auto`: prefix when all names match."""
+    """('none'|'prefix', image name -> classes it labels). `mapping`'s keys are image-name
+    patterns, globs (`3_*`) or prefixes (`3_`), matched as data/exhaustive.py's `rule_for` does:
+    the longest wins. `auto`: prefix when every name matches a key, else none."""
     if partial not in ("auto", "none", "prefix"):
         raise ValueError(f"partial={partial!r}: choose auto, none or prefix")
+    rules = {n: rule_for(n, mapping) for n in images}
     if partial == "auto":
-        fits = bool(images) and all(any(n.startswith(k) for k in mapping) for n in images)
-        partial = "prefix" if fits else "none"
+        partial = "prefix" if images and all(r is not None for r in rules.values()) else "none"
     out = {}
     for name in images:
-        keys = [k for k in mapping if partial == "prefix" and name.startswith(k)]
-        # The longest prefix wins; a frame no prefix names is taken as fully labelled.
-        want = set(mapping[max(keys, key=len)]) if keys else set(classes)
+        # Unlike training's rule, a frame no key names is taken as fully labelled: evaluate's
+        # `partial` contract, so that a mapping meant for other frames costs no scores here.
+        rule = rules[name] if partial == "prefix" else None
+        want = set(classes if rule is None else rule)
         out[name] = tuple(c for c in classes if c in want)
     return partial, out
 

@@ -1,4 +1,5 @@
-"""Writing Table 2: metrics.json (strict JSON), table2.md (ours beside the paper's), table2.png."""
+"""Writing Table 2: metrics.json (strict JSON), table2.md (ours beside the paper's), table2.png
+and pr.png (each class's precision-recall curve)."""
 
 from __future__ import annotations
 
@@ -100,7 +101,8 @@ def render_markdown(m: dict) -> str:
     ]
     tot += [fmt(m["center_error_cm_median"])] if cm else []
     lines += ["| " + " | ".join(str(v) for v in tot) + " |", ""]
-    return "\n".join(lines + comparison_lines(m) + class_lines(m)) + "\n"
+    body = comparison_lines(m) + class_lines(m) + pr_lines(m) + sorting_lines(m)
+    return "\n".join(lines + body + missing_lines(m)) + "\n"
 
 
 def comparison_lines(m: dict) -> list[str]:
@@ -156,13 +158,63 @@ def class_lines(m: dict) -> list[str]:
             f"| {c} | {v['frames']} | {v['objects']} | {v['detections']} | "
             f"{fmt(v['precision'])} | {fmt(v['recall'])} |"
         )
-    if m["missing_images"]:
-        out += [
-            "",
-            f"{len(m['missing_images'])} image(s) had no predictions line and count as "
-            "all missed: " + ", ".join(m["missing_images"]),
-        ]
-    return out
+    return out + [""]
+
+
+def pr_lines(m: dict) -> list[str]:
+    """Each class called at the `pr_thresholds` (largest output c and p_c >= t), and as labelled."""
+    out = [
+        "## Precision and recall by threshold (each class on the frames that label it)",
+        "",
+        "A detection is called c when c is its largest output and p_c >= threshold; "
+        "`as labelled` is the file's own labels. Curves: pr.png.",
+        "",
+        "| class | threshold | detections called | precision | recall |",
+        "|" + "---|" * 5,
+    ]
+    for c, v in m["pr"].items():
+        rows = [(fmt(r["threshold"], 2), r) for r in v["table"]]
+        for t, r in rows + [("as labelled", v["operating_point"])]:
+            out.append(f"| {c} | {t} | {r['called']} | {fmt(r['precision'])} | "
+                       f"{fmt(r['recall'])} |")
+    return out + [""]
+
+
+SORTING_ROWS = [
+    ("picks (labelled a scored class)", "picks"),
+    ("sorted right (hit a part of its class)", "sorted_right"),
+    ("sorted wrong (another class's part, or junk on a frame that labels its class)",
+     "sorted_wrong"),
+    ("unchecked (no labelled part, on a frame that does not label its class)", "unchecked"),
+    ("left on the table (OTHER)", "left"),
+    ("of those, on a labelled part", "left_parts"),
+    ("of those, on junk", "left_junk"),
+    ("unclassified (no label)", "unclassified"),
+    ("labelled objects not sorted right", "objects_left"),
+]
+
+
+def sorting_lines(m: dict) -> list[str]:
+    """What a robot binning each pick by its label does with every detection."""
+    s = m["sorting"]
+    out = [
+        "## Sorting (every detection of every frame)",
+        "",
+        f"{s['detections']} detections, {s['objects']} labelled objects.",
+        "",
+        "| | count |",
+        "|---|---|",
+    ]
+    return out + [f"| {a} | {s[k]} |" for a, k in SORTING_ROWS] + [""]
+
+
+def missing_lines(m: dict) -> list[str]:
+    if not m["missing_images"]:
+        return []
+    return [
+        f"{len(m['missing_images'])} image(s) had no predictions line and count as "
+        "all missed: " + ", ".join(m["missing_images"]),
+    ]
 
 
 def plot_png(m: dict) -> bytes:
@@ -204,12 +256,48 @@ def plot_png(m: dict) -> bytes:
     return buf.getvalue()
 
 
+def plot_pr(m: dict) -> bytes:
+    """pr.png: per class precision against recall as the threshold falls, the `pr_thresholds`
+    marked on each curve and the file's own labels (the operating point) as a star."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    for c, v in m["pr"].items():
+        cur = v["curve"]
+        nan = np.nan
+        r = [nan if x is None else x for x in cur["recall"]]
+        p = [nan if x is None else x for x in cur["precision"]]
+        (line,) = ax.plot(r, p, label=f"{c} ({v['objects']} objects)")
+        for row in v["table"]:
+            if row["precision"] is not None and row["recall"] is not None:
+                ax.plot(row["recall"], row["precision"], "o", ms=4, color=line.get_color())
+                ax.annotate(f"{row['threshold']:g}", (row["recall"], row["precision"]),
+                            textcoords="offset points", xytext=(4, -10), fontsize=7)
+        op = v["operating_point"]
+        if op["precision"] is not None and op["recall"] is not None:
+            ax.plot(op["recall"], op["precision"], "*", ms=12, color=line.get_color(),
+                    markeredgecolor="k", label=f"{c} as labelled")
+    ax.set(xlabel="recall", ylabel="precision", xlim=(0, 1.02), ylim=(0, 1.02),
+           title="precision-recall, each class on the frames that label it")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    return buf.getvalue()
+
+
 def write_outputs(out: Path, metrics: dict) -> dict[str, Path]:
-    """metrics.json, table2.md and table2.png in `out`, each written atomically."""
+    """metrics.json, table2.md, table2.png and pr.png in `out`, each written atomically."""
     clean = jsonable(metrics)
     text = json.dumps(clean, indent=1) + "\n"
     return {
         "metrics": write_file(out / "metrics.json", text.encode()),
         "table": write_file(out / "table2.md", render_markdown(clean).encode()),
         "figure": write_file(out / "table2.png", plot_png(clean)),
+        "pr": write_file(out / "pr.png", plot_pr(clean)),
     }

@@ -1,24 +1,45 @@
 """The paper's Table 2 for any detections file: per scene FE accuracy, TP, TN, overall accuracy.
 
-An object is FOUND when exactly one detection centre lies inside its body box (`match.py`). Of the
-found objects, a capacitor whose one detection says CAP is a TP and a non-capacitor whose one
-detection says its own class is a TN. Per scene: overall accuracy = (TP + TN) / found; over all
-scenes the whole system = (TP + TN) / objects present (the paper's figures: pickplace/paper.py).
+An object is FOUND when exactly one detection centre lies inside its body box (`match.py`): that
+detection HITS it. Of the found objects, a capacitor whose one detection says CAP is a TP and a
+non-capacitor whose one detection says its own class is a TN (one that says OTHER is neither: the
+robot leaves it). Per scene: overall accuracy = (TP + TN) / found; over all scenes the whole
+system = (TP + TN) / objects present (the paper's figures: pickplace/paper.py).
 
 Real frames may be labelled for one class only (partscounter: `3_*` frames box every CAP and no
 RES, `1_*` the reverse). There a frame scores only the classes it labels: a RES detection on a `3_*`
 frame lands on an unboxed part or on nothing, and we cannot tell which, so it counts for nobody.
 
-Scoring only; `load.py` reads a split into frames, `render.py` writes the table and the figure.
+Precision-recall curves (`pr`): the classifier calls a detection c when c is its largest output
+and p_c >= a threshold t, so each detection has one score at or above which it is called c, and
+none when c is not its largest output (`called_score`). Without `probs` the label stands for the
+argmax and `score` for p_c; an OTHER label without probs hides its argmax, so it is never called.
+Per class c, on the frames that label c: precision(t) = called detections that hit an object of c /
+called detections; recall(t) = objects of c whose one detection is called at t / objects of c. The
+operating point is the file's own labels (= `per_class`).
+
+Sorting (`sorting`): what a robot that bins every pick by its label does, over every detection. A
+pick is a detection labelled one of the scored classes; it is sorted right when it hits an object
+of its own class, sorted wrong when it hits an object of another class or, on a frame that labels
+its class exhaustively, hits none of that class (junk, a distractor, a second centre on one part:
+all go in a wrong bin, as precision counts them), and unchecked when it hits no labelled object on
+a frame that does not label its class (an unboxed part or junk: we cannot tell). A detection
+labelled OTHER is left on the table, never a wrong bin: left_parts when it hits a labelled object
+(a part the robot misses), left_junk otherwise. A detection with no label or an unscored one is
+unclassified. objects_left = labelled objects not sorted right (missed, merged, left or mis-sorted).
+
+Scoring only; `load.py` reads a split into frames, `render.py` writes the tables and the figures.
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from pickplace.detections import OTHER
 from pickplace.evaluation.match import match_frame
 from pickplace.paper import TABLE2_TOTALS, TEXT
 from pickplace.vision.geometry import centres_in_boxes
@@ -55,6 +76,66 @@ class ClassCount:
             setattr(self, k, getattr(self, k) + getattr(other, k))
 
 
+@dataclass(frozen=True)
+class ClassScores:
+    """What one class's precision-recall curve needs from a frame that labels the class."""
+
+    called: np.ndarray  # (k,) per detection that can be called c, the score it is called c from
+    hit: np.ndarray  # (k,) bool: that detection hits an object of c
+    objects: np.ndarray  # (n,) per object of c, its one detection's called score; NaN: never called
+    with_probs: int = 0  # detections of the frame that carry every class's probs
+
+    @staticmethod
+    def pool(parts: Sequence[ClassScores]) -> ClassScores:
+        """One set of scores over frames (their detections and objects side by side)."""
+
+        def cat(key: str, dtype) -> np.ndarray:
+            return np.concatenate([getattr(x, key) for x in parts] or [np.zeros(0, dtype)])
+
+        return ClassScores(
+            called=cat("called", float),
+            hit=cat("hit", bool),
+            objects=cat("objects", float),
+            with_probs=sum(x.with_probs for x in parts),
+        )
+
+
+@dataclass
+class Sorting:
+    """What a robot binning each pick by its label does with a frame (the module docstring)."""
+
+    sorted_right: int = 0
+    sorted_wrong: int = 0
+    unchecked: int = 0
+    left_parts: int = 0
+    left_junk: int = 0
+    unclassified: int = 0
+    objects: int = 0
+    objects_left: int = 0
+
+    def add(self, other: Sorting) -> None:
+        for f in fields(self):
+            setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
+
+    def as_dict(self) -> dict[str, int]:
+        """The counts as metrics.json writes them, with the sums a reader checks them by."""
+        picks = self.sorted_right + self.sorted_wrong + self.unchecked
+        left = self.left_parts + self.left_junk
+        return {
+            "detections": picks + left + self.unclassified,
+            "picks": picks,
+            "sorted_right": self.sorted_right,
+            "sorted_wrong": self.sorted_wrong,
+            "unchecked": self.unchecked,
+            "left": left,
+            "left_parts": self.left_parts,
+            "left_junk": self.left_junk,
+            "unclassified": self.unclassified,
+            "objects": self.objects,
+            "objects_left": self.objects_left,
+        }
+
+
 @dataclass
 class SceneScore:
     """A row of Table 2 plus what the extra columns need."""
@@ -72,6 +153,8 @@ class SceneScore:
     per_class: dict[str, ClassCount]
     errors_px: np.ndarray
     errors_cm: np.ndarray | None
+    pr: dict[str, ClassScores] = field(default_factory=dict)  # the classes the frame labels
+    sorting: Sorting = field(default_factory=Sorting)
 
     @property
     def objects(self) -> int:
@@ -103,6 +186,7 @@ class SceneScore:
             "false_detections": self.false_detections,
             "center_error_px_median": median(self.errors_px),
             "center_error_cm_median": None if self.errors_cm is None else median(self.errors_cm),
+            "sorting": self.sorting.as_dict(),
         }
 
 
@@ -128,7 +212,7 @@ def score_frame(frame: Frame, classes: Sequence[str]) -> SceneScore:
     truth = np.array(frame.labels, dtype=object)
     right = np.array([j >= 0 and said[j] == t for j, t in zip(one, truth, strict=True)], bool)
     is_cap = truth == classes[0]
-    owned = {int(j) for j in one if j >= 0}
+    hits = hit_classes(one, truth, len(dets))
     return SceneScore(
         image=frame.image,
         labelled=frame.labelled,
@@ -139,26 +223,88 @@ def score_frame(frame: Frame, classes: Sequence[str]) -> SceneScore:
         tp=int((right & is_cap).sum()),
         tn=int((right & ~is_cap).sum()),
         detections=len(dets),
-        false_detections=len(dets) - len(owned),
-        per_class={c: count_class(c, truth, right, one, said) for c in frame.labelled},
+        false_detections=sum(not h for h in hits),
+        per_class={c: count_class(c, truth, right, said, hits) for c in frame.labelled},
         errors_px=centre_errors(box_centres(frame.boxes), dets, one, "center_px"),
         errors_cm=None
         if frame.centers_cm is None
         else centre_errors(frame.centers_cm, dets, one, "center_cm"),
+        pr={c: class_scores(c, dets, hits, one, truth) for c in frame.labelled},
+        sorting=sort_frame(said, hits, frame.labelled, classes, right),
     )
 
 
-def count_class(c: str, truth: np.ndarray, right: np.ndarray, one: np.ndarray, said) -> ClassCount:
+def hit_classes(one: np.ndarray, truth: np.ndarray, n_dets: int) -> list[set[str]]:
+    """Per detection, the classes of the objects it hits: none for a false detection, two where
+    it is the one centre inside two overlapping boxes."""
+    out: list[set[str]] = [set() for _ in range(n_dets)]
+    for j, t in zip(one, truth, strict=True):
+        if j >= 0:
+            out[j].add(str(t))
+    return out
+
+
+def count_class(
+    c: str, truth: np.ndarray, right: np.ndarray, said: Sequence, hits: Sequence[set[str]]
+) -> ClassCount:
     """Precision and recall counts of class c on a frame that labels c."""
-    # A detection is a hit of c when it is the one detection of some object of class c; counted
-    # per detection (one detection can be the one hit of two overlapping boxes).
-    hit_dets = {int(j) for j, t in zip(one, truth, strict=True) if j >= 0 and t == c}
+    # Precision is counted per detection, recall per object: one detection can hit two boxes.
     return ClassCount(
         objects=int((truth == c).sum()),
         correct=int((right & (truth == c)).sum()),
         detections=sum(s == c for s in said),
-        hits=sum(said[j] == c for j in hit_dets),
+        hits=sum(s == c and c in h for s, h in zip(said, hits, strict=True)),
     )
+
+
+def called_score(d: dict, c: str) -> float | None:
+    """The threshold up to which detection d is called c, None when c is not its largest output."""
+    probs = d.get("probs")
+    if probs:
+        return float(probs[c]) if max(probs, key=probs.get) == c else None
+    # No probs: the label stands for the argmax. An OTHER label hides it, so it is never called.
+    if d.get("label") != c:
+        return None
+    # A label without a score was called without one: called at every threshold.
+    return 1.0 if d.get("score") is None else float(d["score"])
+
+
+def class_scores(
+    c: str, dets: list[dict], hits: Sequence[set[str]], one: np.ndarray, truth: np.ndarray
+) -> ClassScores:
+    """Class c's precision-recall inputs on a frame that labels c."""
+    at = [called_score(d, c) for d in dets]
+    k = [j for j, v in enumerate(at) if v is not None]
+    # Per object of c, the score its one detection is called c from; NaN: never (missed, merged).
+    objs = [np.nan if j < 0 or at[j] is None else at[j] for j in one[truth == c]]
+    return ClassScores(
+        called=np.array([at[j] for j in k], np.float64),
+        hit=np.array([c in hits[j] for j in k], bool),
+        objects=np.array(objs, np.float64),
+        with_probs=sum(bool(d.get("probs")) for d in dets),
+    )
+
+
+def sort_one(label: str | None, hits: set[str], labelled: Sequence[str],
+             classes: Sequence[str]) -> str:
+    """The Sorting count one detection adds to (the module docstring)."""
+    if label == OTHER:  # checked first: OTHER is the reject label even if named a class
+        return "left_parts" if hits else "left_junk"
+    if label not in classes:
+        return "unclassified"
+    if label in hits:
+        return "sorted_right"
+    # On a frame that labels the pick's class, landing on none of that class is a wrong bin.
+    if hits or label in labelled:
+        return "sorted_wrong"
+    return "unchecked"
+
+
+def sort_frame(said: Sequence, hits: Sequence[set[str]], labelled: Sequence[str],
+               classes: Sequence[str], right: np.ndarray) -> Sorting:
+    """A frame's Sorting counts; `right`: per labelled object, whether it is sorted right."""
+    n = Counter(sort_one(s, h, labelled, classes) for s, h in zip(said, hits, strict=True))
+    return Sorting(**n, objects=len(right), objects_left=int((~right).sum()))
 
 
 def box_centres(boxes: np.ndarray) -> np.ndarray:
@@ -173,6 +319,10 @@ def centre_errors(true: np.ndarray, dets: list[dict], one: np.ndarray, key: str)
     return np.asarray(errs, np.float64)
 
 
+PR_THRESHOLDS = (0.5, 0.9, 0.99)  # evaluate's `pr_thresholds` default: the table's rows
+CURVE_POINTS = 200  # enough to draw a curve; metrics.json stays readable with thousands of scores
+
+
 @dataclass
 class Evaluation:
     """Scores of a split plus what the loader had to say about the inputs."""
@@ -185,9 +335,13 @@ class Evaluation:
     unknown: list[str] = field(default_factory=list)  # predictions lines for no image of the split
 
 
-def summarize(ev: Evaluation, extra: Mapping | None = None) -> dict:
-    """metrics.json: totals, per class precision/recall, every scene, the paper's figures."""
+def summarize(
+    ev: Evaluation, extra: Mapping | None = None, pr_thresholds: Sequence[float] = PR_THRESHOLDS
+) -> dict:
+    """metrics.json: totals, per class precision/recall and curves, sorting counts, every scene,
+    the paper's figures."""
     s = ev.scenes
+    classes = per_class(ev)
     objects, found = sum(x.objects for x in s), sum(x.found for x in s)
     right = sum(x.tp + x.tn for x in s)
     has_cm = any(x.errors_cm is not None for x in s)
@@ -211,7 +365,9 @@ def summarize(ev: Evaluation, extra: Mapping | None = None) -> dict:
         "fe_accuracy_scene_mean": ratio(
             sum(x.fe_accuracy for x in s if x.objects), sum(1 for x in s if x.objects)
         ),
-        "per_class": per_class(ev),
+        "per_class": classes,
+        "pr": {c: pr_class(ev, c, classes[c], pr_thresholds) for c in ev.classes},
+        "sorting": sorting(ev),
         "center_error_px_median": median(np.concatenate([x.errors_px for x in s] or [[]])),
         "center_error_cm_median": median(np.concatenate(cm)) if has_cm else None,
         "missing_images": ev.missing,
@@ -238,3 +394,64 @@ def per_class(ev: Evaluation) -> dict[str, dict]:
             "frames": frames,
         }
     return out
+
+
+def sorting(ev: Evaluation) -> dict[str, int]:
+    tot = Sorting()
+    for x in ev.scenes:
+        tot.add(x.sorting)
+    return tot.as_dict()
+
+
+def at_least(values: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(len(t),) how many of `values` are >= each threshold (NaN counts as never)."""
+    v = np.sort(values[~np.isnan(values)])
+    return len(v) - np.searchsorted(v, t, side="left")
+
+
+def pr_points(cs: ClassScores, thresholds: Sequence[float]) -> dict[str, list]:
+    """Precision, recall and detections called at each threshold (NaN: nothing to divide by)."""
+    t = np.asarray(thresholds, np.float64)
+    called = at_least(cs.called, t)
+    hits = at_least(cs.called[cs.hit], t)
+    found = at_least(cs.objects, t)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        precision = np.where(called > 0, hits / np.maximum(called, 1), np.nan)
+        recall = found / len(cs.objects) if len(cs.objects) else np.full(len(t), np.nan)
+    return {
+        "thresholds": t.tolist(),
+        "precision": np.round(precision, 6).tolist(),
+        "recall": np.round(recall, 6).tolist(),
+        "called": called.tolist(),
+    }
+
+
+def thin(n: int, most: int = CURVE_POINTS) -> np.ndarray:
+    """At most `most` indices of n, evenly spread, the first and the last always kept."""
+    if n <= most:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, most).round().astype(int))
+
+
+def pr_class(ev: Evaluation, c: str, op: Mapping, thresholds: Sequence[float]) -> dict:
+    """Class c's curve at every distinct score (thinned), its table at `thresholds` and the
+    operating point (the file's own labels: `per_class`), on the frames that label c."""
+    cs = ClassScores.pool([x.pr[c] for x in ev.scenes if c in x.pr])
+    scores = np.unique(cs.called)  # ascending: recall falls along the curve
+    curve = pr_points(cs, scores[thin(len(scores))])
+    table = pr_points(cs, thresholds)
+    return {
+        "frames": op["frames"],
+        "objects": len(cs.objects),
+        "scored_detections": len(cs.called),  # those that some threshold calls c
+        "detections_with_probs": cs.with_probs,
+        "distinct_scores": len(scores),
+        "curve": curve,
+        "table": [dict(zip(("threshold", "precision", "recall", "called"), row, strict=True))
+                  for row in zip(*table.values(), strict=True)],
+        "operating_point": {
+            "precision": op["precision"],
+            "recall": op["recall"],
+            "called": op["detections"],
+        },
+    }
