@@ -20,6 +20,9 @@ dry_run: false               # print the plan and the wire commands; open no por
 resume: false                # continue the journal's jobs: a pick journalled done is not repeated
 "yes": false                 # a real port asks for confirmation before the first move; true skips it
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
+reject:                      # "neither class" -> label OTHER (deploy leaves it on the table)
+  enabled: true              #   false: the plain argmax, as the paper does (every blob is CAP or RES)
+  threshold: null            #   one threshold for every class; null: the export's own (pickplace.json)
 out: experiments/deploy      # journal.jsonl, bytes.log, sim state files and the summary go here
 scene: auto                  # sim ground truth: auto (meta/<split>.json beside the image), a scene
                              #   JSON ({"objects": [{id, label, center_cm}]}), or null (none); a video

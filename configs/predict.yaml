@@ -13,6 +13,9 @@ detector: pipeline           # pipeline: extract, then classify | labels: classi
 out: experiments/predict/detections.jsonl   # the JSONL written (atomically, when all is done)
 save_images: false           # also write annotated copies (boxes, labels, scores, cm) to <out stem>_images/
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
+reject:                      # "neither class" -> label OTHER (deploy leaves it on the table)
+  enabled: true              #   false: the plain argmax, as the paper does (every blob is CAP or RES)
+  threshold: null            #   one threshold for every class; null: the export's own (pickplace.json)
 
 hydra:
   output_subdir: null        # no .hydra folder

@@ -21,6 +21,9 @@ log_every: 100               # steps between TensorBoard points
 batch_sweep: true            # in a -m sweep, train every hidden size and preprocess of the sweep at once
 cache_dir: data/cache        # crops cached here, under a key of every setting that shapes them
 progress: true               # a progress bar on the terminal
+reject:                      # "neither class": a crop is class k only when p_k is its largest output
+  precision: 0.95            #   and p_k >= k's threshold, chosen on the CV predictions as the lowest
+                             #   that reaches this precision (export writes them to pickplace.json)
 
 hydra:
   job:

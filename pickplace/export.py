@@ -110,6 +110,10 @@ def metadata(ck: dict, run: Path, onnx_path: Path, parity: float) -> dict:
         },
         "output": {"name": "probs", "meaning": "sigmoid output per class (the paper's h)"},
         "preprocess": ck["preprocess"],
+        # Reject: a crop is class k only when p_k is its largest output and >= thresholds[k]
+        # (chosen on the CV predictions for reject.precision); none in a run from before them.
+        "thresholds": ck.get("thresholds"),
+        "reject": (ck["metrics"].get("reject") or {}).get("cv"),
         "grayscale": "matlab",
         "extractor": cfg["extractor"],
         "workspace": {
@@ -185,11 +189,14 @@ def run(cfg: DictConfig) -> None:
     out = export(Path(cfg.run), Path(cfg.out), int(cfg.opset))
     meta = json.loads((out / META).read_text())
     acc = meta["metrics"]["cv_accuracy_mean"]
+    thr = meta.get("thresholds") or {}
+    rej = ", reject below " + ", ".join(f"{c} {v:.3f}" for c, v in thr.items()) if thr else ""
     print(
         f"export: {cfg.run} -> {out} (model.onnx, {META}, model.ts"
         f"{', Theta1.txt, Theta2.txt' if meta['model']['name'] == 'mlp' else ''}); "
         f"{meta['model']['name']} on {meta['preprocess']['method']} crops, classes "
-        f"{meta['classes']}, cv {100 * acc:.2f} %, ONNX parity {meta['parity_max_abs_diff']:.1e}"
+        f"{meta['classes']}, cv {100 * acc:.2f} %{rej}, ONNX parity "
+        f"{meta['parity_max_abs_diff']:.1e}"
     )
 
 

@@ -17,7 +17,7 @@ from omegaconf import DictConfig
 from pickplace.cli import hydra_main
 from pickplace.data.sources import keep_only, list_source, read_each, read_names
 from pickplace.data.yolo import pixel_box, read_labels
-from pickplace.detections import draw, write_jsonl
+from pickplace.detections import OTHER, draw, write_jsonl
 from pickplace.errors import UserError
 from pickplace.runtime.load import predictor_from
 
@@ -78,10 +78,14 @@ def run(cfg: DictConfig) -> None:
         raise UserError(f"source={cfg.source}: no image could be read")
     write_jsonl(out, records)
     n = sum(len(r["detections"]) for r in records)
+    n_other = sum(d["label"] == OTHER for r in records for d in r["detections"])
+    thr = pred.thresholds
+    rej = (f", {n_other} rejected as {OTHER} (below " + ", ".join(
+        f"{c} {v:.3f}" for c, v in thr.items()) + ")") if thr else ", no reject (argmax)"
     per_frame.sort()
     med = 1000 * per_frame[len(per_frame) // 2]
     print(
-        f"predict: {len(records)} images, {n} detections ({cfg.detector}), first result "
+        f"predict: {len(records)} images, {n} detections ({cfg.detector}){rej}, first result "
         f"{first:.2f} s after start, median {med:.1f} ms/frame -> {out}"
         + (f"; skipped {len(skipped)} unreadable file(s)" if skipped else "")
     )

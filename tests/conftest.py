@@ -37,9 +37,12 @@ def run_module(module: str, *args: str, cwd: Path | None = None, timeout: float 
 
 
 def tiny_export(root: Path, work: Path) -> Path:
-    """A small MLP trained on `root`'s label boxes and exported: `work`/exp, for arm tests."""
+    """A small MLP trained on `root`'s label boxes and exported: `work`/exp, for arm tests.
+    Two classes only (no negatives): 300 steps are too few to learn a reject, and these tests
+    are about the arm."""
     r = run_module("pickplace.train", f"data.root={root}", f"hydra.run.dir={work}/run",
-                   f"cache_dir={work}/cache", "data.crops=labels", "optim.iters=300",
+                   f"cache_dir={work}/cache", "data.crops=labels", "data.negatives=false",
+                   "optim.iters=300",
                    "optim.passes=1", "folds=2", "progress=false", "log_every=100")
     assert r.returncode == 0, r.stderr
     r = run_module("pickplace.export", f"run={work}/run", f"out={work}/exp")

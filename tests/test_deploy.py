@@ -22,9 +22,11 @@ DEMO = ROOT / "checkpoints" / "demo"
 
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory):
-    """One synthetic scene of 8 separate objects and a detections JSONL of its ground truth."""
+    """One synthetic scene of 8 separate objects and 2 distractors, and a detections JSONL of its
+    ground truth (the distractors labelled OTHER, as the classifier rejects them)."""
     base = tmp_path_factory.mktemp("deploy")
-    cfg = SynthConfig(n_train=0, n_scenes=1, n_scene_objects=8, touch_share=0.0)
+    cfg = SynthConfig(n_train=0, n_train_other=0, n_scenes=1, n_scene_objects=8,
+                      touch_share=0.0, distractors_per_scene=2)
     root = write(cfg, build(cfg), base / "ds")
     meta = json.loads((root / "meta" / "scenes.json").read_text())
     im = meta["images"][0]
@@ -34,7 +36,8 @@ def scene(tmp_path_factory):
     jsonl = base / "truth.jsonl"
     jsonl.write_text(json.dumps({"image": str(image), "width": im["width"],
                                  "height": im["height"], "detections": dets}) + "\n")
-    return {"root": root, "image": image, "jsonl": jsonl, "n": len(dets), "base": base}
+    n = sum(d["label"] != "OTHER" for d in dets)
+    return {"root": root, "image": image, "jsonl": jsonl, "n": n, "base": base}
 
 
 def deploy(*args, timeout=120):
@@ -49,8 +52,12 @@ def test_sorts_the_scene_from_detections(scene, tmp_path):
     r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}")
     assert r.returncode == 0, r.stderr
     s = summary(tmp_path)
-    assert s["sim_present"] == scene["n"] and s["sim_right_share"] >= 0.98
+    assert s["sim_present"] == scene["n"] == 8 and s["sim_right_share"] >= 0.98
     assert "-> bin CAP" in r.stdout and "sim:" in r.stdout
+    # The OTHER detections have no bin: left on the table, and the summary says so.
+    assert s["left_on_table"] == 2 and s["left_by_label"] == {"OTHER": 2}
+    assert s["sim_others"] == 2 and s["sim_others_in_bins"] == 0
+    assert "2 left on the table (OTHER 2)" in r.stdout and "2/2 unsorted parts" in r.stdout
     log = (tmp_path / "bytes.log").read_text()
     assert " TX " in log and "$H" in log
 
@@ -94,7 +101,8 @@ def clip(tmp_path_factory):
     """Three synthetic scenes of separate parts, a tiny export trained beside them, and a video
     of the scenes (.mp4 as mp4v, or .avi as MJPG where this OpenCV cannot write mp4v)."""
     base = tmp_path_factory.mktemp("clip")
-    cfg = SynthConfig(n_train=40, n_scenes=3, n_scene_objects=18, touch_share=0.0)
+    cfg = SynthConfig(n_train=40, n_train_other=0, n_scenes=3, n_scene_objects=18,
+                      touch_share=0.0, distractors_per_scene=0)
     root = write(cfg, build(cfg), base / "ds")
     tiny_export(root, base)
     scenes = sorted((root / "images" / "scenes").glob("scene_*.jpg"))

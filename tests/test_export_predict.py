@@ -17,9 +17,11 @@ from tests.conftest import run_module
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    """A tiny dataset, one MLP and one CNN run on it, and their exports."""
+    """A tiny dataset (with OTHER photos and distractors), one MLP and one CNN run on it, and
+    their exports."""
     base = tmp_path_factory.mktemp("exp")
-    cfg = SynthConfig(n_train=40, n_scenes=2, n_scene_objects=12, touch_share=0.0)
+    cfg = SynthConfig(n_train=40, n_train_other=20, n_scenes=2, n_scene_objects=12,
+                      touch_share=0.0, distractors_per_scene=2)
     root = write(cfg, build(cfg), base / "ds")
     out = {"root": root}
     for model, extra in (
@@ -68,6 +70,11 @@ def test_metadata_carries_the_training_settings(trained):
     assert meta["extractor"] == ck["config"]["extractor"]
     assert meta["workspace"]["px_per_cm"] == pytest.approx(96 / 2.54)
     assert meta["metrics"]["cv_accuracy_mean"] == ck["metrics"]["cv_accuracy_mean"]
+    # The thresholds chosen on the CV predictions travel into pickplace.json as they are.
+    m = json.loads((run / "metrics.json").read_text())
+    assert meta["thresholds"] == ck["thresholds"] == m["reject"]["thresholds"]
+    assert m["reject"]["precision_target"] == 0.95 and m["reject"]["negatives"] > 0
+    assert set(meta["reject"]) == {"CAP", "RES"}
     assert isinstance(meta["denormal_weights_flushed"], int)
     assert meta["source_run"] == str(run.resolve()) and meta["parity_max_abs_diff"] < 1e-5
     t1 = np.loadtxt(exp / "Theta1.txt")
@@ -93,7 +100,37 @@ def test_predict_classifies_and_never_imports_torch(trained, tmp_path):
     recs = read_jsonl(out)
     assert len(recs) == 2
     dets = [d for rec in recs for d in rec["detections"]]
-    assert dets and all(d["label"] in ("CAP", "RES") and 0 <= d["score"] <= 1 for d in dets)
+    assert dets and all(d["label"] in ("CAP", "RES", "OTHER") and 0 <= d["score"] <= 1
+                        for d in dets)
+    # The reject rule, from the export's thresholds: OTHER exactly when the largest output is
+    # below its class's threshold; the score is the largest output either way.
+    thr = json.loads((exp / "pickplace.json").read_text())["thresholds"]
+    assert set(thr) == {"CAP", "RES"} and all(0 < v <= 1 for v in thr.values())
+    for d in dets:
+        top = max(d["probs"], key=d["probs"].get)
+        assert d["score"] == pytest.approx(d["probs"][top], abs=1e-6)
+        assert (d["label"] == "OTHER") == (d["probs"][top] < thr[top])
+        assert d["label"] in ("OTHER", top)
+
+
+def test_reject_can_be_switched_off_or_set_for_all_classes(trained, tmp_path):
+    _, exp = trained["mlp"]
+    got = {}
+    for name, extra in (("off", ["reject.enabled=false"]), ("all", ["reject.threshold=0.999"]),
+                        ("own", [])):
+        r = run_module("pickplace.predict", f"weights={exp}", f"source={trained['root']}",
+                       f"out={tmp_path}/{name}.jsonl", *extra)
+        assert r.returncode == 0, r.stderr
+        got[name] = [d for rec in read_jsonl(tmp_path / f"{name}.jsonl") for d in rec["detections"]]
+    assert "no reject (argmax)" in r.stdout or "rejected as OTHER" in r.stdout
+    assert all(d["label"] != "OTHER" for d in got["off"])
+    assert [d["bbox"] for d in got["off"]] == [d["bbox"] for d in got["all"]]
+    for off, strict in zip(got["off"], got["all"], strict=True):
+        assert strict["label"] == (off["label"] if off["score"] >= 0.999 else "OTHER")
+    r = run_module("pickplace.predict", f"weights={exp}", f"source={trained['root']}",
+                   f"out={tmp_path}/x.jsonl", "reject.threshold=1.5")
+    assert r.returncode == 2 and r.stderr.strip() == (
+        "predict: error: reject.threshold=1.5: expected a number in [0, 1]")
 
 
 def test_labels_detector_classifies_every_label_box(trained, tmp_path):
@@ -111,8 +148,9 @@ def test_labels_detector_classifies_every_label_box(trained, tmp_path):
     meta = json.loads((trained["root"] / "meta" / "scenes.json").read_text())
     recs = read_jsonl(out)
     for rec, m in zip(recs, meta["images"], strict=True):
-        assert len(rec["detections"]) == len(m["objects"])
-        for d, o in zip(rec["detections"], m["objects"], strict=True):
+        objs = [o for o in m["objects"] if o["label"] != "OTHER"]  # not a class of the model
+        assert len(rec["detections"]) == len(objs)
+        for d, o in zip(rec["detections"], objs, strict=True):
             x, y, w, h = o["bbox"]
             assert abs(d["bbox"][0] - x) <= 1 and abs(d["bbox"][2] - w) <= 1
     assert len(list((tmp_path / "l_images").glob("*.jpg"))) == 2

@@ -14,7 +14,8 @@ from tests.conftest import compose_cfg, run_module
 
 @pytest.fixture(scope="module")
 def scenes(tmp_path_factory):
-    cfg = SynthConfig(n_train=0, n_scenes=2, n_scene_objects=12, touch_share=0.0)
+    cfg = SynthConfig(n_train=0, n_train_other=0, n_scenes=2, n_scene_objects=12,
+                      touch_share=0.0)
     return write(cfg, build(cfg), tmp_path_factory.mktemp("ex") / "ds")
 
 

@@ -4,7 +4,8 @@ root: ../shared/data/partscounter  # YOLO dataset root beside the repo
 split: train                   # its only split
 scene_split: train             # the same frames are the scenes (each labelled for ONE class, see README)
 classes: [CAP, RES]            # classifier outputs in order
-crops: labels                  # label boxes: the frames are cluttered, one blob per box is not given
+crops: both                    # label box and, where one blob lies in it, that blob: positives framed as
+                               #   the extractor frames them, so a blob's framing never tells a negative
 px_per_cm: 40.0                # estimated from body sizes in these frames (see README)
 group_by: run                  # near-duplicate frames of one capture run never straddle folds
 run_gap_s: 60                  # a pause longer than this between frames starts a new capture run
@@ -14,3 +15,8 @@ exclude:                       # frames its README says box capacitors under RES
   - "1_1782669563855"                  # quoted: YAML would read 1_178... as a number
   - "1_1782669573778"
   - "1_1782740507985"
+negatives: true                # blobs on no label box: 0 for the class the frame labels, unknown for the
+                               #   other (an unboxed part of it may lie there)
+exhaustive:                    # its README: each frame boxes every part of ONE class
+  "3_*": [CAP]                 # 3_* frames box every capacitor (and no resistor)
+  "1_*": [RES]                 # 1_* frames box every resistor (and no capacitor)

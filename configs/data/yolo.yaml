@@ -11,3 +11,7 @@ run_gap_s: 60                  # with group_by=run: the pause that starts a new 
 holdout: 0.0                   # share of images (whole capture runs with group_by=run) kept out of
                                # training, for predict/evaluate only=<run>/holdout.txt
 exclude: []                    # image names (stems) left out entirely, e.g. known label errors
+negatives: true                # also crop the extractor's blobs on no label box (0 for the classes the
+                               #   frame labels in full) and boxes of other classes (0 for all), so the
+                               #   classifier learns to reject; false: the paper's two-class crops
+exhaustive: all                # which classes each frame labels in full: all | {pattern: [classes]}

@@ -10,6 +10,7 @@ defaults:
 
 data:
   crops: extractor           # the paper's crops: the extractor's blob in each training photo
+  negatives: false           # the paper's two classes only: no blob on no label box, no OTHER box
 lam: 1.0                     # ex4's lambda (the paper gives none)
 folds: 5                     # the paper's 5-fold cross-validation
 final_model: true            # every configuration's model on all the crops, as the paper deploys one

@@ -109,6 +109,8 @@ class Cell:
         self.session: Session | None = None
         self.journal, self.records = None, []
         self.totals: Counter = Counter()
+        self.left: Counter = Counter()  # detections left on the table (a frame's last look)
+        self.last_left: Counter = Counter()
         self.latencies: list[float] = []
         self.sims: list[dict] = []
 
@@ -143,7 +145,7 @@ class Cell:
                 self.journal.close()
         if self.o.dry_run:
             return None
-        s = summarize(self.totals, self.latencies, self.sims)
+        s = summarize(self.totals, self.latencies, self.sims, self.left)
         write_file(self.o.out / "summary.json", json.dumps(s, indent=1).encode())
         print(s["line"])
         return s
@@ -161,6 +163,7 @@ class Cell:
             return False
         done = self.job(name, *got)
         if self.o.dry_run or not self.is_sim or stream:
+            self.left.update(self.last_left)
             return True
         fin = self.hang_up()
         # Look again: the sim camera re-renders the scene without what the arm took away.
@@ -173,6 +176,7 @@ class Cell:
             self.connect(state, state)  # the world goes on
             done = self.job(f"{name}#pass{k}", time.perf_counter(), self.predictor.frame(again))
             fin = self.hang_up()
+        self.left.update(self.last_left)  # what the last look left behind
         self.sims.append(report_sim(name, fin, self.arm["bins"]))
         return True
 
@@ -199,6 +203,8 @@ class Cell:
         except LimitError as e:
             raise UserError(f"{name}: {e}") from None
         job = job_id(name, picks)
+        # Left on the table: OTHER (rejected as neither class) and any label without a bin.
+        self.last_left = Counter(d.get("label") for d in dets) - Counter(p.label for p in picks)
         print(f"deploy: {name}: {len(dets)} detections, {len(picks)} picks"
               + (f" ({len(skipped)} skipped: {skipped[0]}...)" if skipped else "")
               + f", job {job}")
@@ -283,17 +289,27 @@ def report_sim(name: str, state: dict | None, bins) -> dict:
     return s
 
 
-def summarize(totals: Counter, latencies: list[float], sims: list[dict]) -> dict:
+def summarize(totals: Counter, latencies: list[float], sims: list[dict],
+              left: Counter | None = None) -> dict:
+    left = left or Counter()
     lat = sorted(latencies)
     med = lat[len(lat) // 2] if lat else None
     present = sum(s.get("present", 0) for s in sims)
     right = sum(s.get("right", 0) for s in sims)
     line = "deploy: done: " + (", ".join(f"{v} {k} -> bin {k}" for k, v in sorted(totals.items()))
                                 or "nothing moved")
+    n_left = sum(left.values())
+    if n_left:
+        line += f"; {n_left} left on the table (" + ", ".join(
+            f"{k} {v}" for k, v in sorted(left.items(), key=lambda kv: str(kv[0]))) + ")"
     if med is not None:
         line += f"; frame to first command median {med:.1f} ms"
+    others = sum(s.get("others", 0) for s in sims)
+    others_binned = sum(s.get("others_in_bins", 0) for s in sims)
     if present:
         line += f"; sim: {right}/{present} objects in the right bin ({100 * right / present:.1f} %)"
+    if others:
+        line += f", {others - others_binned}/{others} unsorted parts (OTHER) left out of the bins"
     blind = sum(1 for s in sims if s.get("truth") is False)
     if blind:
         line += ("; sim: no ground truth" + (f" for {blind} of {len(sims)} scenes"
@@ -301,4 +317,8 @@ def summarize(totals: Counter, latencies: list[float], sims: list[dict]) -> dict
     return {"picks_by_label": dict(totals), "first_command_ms_median": med,
             "sim_present": present, "sim_right": right,
             "sim_right_share": right / present if present else None,
-            "sim_without_truth": blind, "line": line}
+            "sim_without_truth": blind,
+            "left_on_table": n_left, "left_by_label": {str(k): v for k, v in left.items()},
+            "sim_others": others, "sim_others_in_bins": others_binned,
+            "sim_others_left_share": (others - others_binned) / others if others else None,
+            "line": line}

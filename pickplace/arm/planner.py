@@ -124,8 +124,10 @@ def plan(
 ) -> tuple[list[Pick], list[str]]:
     """Picks for the detections with a bin, in a stable order; and why any were skipped.
 
-    Picks go nearest-first along x then y so that the order (and so the pick ids) does not depend
-    on the detector's output order; a resumed job must recognise its own picks.
+    A detection labelled OTHER (rejected as neither class) has no bin unless `bins` gives it one,
+    so it stays on the table. Picks go highest score first (the surest parts before a nudge can
+    move the doubtful ones), ties by x then y, so that the order (and so the pick ids) does not
+    depend on the detector's output order; a resumed job must recognise its own picks.
     """
     speed = min(float(speed), float(speed_cap))
     slow = speed * slow_share
@@ -138,10 +140,11 @@ def plan(
         if d.get("score") is not None and d["score"] < min_score:
             skipped.append(f"detection {j}: score {d['score']:.2f} < min_score {min_score}")
             continue
-        todo.append((tuple(float(v) for v in d["center_cm"]), lab))
-    todo.sort(key=lambda t: (round(t[0][0], 3), round(t[0][1], 3), t[1]))
+        score = 1.0 if d.get("score") is None else float(d["score"])
+        todo.append((tuple(float(v) for v in d["center_cm"]), lab, round(score, 6)))
+    todo.sort(key=lambda t: (-t[2], round(t[0][0], 3), round(t[0][1], 3), t[1]))
     picks = []
-    for k, (c, lab) in enumerate(todo):
+    for k, (c, lab, _) in enumerate(todo):
         tx, ty = transform.apply(c)
         target = (tx, ty, heights.pick_z)
         b = tuple(float(v) for v in bins[lab])

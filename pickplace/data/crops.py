@@ -6,6 +6,14 @@ what the system really feeds the classifier; for the paper's single-part photos,
 blob), or from both (`crops="both"`: two views of each object, so one model serves label boxes and
 the extractor's looser boxes alike; folds keep an image's crops together). Every setting that
 shapes a crop goes into the cache key, so a changed setting never reuses stale crops.
+
+Each crop carries a target per class: 1, 0 or unknown (NaN), for the partial-label cost
+(`models/cost.py`). A label box is 1 for its class and 0 for the others; with `negatives`, a box of
+a class outside `classes` (the synthetic OTHER distractors) is 0 for all, and every extractor blob
+whose centre lies in no label box becomes a crop that is 0 for the classes its frame labels in full
+(`data/exhaustive.py`) and unknown for the rest: the tray edges, leads and unlabelled parts that
+the classifier must learn to reject. A blob inside a box counts as that box (it is its blob crop
+with `crops=extractor|both`, and never a negative).
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ import torch
 from torch.utils.data import Dataset
 
 from pickplace.atomic import write_file
+from pickplace.data.exhaustive import exhaustive_classes
 from pickplace.data.yolo import pixel_box, read_data_yaml, read_labels, split_images
 from pickplace.paper import PX_PER_CM_96DPI
 from pickplace.vision.geometry import centres_in_boxes
@@ -30,8 +39,9 @@ from pickplace.vision.image import read_image
 from pickplace.vision.preprocess import preprocess
 
 CROP_SOURCES = ("extractor", "labels", "both")
-CROP_VERSION = 2  # bump when the crop code changes in a way that the settings do not show
+CROP_VERSION = 3  # bump when the crop code changes in a way that the settings do not show
 # 2: label boxes by yolo.pixel_box (an edge within 0.01 px of a whole pixel is on it)
+# 3: per-class targets (partial labels) stored beside the class index
 
 
 @dataclass(frozen=True)
@@ -46,12 +56,19 @@ class CropSpec:
     preprocess: str = "resize"  # "resize" (Model 1) | "center" (Model 2)
     size: int = 20
     px_per_cm: float = PX_PER_CM_96DPI
+    negatives: bool = False  # also the blobs on no label box and boxes of other classes
+    exhaustive: Any = "all"  # which classes each frame labels in full (data/exhaustive.py)
+
+    @property
+    def uses_extractor(self) -> bool:
+        return self.crops != "labels" or self.negatives
 
     def key(self, files: list[Path]) -> str:
         """A hash of the settings and of the input files' names, sizes and times."""
         d = asdict(self)
         d["root"] = str(Path(self.root).resolve())
-        d["extractor"] = dict(self.extractor) if self.crops != "labels" else None
+        d["extractor"] = dict(self.extractor) if self.uses_extractor else None
+        d["exhaustive"] = self.exhaustive if self.negatives else None
         d["files"] = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in files]
         d["version"] = CROP_VERSION
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
@@ -62,12 +79,23 @@ class CropSet:
     """Crops with their labels and where each came from."""
 
     x: np.ndarray  # (n, size, size) float32 in [0, 1], white background = 1
-    y: np.ndarray  # (n,) int64 index into `classes`
+    y: np.ndarray  # (n,) int64 index into `classes`; -1: no class (a negative)
     classes: list[str]
     image: np.ndarray  # (n,) int64 index into `files`
     box: np.ndarray  # (n, 4) int64 crop box [x, y, w, h] in image pixels
     files: list[str]  # image names, relative to the split folder
     stats: dict[str, int] = field(default_factory=dict)
+    t: np.ndarray | None = None  # (n, K) float32 targets 1/0, NaN unknown; None: one-hot of y
+
+    def __post_init__(self) -> None:
+        if self.t is None:
+            k = len(self.classes)
+            self.t = np.eye(k, dtype=np.float32)[self.y].reshape(-1, k)
+
+    def subset(self, keep: np.ndarray, **stats) -> CropSet:
+        """The crops where `keep` (a mask or indices), the stats updated with `stats`."""
+        return CropSet(self.x[keep], self.y[keep], self.classes, self.image[keep], self.box[keep],
+                       self.files, {**self.stats, **stats}, self.t[keep])
 
 
 def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> CropSet:
@@ -76,57 +104,82 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
 
     root = Path(spec.root)
     names = read_data_yaml(root)["names"]
-    wanted = {names.index(c): k for k, c in enumerate(spec.classes) if c in names}
-    if not wanted:
+    k_of = {names.index(c): k for k, c in enumerate(spec.classes) if c in names}
+    if not k_of:
         raise ValueError(f"{root}: none of the classes {list(spec.classes)} in its names {names}")
     files = files if files is not None else split_images(root, spec.split)
     if spec.crops not in CROP_SOURCES:
         raise ValueError(f"crops={spec.crops!r}: choose one of {list(CROP_SOURCES)}")
-    ex = make_extractor(spec.extractor, spec.px_per_cm) if spec.crops != "labels" else None
-    xs, ys, imgs, boxes = [], [], [], []
-    stats = {"images": 0, "skipped_images": 0, "objects": 0, "no_single_blob": 0}
+    full = exhaustive_classes([p.name for p in files], spec.classes, spec.exhaustive)
+    ex = make_extractor(spec.extractor, spec.px_per_cm) if spec.uses_extractor else None
+    n_cls = len(spec.classes)
+    out: list[tuple] = []  # (crop, target, image, box)
+
+    def cut(bgr: np.ndarray, box, target: np.ndarray, i: int) -> None:
+        x, y, bw, bh = box
+        # The crop is made gray by preprocess, pixel by pixel as the frame would be.
+        out.append((preprocess(bgr[y : y + bh, x : x + bw], spec.preprocess, spec.size),
+                    target, i, box))
+
+    stats = {"images": 0, "skipped_images": 0, "objects": 0, "no_single_blob": 0,
+             "other_boxes": 0, "negatives": 0}
     for i, path in enumerate(files):
         try:
             bgr = read_image(path)
             h, w = bgr.shape[:2]
-            labels = [b for b in read_labels(root, spec.split, path, w, h) if b.cls in wanted]
+            boxes = read_labels(root, spec.split, path, w, h)
         except ValueError as e:
             print(f"crops: skipped {path}: {e}", file=log)
             stats["skipped_images"] += 1
             continue
         stats["images"] += 1
-        stats["objects"] += len(labels)
-        if not labels:
+        # Objects: boxes of the classes (target one-hot) and, with negatives, of other classes
+        # (known to be none of them: all 0).
+        objs = []
+        for b in boxes:
+            if b.cls in k_of:
+                objs.append((pixel_box(b.bbox, w, h), np.eye(n_cls, dtype=np.float32)[k_of[b.cls]]))
+            elif spec.negatives:
+                objs.append((pixel_box(b.bbox, w, h), np.zeros(n_cls, np.float32)))
+                stats["other_boxes"] += 1
+        stats["objects"] += sum(b.cls in k_of for b in boxes)
+        if not objs and not spec.negatives:
             continue
-        label_boxes = [pixel_box(b.bbox, w, h) for b in labels]
+        blobs, inside = [], np.zeros((len(objs), 0), bool)
         if ex is not None:
             blobs = ex(bgr)
             centres = np.array([b.center for b in blobs]).reshape(-1, 2)
-            inside = centres_in_boxes(np.array(label_boxes), centres)
-        for k, lab in enumerate(labels):
-            crop_boxes = [label_boxes[k]] if spec.crops != "extractor" else []
-            if ex is not None:
+            inside = centres_in_boxes(np.array([o[0] for o in objs]).reshape(-1, 4), centres)
+        for k, (box, target) in enumerate(objs):
+            crop_boxes = [box] if spec.crops != "extractor" else []
+            if spec.crops != "labels":
                 hit = np.nonzero(inside[k])[0]
                 if len(hit) == 1:
                     crop_boxes.append(blobs[int(hit[0])].bbox)
                 else:
                     stats["no_single_blob"] += 1
-            for box in crop_boxes:
-                bx, by, bw, bh = box
-                # The crop is made gray by preprocess, pixel by pixel as the frame would be.
-                xs.append(preprocess(bgr[by : by + bh, bx : bx + bw], spec.preprocess, spec.size))
-                ys.append(wanted[lab.cls])
-                imgs.append(i)
-                boxes.append(box)
+            for cb in crop_boxes:
+                cut(bgr, cb, target, i)
+        if spec.negatives:
+            # A blob on no box: 0 for the classes this frame boxes in full, unknown for the rest.
+            neg = np.array([np.float32(0) if c in full[path.name] else np.nan
+                            for c in spec.classes], np.float32)
+            if not np.isnan(neg).all():
+                for j in np.nonzero(~inside.any(axis=0))[0]:
+                    cut(bgr, blobs[int(j)].bbox, neg, i)
+                    stats["negatives"] += 1
     size = spec.size
+    t = np.array([o[1] for o in out], np.float32).reshape(-1, n_cls)
+    pos = np.nan_to_num(t, nan=0.0)
     return CropSet(
-        x=np.asarray(xs, np.float32).reshape(-1, size, size),
-        y=np.asarray(ys, np.int64),
+        x=np.asarray([o[0] for o in out], np.float32).reshape(-1, size, size),
+        y=np.where(pos.max(1, initial=0) >= 1, pos.argmax(1), -1).astype(np.int64),
         classes=list(spec.classes),
-        image=np.asarray(imgs, np.int64),
-        box=np.asarray(boxes, np.int64).reshape(-1, 4),
+        image=np.asarray([o[2] for o in out], np.int64),
+        box=np.asarray([o[3] for o in out], np.int64).reshape(-1, 4),
         files=[p.name for p in files],
         stats=stats,
+        t=t,
     )
 
 
@@ -140,7 +193,8 @@ def load(spec: CropSpec, cache_dir: str | Path | None = "data/cache", log=sys.st
         z = np.load(cache, allow_pickle=False)
         meta = json.loads(str(z["meta"]))
         return CropSet(
-            z["x"], z["y"], meta["classes"], z["image"], z["box"], meta["files"], meta["stats"]
+            z["x"], z["y"], meta["classes"], z["image"], z["box"], meta["files"], meta["stats"],
+            z["t"],
         )
     cs = collect(spec, files, log)
     cache.parent.mkdir(parents=True, exist_ok=True)
@@ -151,7 +205,8 @@ def load(spec: CropSpec, cache_dir: str | Path | None = "data/cache", log=sys.st
     # Atomic: a killed run never leaves a half-written cache entry.
     write_file(
         cache,
-        lambda f: np.savez(f, x=cs.x, y=cs.y, image=cs.image, box=cs.box, meta=np.array(meta)),
+        lambda f: np.savez(f, x=cs.x, y=cs.y, t=cs.t, image=cs.image, box=cs.box,
+                           meta=np.array(meta)),
     )
     return cs
 

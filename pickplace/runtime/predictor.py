@@ -2,6 +2,8 @@
 
 Extraction, preprocessing and the workspace scale come from the export's metadata, so a model sees
 crops made exactly as in training; `extractor` and `workspace` may be overridden on purpose.
+So do the reject thresholds: a detection is class k only when p_k is its largest output and
+p_k >= k's threshold, else `OTHER` (neither; its score is its largest output).
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from pickplace.detections import detection
+from pickplace.detections import OTHER, detection
 from pickplace.runtime.bundle import Bundle
 from pickplace.vision.extractors import make_extractor
 from pickplace.vision.locate import WorkspaceSpec, frame_to_cm, locate
@@ -28,6 +30,36 @@ def workspace_from(d: Mapping[str, Any]) -> WorkspaceSpec:
     )
 
 
+def thresholds_from(meta: Mapping[str, Any], reject: Mapping[str, Any] | None):
+    """Per-class thresholds: the export's, or `reject.threshold` for all classes; None (the
+    paper's plain argmax) with `reject.enabled=false` or an export from before thresholds."""
+    reject = reject or {}
+    if not reject.get("enabled", True):
+        return None
+    if reject.get("threshold") is not None:
+        return {c: float(reject["threshold"]) for c in meta["classes"]}
+    thr = meta.get("thresholds")
+    if thr is None:
+        return None
+    missing = [c for c in meta["classes"] if c not in thr]
+    if missing:
+        raise ValueError(f"pickplace.json: thresholds name no {missing[0]!r}")
+    return {c: float(thr[c]) for c in meta["classes"]}
+
+
+def label_outputs(prob: np.ndarray, classes: list[str], thresholds: Mapping[str, float] | None):
+    """Labels and scores of outputs (n, K): the largest output's class, or OTHER below its
+    class's threshold; the score is the largest output either way."""
+    if len(prob) == 0:
+        return [], []
+    k = prob.argmax(1)
+    score = prob[np.arange(len(k)), k]
+    labels = [classes[i] for i in k]
+    if thresholds is not None:
+        labels = [c if s >= thresholds[c] else OTHER for c, s in zip(labels, score, strict=True)]
+    return labels, [float(s) for s in score]
+
+
 class Predictor:
     """Finds, crops, preprocesses and classifies the objects of a frame."""
 
@@ -36,11 +68,13 @@ class Predictor:
         bundle: Bundle,
         extractor: Mapping[str, Any] | None = None,
         workspace: Mapping[str, Any] | None = None,
+        reject: Mapping[str, Any] | None = None,
     ):
         self.bundle = bundle
         self.ws = workspace_from(workspace or bundle.meta["workspace"])
         self.extractor = make_extractor(extractor or bundle.meta["extractor"], self.ws.px_per_cm)
         self.method = bundle.meta["preprocess"]["method"]
+        self.thresholds = thresholds_from(bundle.meta, reject)
 
     def crops(self, gray: np.ndarray, boxes: list[tuple[int, int, int, int]]) -> np.ndarray:
         """The model's inputs, (n, size, size) float32: crops `gray[y:y+h, x:x+w]` preprocessed."""
@@ -54,25 +88,26 @@ class Predictor:
         return crops.reshape(-1, self.bundle.size, self.bundle.size)
 
     def classify(self, gray: np.ndarray, boxes: list[tuple[int, int, int, int]]):
-        """Labels and scores of crops `gray[y:y+h, x:x+w]`."""
+        """Labels (a class or OTHER), scores and per-class outputs of crops `gray[y:y+h, x:x+w]`."""
         p = self.bundle.probs(self.crops(gray, boxes))
-        k = p.argmax(1) if len(p) else np.zeros(0, int)
-        return [self.bundle.classes[i] for i in k], [float(p[j, i]) for j, i in enumerate(k)]
+        labels, scores = label_outputs(p, self.bundle.classes, self.thresholds)
+        probs = [dict(zip(self.bundle.classes, row.tolist(), strict=True)) for row in p]
+        return labels, scores, probs
 
     def frame(self, bgr: np.ndarray) -> list[dict]:
         """The detections JSONL entries of one frame."""
         found = locate(bgr, self.extractor, self.ws)
-        labels, scores = self.classify(bgr, [o.blob.bbox for o in found])
+        labels, scores, probs = self.classify(bgr, [o.blob.bbox for o in found])
         return [
-            detection(o.blob.bbox, o.center_px, o.center_cm, lab, s)
-            for o, lab, s in zip(found, labels, scores, strict=True)
+            detection(o.blob.bbox, o.center_px, o.center_cm, lab, s, pr)
+            for o, lab, s, pr in zip(found, labels, scores, probs, strict=True)
         ]
 
     def boxes(self, bgr: np.ndarray, boxes: list[tuple[int, int, int, int]]) -> list[dict]:
         """Classify given boxes (label boxes, `detector=labels`) instead of extracting."""
-        labels, scores = self.classify(bgr, boxes)
+        labels, scores, probs = self.classify(bgr, boxes)
         out = []
-        for b, lab, s in zip(boxes, labels, scores, strict=True):
+        for b, lab, s, pr in zip(boxes, labels, scores, probs, strict=True):
             c = (b[0] + b[2] / 2, b[1] + b[3] / 2)
-            out.append(detection(b, c, frame_to_cm(self.ws, bgr.shape, c), lab, s))
+            out.append(detection(b, c, frame_to_cm(self.ws, bgr.shape, c), lab, s, pr))
         return out

@@ -216,6 +216,23 @@ class Each(Rule):
 
 
 @dataclass(frozen=True)
+class Labelled(Rule):
+    """`all`, or a mapping of image-name patterns to lists of class names (data.exhaustive)."""
+
+    null: bool = False
+
+    def want(self) -> str:
+        return "all or a mapping of image-name patterns to lists of classes, e.g. {'3_*': [CAP]}"
+
+    def bad(self, v: Any) -> str | None:
+        if v == "all":
+            return None
+        ok = isinstance(v, Mapping) and v and all(
+            isinstance(x, list | tuple) and all(isinstance(c, str) for c in x) for x in v.values())
+        return None if ok else f"expected {self.want()}"
+
+
+@dataclass(frozen=True)
 class Pick:
     """A config group: the option named by its `by` key (e.g. optim.name) picks its table."""
 

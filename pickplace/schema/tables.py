@@ -15,6 +15,7 @@ from pickplace.schema.rules import (
     Each,
     Float,
     Int,
+    Labelled,
     Pick,
     Seq,
     Table,
@@ -94,6 +95,8 @@ DATA: Table = {
     "run_gap_s": NONNEG,
     "holdout": Float(0, lt=1),
     "exclude": Seq(Text(numbers=True, hint="image names")),
+    "negatives": Bool(),
+    "exhaustive": Labelled(),  # its classes must be data.classes: a cross check below
 }
 
 PREPROCESS = Pick("method", {
@@ -175,6 +178,7 @@ MAYBE = Text(null=True, hint="a path or a name")  # null: not given (the command
 OUT = Text(hint="an output path")
 SEED = Int(0)
 THREADS = Int(0)  # onnxruntime threads; 0: onnxruntime picks
+REJECT = {"enabled": Bool(), "threshold": Float(0, 1, null=True)}
 
 COMMANDS: Mapping[str, Table] = {
     "train": {
@@ -191,6 +195,7 @@ COMMANDS: Mapping[str, Table] = {
         "batch_sweep": Bool(),
         "cache_dir": Text(null=True, hint="a folder"),
         "progress": Bool(),
+        "reject": {"precision": Float(gt=0, hi=1)},
     },
     "synth": {
         "out": OUT,
@@ -226,7 +231,7 @@ COMMANDS: Mapping[str, Table] = {
         "extractor": EXTRACTOR, "workspace": WORKSPACE,
         "weights": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
         "detector": choice("pipeline", "labels"),
-        "out": OUT, "save_images": Bool(), "threads": THREADS,
+        "out": OUT, "save_images": Bool(), "threads": THREADS, "reject": REJECT,
     },
     "evaluate": {
         "predictions": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
@@ -249,6 +254,7 @@ COMMANDS: Mapping[str, Table] = {
         "min_score": SHARE,
         "dry_run": Bool(), "resume": Bool(), "yes": Bool(),
         "threads": THREADS,
+        "reject": REJECT,
         "out": OUT,
         "scene": MAYBE,
     },
@@ -291,10 +297,20 @@ def _one_per_scene(c: Mapping):
     return None
 
 
+def _exhaustive_classes(c: Mapping):
+    rule, classes = _at(c, "data.exhaustive"), _at(c, "data.classes") or []
+    if isinstance(rule, Mapping):
+        for k, v in rule.items():
+            bad = [x for x in v if x not in classes]
+            if bad:
+                return f"data.exhaustive.{k}", f"{bad[0]!r} is not one of data.classes {classes}"
+    return None
+
+
 _ROBUST_ORDER = [_not_above(f"extractor.min_{k}", f"extractor.max_{k}")
                  for k in ("area_cm2", "side_cm")]
 CROSS: Mapping[str, list[Callable[[Mapping], tuple[str, str] | None]]] = {
-    "train": [_cnn_size, *_ROBUST_ORDER],
+    "train": [_cnn_size, _exhaustive_classes, *_ROBUST_ORDER],
     "synth": [_one_per_scene],
     "extract": _ROBUST_ORDER,
     "predict": _ROBUST_ORDER,

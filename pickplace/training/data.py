@@ -19,7 +19,8 @@ from pickplace.errors import UserError
 @dataclass
 class TrainData:
     x: torch.Tensor  # (n, 1, size, size) float32 in [0, 1]
-    y: torch.Tensor  # (n,) int64 class index
+    y: torch.Tensor  # (n,) int64 class index; -1: a crop that is no class (a negative)
+    t: torch.Tensor  # (n, K) float32 per-class targets 1/0, NaN where unknown (partial labels)
     classes: list[str]
     groups: np.ndarray | None  # (n,) capture run of each crop, or None
     crops: CropSet
@@ -55,6 +56,10 @@ def crop_spec(cfg: DictConfig, preprocess: str | None = None) -> CropSpec:
         preprocess=preprocess or str(cfg.preprocess.method),
         size=int(cfg.preprocess.size),
         px_per_cm=float(cfg.data.px_per_cm),
+        negatives=bool(cfg.data.get("negatives", False)),
+        exhaustive=OmegaConf.to_container(cfg.data.exhaustive, resolve=True)
+        if isinstance(cfg.data.get("exhaustive"), DictConfig)
+        else str(cfg.data.get("exhaustive", "all")),
     )
 
 
@@ -70,7 +75,10 @@ def load_train_data(cfg: DictConfig, preprocess: str | None = None) -> TrainData
         raise UserError(
             f"data={name}: no training crops in {spec.root} split {spec.split} ({cs.stats})"
         )
-    present = np.unique(cs.y)
+    present = np.unique(cs.y[cs.y >= 0])
+    if len(present) == 0:
+        raise UserError(f"data={name}: no training crops of the classes {cs.classes} in "
+                        f"{spec.root} split {spec.split} ({cs.stats})")
     if len(present) < 2:
         only = cs.classes[int(present[0])]
         raise UserError(f"data={name}: every crop is {only}; a classifier needs two classes")
@@ -85,9 +93,8 @@ def load_train_data(cfg: DictConfig, preprocess: str | None = None) -> TrainData
     bad = {i for i, f in enumerate(cs.files) if Path(f).stem in set(cfg.data.get("exclude") or [])}
     held -= bad
     keep = np.array([i not in held and i not in bad for i in cs.image], bool)
-    cs = CropSet(cs.x[keep], cs.y[keep], cs.classes, cs.image[keep], cs.box[keep], cs.files,
-                 {**cs.stats, "holdout_images": len(held), "excluded_images": len(bad),
-                  "holdout_crops": int(np.isin(cs.image, list(held)).sum())})
+    cs = cs.subset(keep, holdout_images=len(held), excluded_images=len(bad),
+                   holdout_crops=int(np.isin(cs.image, list(held)).sum()))
     # Folds keep groups whole: capture runs, or at least an image's crops (crops=both gives two).
     if cfg.data.group_by == "run":
         groups = runs[cs.image]
@@ -96,5 +103,5 @@ def load_train_data(cfg: DictConfig, preprocess: str | None = None) -> TrainData
     else:
         groups = None
     x = torch.from_numpy(cs.x).unsqueeze(1)
-    return TrainData(x, torch.from_numpy(cs.y), cs.classes, groups, cs, Path(spec.root), spec,
-                     sorted(cs.files[i] for i in held))
+    return TrainData(x, torch.from_numpy(cs.y), torch.from_numpy(cs.t), cs.classes, groups, cs,
+                     Path(spec.root), spec, sorted(cs.files[i] for i in held))

@@ -34,7 +34,8 @@ class ConfigResult:
     fold_acc: list[float]
     histories: list[list[dict]]  # per fold: rows {"step", "loss", "train_acc", "val_acc"}
     val_index: np.ndarray  # held-out rows of every fold, concatenated
-    val_pred: np.ndarray  # their predicted classes
+    val_pred: np.ndarray  # their predicted classes (largest output)
+    val_prob: np.ndarray  # (n, K) their outputs, sigmoid: what the reject thresholds come from
     final_state: dict | None = None  # model.state_dict() of the model trained on all the data
     final_history: list[dict] = field(default_factory=list)
     seconds: float = 0.0  # wall time of the training that produced this result (shared if batched)
@@ -42,12 +43,19 @@ class ConfigResult:
 
     @classmethod
     def from_folds(cls, preprocess: str, hidden: int, folds: list[np.ndarray],
-                   y_true: np.ndarray, preds: list[np.ndarray], histories: list[list[dict]],
+                   y_true: np.ndarray, probs: list[np.ndarray], histories: list[list[dict]],
                    **rest) -> ConfigResult:
-        """Fold accuracies and the held-out rows, from each fold's predictions (folds' order)."""
-        acc = [float(np.mean(p == y_true[held])) for held, p in zip(folds, preds, strict=True)]
+        """Fold accuracies and the held-out rows, from each fold's outputs (folds' order).
+
+        Accuracy is the paper's: over the crops that are one of the classes, the largest output
+        right; the negatives (y = -1) are scored by the reject thresholds instead."""
+        acc = []
+        for held, p in zip(folds, probs, strict=True):
+            cls_rows = y_true[held] >= 0
+            acc.append(float(np.mean(p.argmax(1)[cls_rows] == y_true[held][cls_rows])))
+        prob = np.concatenate(probs)
         return cls(preprocess, int(hidden), acc, histories, np.concatenate(folds),
-                   np.concatenate(preds), **rest)
+                   prob.argmax(1), prob, **rest)
 
     @property
     def mean(self) -> float:
@@ -78,6 +86,10 @@ def dtype_of(cfg: DictConfig) -> torch.dtype:
 
 
 def make_folds(cfg: DictConfig, data: TrainData) -> list[np.ndarray]:
+    n_cls, k = int((data.y >= 0).sum()), int(cfg.folds)
+    if data.groups is None and n_cls < k:  # every fold must hold crops of the classes to score
+        raise UserError(f"folds={k}: only {n_cls} samples of the classes {data.classes} "
+                        f"(besides {len(data.y) - n_cls} negatives)")
     try:
         return kfold(data.y.numpy(), int(cfg.folds), int(cfg.seed), data.groups)
     except ValueError as e:
@@ -121,11 +133,12 @@ def run_grid(cfg: DictConfig, datas: dict[str, TrainData], hiddens: list[int]) -
 
 
 def _predict_mlp(theta1, theta2, x: torch.Tensor) -> np.ndarray:
+    """(n, K) sigmoid outputs of one trained MLP."""
     net = MLP(theta1.shape[1] - 1, theta1.shape[0], theta2.shape[0]).to(theta1.dtype)
     with torch.no_grad():
         net.theta1.copy_(theta1)
         net.theta2.copy_(theta2)
-        return net(x.flatten(1).to(theta1.dtype)).argmax(1).numpy()
+        return torch.sigmoid(net(x.flatten(1).to(theta1.dtype))).double().numpy()
 
 
 def _mlp_state(theta1, theta2) -> dict:
@@ -148,7 +161,7 @@ def _run_batched(cfg, datas, hiddens, folds) -> dict:
                 jobs.append(Job(p_i, everything, int(h), job_seed(cfg.seed, k, h)))
                 keys.append((pre, h, "final"))
     xs = [datas[p].x.flatten(1) for p in pres]
-    ys = [datas[p].y for p in pres]
+    ys = [datas[p].t for p in pres]  # per-class targets, NaN where unknown
     steps = _steps(cfg)
     bar = tqdm(
         total=steps,
@@ -194,7 +207,7 @@ def _run_batched(cfg, datas, hiddens, folds) -> dict:
                      for r, held in zip(rs, folds, strict=True)]
             fin = by_key.get((pre, h, "final"))
             out[(pre, h)] = ConfigResult.from_folds(
-                pre, h, folds, ys[p_i].numpy(), preds, [r.history for r in rs],
+                pre, h, folds, datas[pre].y.numpy(), preds, [r.history for r in rs],
                 final_state=None if fin is None else _mlp_state(fin.theta1, fin.theta2),
                 final_history=[] if fin is None else fin.history,
                 seconds=seconds,
@@ -240,7 +253,7 @@ def _run_each(cfg, datas, hiddens, folds) -> dict:
     out = {}
     k = len(folds)
     for pre, data in datas.items():
-        x, y = data.x.to(dev, dt), data.y.to(dev)
+        x, y = data.x.to(dev, dt), data.t.to(dev, dt)  # targets, NaN where unknown
         n_in, n_out = x[0].numel(), len(data.classes)
         everything = np.arange(len(y))
         for h in hiddens:
@@ -267,10 +280,10 @@ def _run_each(cfg, datas, hiddens, folds) -> dict:
                     )
                     continue
                 with torch.no_grad():
-                    preds.append(model(x[held]).argmax(1).cpu().numpy())
+                    preds.append(torch.sigmoid(model(x[held])).double().cpu().numpy())
                 hists.append(hist)
             out[(pre, h)] = ConfigResult.from_folds(
-                pre, h, folds, y.cpu().numpy(), preds, hists, final_state=final_state,
+                pre, h, folds, data.y.numpy(), preds, hists, final_state=final_state,
                 final_history=final_hist, seconds=time.perf_counter() - t0,
             )
     return out

@@ -14,6 +14,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.atomic import write_file
+from pickplace.training import reject
 from pickplace.training.data import TrainData
 from pickplace.training.kfold import ConfigResult
 
@@ -25,10 +26,26 @@ def confusion(y_true: np.ndarray, y_pred: np.ndarray, k: int) -> np.ndarray:
     return cm
 
 
+def thresholds(cfg: DictConfig, res: ConfigResult, data: TrainData) -> dict[str, Any]:
+    """The reject section: per class the threshold reaching `reject.precision` on the CV
+    predictions (`training/reject.py`), with the precision and recall it gives there."""
+    target = float(cfg.reject.precision)
+    t = data.t.numpy()[res.val_index]
+    chosen = reject.choose(res.val_prob, t, data.classes, target)
+    return {
+        "precision_target": target,
+        "thresholds": {c: th.threshold for c, th in chosen.items()},
+        "cv": {c: th.row() for c, th in chosen.items()},
+        "negatives": int((data.y.numpy() < 0).sum()),
+    }
+
+
 def metrics(cfg: DictConfig, res: ConfigResult, data: TrainData) -> dict[str, Any]:
-    """The run's metrics.json: CV accuracy (mean, std, per fold), timing, the resolved config."""
+    """The run's metrics.json: CV accuracy (mean, std, per fold), the reject thresholds, timing,
+    the resolved config. The confusion matrix counts the crops that are one of the classes."""
     y = data.y.numpy()[res.val_index]
-    cm = confusion(y, res.val_pred, len(data.classes))
+    cls = y >= 0
+    cm = confusion(y[cls], res.val_pred[cls], len(data.classes))
     return {
         "cv_accuracy_mean": res.mean,
         "cv_accuracy_std": res.std,
@@ -38,6 +55,7 @@ def metrics(cfg: DictConfig, res: ConfigResult, data: TrainData) -> dict[str, An
         "classes": data.classes,
         "confusion": cm.tolist(),
         "n_crops": int(len(data.y)),
+        "reject": thresholds(cfg, res, data),
         "crop_stats": data.crops.stats,
         "final_train_accuracy": res.final_history[-1]["train_acc"] if res.final_history else None,
         "config": OmegaConf.to_container(cfg, resolve=True),
@@ -55,6 +73,7 @@ def save_checkpoint(
         "input_size": int(cfg.preprocess.size),
         "preprocess": {"method": res.preprocess, "size": int(cfg.preprocess.size)},
         "classes": data.classes,
+        "thresholds": m["reject"]["thresholds"],  # export copies them into pickplace.json
         "config": OmegaConf.to_container(cfg, resolve=True),
         "metrics": {k: v for k, v in m.items() if k != "config"},
     }
@@ -100,7 +119,15 @@ def tensorboard(
         for k, v in final.items():
             w.add_scalar(k, v, 0)
         w.add_figure("confusion_matrix", _confusion_figure(np.array(m["confusion"]), data.classes))
-        wrong = res.val_index[res.val_pred != data.y.numpy()[res.val_index]]
+        # Per class the PR curve of the CV outputs over the crops whose target is known: what
+        # the reject threshold was chosen on.
+        t = data.t.numpy()[res.val_index]
+        for k, c in enumerate(data.classes):
+            known = ~np.isnan(t[:, k])
+            if known.any():
+                w.add_pr_curve(f"pr/{c}", t[known, k] >= 1, res.val_prob[known, k], 0)
+        y = data.y.numpy()[res.val_index]
+        wrong = res.val_index[(res.val_pred != y) & (y >= 0)]
         if len(wrong):
             import torchvision
 

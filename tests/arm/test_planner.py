@@ -38,10 +38,25 @@ def test_plan_skips_unknown_labels_and_caps_speed():
             {"label": None, "center_cm": [2, 2]}, {"label": "RES", "center_cm": [1, 9]}]
     picks, skipped = plan(dets, TRANSFORM, BINS, HEIGHTS, 9000.0, 3000.0)
     assert [p.label for p in picks] == ["RES", "CAP"] and len(skipped) == 2
+    assert "label 'OTHER' has no bin" in skipped[0]
     assert max(m.speed or 0 for p in picks for m in p.moves) == 3000.0
     # the order, and so the ids and the job id, do not depend on the detector's order
     again, _ = plan(dets[::-1], TRANSFORM, BINS, HEIGHTS, 9000.0, 3000.0)
     assert job_id("a", again) == job_id("a", picks)
+
+
+def test_plan_goes_highest_score_first_and_bins_other_only_when_asked():
+    dets = [{"label": "CAP", "score": 0.7, "center_cm": [1, 1]},
+            {"label": "RES", "score": 0.99, "center_cm": [9, 9]},
+            {"label": "OTHER", "score": 0.4, "center_cm": [5, 5]},
+            {"label": "CAP", "score": 0.99, "center_cm": [3, 3]}]
+    picks, skipped = plan(dets, TRANSFORM, BINS, HEIGHTS, 3000.0, 3000.0)
+    assert [(p.label, p.source_cm) for p in picks] == [
+        ("CAP", (3.0, 3.0)), ("RES", (9.0, 9.0)), ("CAP", (1.0, 1.0))]
+    assert len(skipped) == 1
+    with_other = {**BINS, "OTHER": BINS["CAP"]}
+    picks, skipped = plan(dets, TRANSFORM, with_other, HEIGHTS, 3000.0, 3000.0)
+    assert [p.label for p in picks][-1] == "OTHER" and not skipped
 
 
 def test_limits_reject_names_pick_and_coordinate():

@@ -15,7 +15,7 @@ FAST = ["optim.iters=150", "optim.passes=1", *BASE]
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    cfg = SynthConfig(n_train=40, n_scenes=0, n_scene_objects=0)
+    cfg = SynthConfig(n_train=40, n_scenes=0, n_scene_objects=0, n_train_other=0)
     return write(cfg, build(cfg), tmp_path_factory.mktemp("train") / "ds")
 
 
@@ -101,7 +101,7 @@ def test_bad_training_inputs_fail_in_one_line(tmp_path, tiny, args, culprit):
 
 
 def test_an_empty_dataset_is_a_clear_error(tmp_path):
-    cfg = SynthConfig(n_train=0, n_scenes=1, n_scene_objects=1)
+    cfg = SynthConfig(n_train=0, n_train_other=0, n_scenes=1, n_scene_objects=1)
     root = write(cfg, build(cfg), tmp_path / "empty")
     r, _ = _train(tmp_path, root)
     assert r.returncode == 2 and "no training crops" in r.stderr

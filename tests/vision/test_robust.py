@@ -206,7 +206,9 @@ def test_partscounter_preset_is_a_config_in_cm():
 
 
 def test_a_small_synthetic_scene_is_found():
-    scenes = build(SynthConfig(n_train=0, n_scenes=2, n_scene_objects=16))["scenes"]
+    cfg = SynthConfig(n_train=0, n_train_other=0, n_scenes=2, n_scene_objects=16,
+                      distractors_per_scene=0)
+    scenes = build(cfg)["scenes"]
     found = objects = 0
     for _, img, rec, _ in scenes:
         boxes = np.array([o["bbox"] for o in rec["objects"]], np.float64)

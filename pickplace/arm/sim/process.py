@@ -112,6 +112,10 @@ def score(state: Mapping, bins: Mapping) -> dict:
             wrong += 1
         else:
             left += 1
-    present = sum(1 for o in state.get("objects", []) if o.get("label") in bins)
+    objs = state.get("objects", [])
+    present = sum(1 for o in objs if o.get("label") in bins)
+    # Parts of no sorted class (OTHER distractors): where they should stay is the table.
+    others = sum(1 for o in objs if o.get("label") not in bins)
     return {"present": present, "right": right, "wrong": wrong, "left": left,
-            "unsorted_left_alone": alone, "counts": state.get("counts", {})}
+            "unsorted_left_alone": alone, "others": others, "others_in_bins": others - alone,
+            "counts": state.get("counts", {})}

@@ -17,14 +17,16 @@ from tests.conftest import run_module, tiny_export
 @pytest.fixture(scope="module")
 def ds(tmp_path_factory):
     """Training photos, and a scene where most parts touch another (merged blobs hide parts)."""
-    cfg = SynthConfig(n_train=40, n_scenes=2, n_scene_objects=24, touch_share=0.6)
+    cfg = SynthConfig(n_train=40, n_scenes=2, n_scene_objects=24, touch_share=0.6,
+                      n_train_other=0, distractors_per_scene=0)
     return write(cfg, build(cfg), tmp_path_factory.mktemp("cam") / "ds")
 
 
 def test_config_round_trips_through_meta(ds):
     meta = json.loads((ds / "meta" / "scenes.json").read_text())
     cfg = config_from_dict(meta["config"])
-    assert cfg == SynthConfig(n_train=40, n_scenes=2, n_scene_objects=24, touch_share=0.6)
+    assert cfg == SynthConfig(n_train=40, n_scenes=2, n_scene_objects=24, touch_share=0.6,
+                              n_train_other=0, distractors_per_scene=0)
     assert config_dict(cfg) == meta["config"]
 
 
