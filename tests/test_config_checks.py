@@ -53,6 +53,15 @@ BAD = [
     ("train", ["preprocess.size=0"], "preprocess.size=0"),
     ("train", ["data.holdout=1.0"], "data.holdout=1.0"),
     ("train", ["data.crops=blobs"], "data.crops=blobs"),
+    # the reject class (partial labels)
+    ("train", ["reject.precision=0"], "reject.precision=0: expected a number in (0, 1]"),
+    ("train", ["reject.precision=1.5"], "reject.precision=1.5"),
+    ("train", ["data.exhaustive={3_:[DIODE]}"],  # a prefix: Hydra's
+     "data.exhaustive.3_=[DIODE]: 'DIODE' is not one of data.classes"),  # keys cannot hold *
+    ("train", ["data.exhaustive=some"], "data.exhaustive=some: expected all or a mapping"),
+    ("train", ["data.negatives=maybe"], "data.negatives=maybe"),
+    ("predict", ["reject.threshold=-0.1"], "reject.threshold=-0.1"),
+    ("deploy", ["reject.enabled=3"], "reject.enabled=3"),
     ("train", ["data.px_per_cm=0"], "data.px_per_cm=0"),
     ("train", ["data.group_by=day"], "data.group_by=day"),
     ("train", ["data=yolo"], "data.root"),

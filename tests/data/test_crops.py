@@ -80,3 +80,47 @@ def test_cache_hits_and_its_key_follows_every_setting(tiny, tmp_path):
 def test_unknown_classes_are_an_error(tiny):
     with pytest.raises(ValueError, match="none of the classes"):
         collect(CropSpec(str(tiny), "train", classes=("LED",), crops="labels"))
+
+
+def _centres(box):
+    return box[:, :2] + box[:, 2:] / 2
+
+
+def test_negatives_targets_follow_the_frames_exhaustive_classes(tiny, tmp_path):
+    import shutil
+
+    from pickplace.data.yolo import pixel_box, read_labels
+    from pickplace.vision.geometry import centres_in_boxes
+
+    # The scenes with two parts' labels taken away: their blobs now lie on no label box.
+    root = tmp_path / "ds"
+    shutil.copytree(tiny, root)
+    for name in ("scene_000", "scene_001"):
+        lab = root / "labels" / "scenes" / f"{name}.txt"
+        lab.write_text("".join(lab.read_text().splitlines(keepends=True)[1:]))
+    full = collect(CropSpec(str(root), "scenes", crops="labels", negatives=True))
+    t, y = full.t, full.y
+    # 8 label boxes (one-hot), the 2 OTHER distractor boxes and every blob on no box (0, 0).
+    assert full.stats["other_boxes"] == 2 and full.stats["negatives"] >= 2
+    assert len(y) == 8 + 2 + full.stats["negatives"]
+    assert np.array_equal(t[y >= 0], np.eye(2, dtype=np.float32)[y[y >= 0]])
+    assert (t[y < 0] == 0).all() and not np.isnan(t).any()
+    # A negative blob's centre lies in no label box of its frame (those count as the box).
+    for i, name in enumerate(full.files):
+        labels = read_labels(root, "scenes", root / "images" / "scenes" / name, 1134, 756)
+        boxes = np.array([pixel_box(b.bbox, 1134, 756) for b in labels], np.int64)
+        negs = [b for b in full.box[(full.image == i) & (y < 0)]
+                if not (boxes == b).all(1).any()]  # the distractors' own boxes aside
+        assert len(negs) >= 1
+        assert not centres_in_boxes(boxes, _centres(np.array(negs, float))).any()
+    # Partial: scene_000 labels only CAP in full -> its blobs are 0 for CAP, unknown for RES;
+    # scene_001 matches no pattern -> it labels nothing in full, so no blob of it is a crop.
+    part = collect(CropSpec(str(root), "scenes", crops="labels", negatives=True,
+                            exhaustive={"scene_000*": ["CAP"]}))
+    blob0 = np.isnan(part.t[:, 1])
+    assert blob0.sum() > 0 and (part.image[blob0] == 0).all() and (part.t[blob0, 0] == 0).all()
+    assert part.stats["negatives"] == blob0.sum() < full.stats["negatives"]
+    with pytest.raises(ValueError, match=r"pattern '3_\*' matches none of the 2 frames"):
+        collect(CropSpec(str(root), "scenes", negatives=True, exhaustive={"3_*": ["CAP"]}))
+    with pytest.raises(ValueError, match="class 'DIODE' is not one of"):
+        collect(CropSpec(str(root), "scenes", negatives=True, exhaustive={"s*": ["DIODE"]}))

@@ -171,3 +171,35 @@ def test_both_crops_keep_an_images_two_crops_in_one_fold(tmp_path, tiny):
     for val in make_folds(cfg, data):
         train = np.setdiff1d(np.arange(len(img)), val)
         assert not set(img[val]) & set(img[train])  # no object seen in training and validation
+
+
+def test_a_frame_rule_that_matches_no_frame_is_one_line(tmp_path, tiny):
+    r, run = _train(tmp_path, tiny, "data.exhaustive={zz_:[CAP]}")
+    assert r.returncode == 2 and r.stderr.strip() == (
+        "train: error: data.exhaustive: pattern 'zz_' matches none of the 40 frames "
+        "(e.g. train_0000.jpg)"), r.stderr
+    assert not (run / "metrics.json").exists()
+
+
+def test_negatives_train_a_reject_and_its_thresholds_are_saved(tmp_path_factory, tmp_path):
+    """OTHER photos are crops that are 0 for both classes; the CV outputs choose thresholds."""
+    cfg = SynthConfig(n_train=40, n_train_other=20, n_scenes=0, n_scene_objects=0)
+    root = write(cfg, build(cfg), tmp_path_factory.mktemp("neg") / "ds")
+    r, run = _train(tmp_path, root, "hidden=8", "folds=3", "optim.iters=600")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["n_crops"] == 60 and m["reject"]["negatives"] == 20
+    assert np.sum(m["confusion"]) == 40  # the confusion counts the crops of the classes
+    rej = m["reject"]
+    assert rej["precision_target"] == 0.95 and set(rej["thresholds"]) == {"CAP", "RES"}
+    for c in ("CAP", "RES"):
+        cv = rej["cv"][c]
+        assert cv["threshold"] == rej["thresholds"][c] and 0 < cv["threshold"] <= 1
+        assert cv["positives"] == 20 and cv["reached"] and cv["precision"] >= 0.95
+    ck = torch.load(run / "model.pt", weights_only=False)
+    assert ck["thresholds"] == rej["thresholds"]
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ea = EventAccumulator(str(run), size_guidance={"tensors": 0})
+    ea.Reload()
+    assert {"pr/CAP", "pr/RES"} <= set(ea.Tags()["tensors"])
