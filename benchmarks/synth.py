@@ -28,7 +28,8 @@ def main() -> None:
             write(cfg, build(cfg), Path(d) / "ds")
             times.append(time.perf_counter() - t0)
     print(
-        f"synth default dataset (312 train + 32 scenes / 448 objects): "
+        f"synth default dataset (312 + 104 OTHER train photos, 32 scenes of 448 objects + 96 "
+        f"OTHER distractors): "
         f"median {statistics.median(times):.2f} s over {len(times)} runs "
         f"(min {min(times):.2f}, max {max(times):.2f}); target < 30 s"
     )

@@ -61,27 +61,44 @@ def main() -> None:
                       f"weights={EXPORT}", f"source={SCENE}", "arm=sim", f"out={SORT}"),
     }
     scenes = json.loads((DATA / "meta" / "scenes.json").read_text())
-    n_obj = sum(len(r["objects"]) for r in scenes["images"])
+    train = json.loads((DATA / "meta" / "train.json").read_text())["images"]
+    n_other = sum(o["label"] == "OTHER" for r in train for o in r["objects"])
+    objs = [o["label"] for r in scenes["images"] for o in r["objects"]]
+    n_obj, n_dis = sum(x != "OTHER" for x in objs), sum(x == "OTHER" for x in objs)
+    arm = json.loads((SORT / "summary.json").read_text())
     m = json.loads((RUN / "metrics.json").read_text())
     e = json.loads((EVAL / "metrics.json").read_text())
     lab = json.loads((LABELS_EVAL / "metrics.json").read_text())
     pct = lambda v: f"{100 * v:.1f} %"  # noqa: E731
     print("\n== summary")
-    print(f"  dataset      {DATA}: 312 training photos, {len(scenes['images'])} scenes, "
-          f"{n_obj} objects ({t['data']:.1f} s)")
+    print(f"  dataset      {DATA}: {len(train) - n_other} training photos + {n_other} of "
+          f"neither class (OTHER), {len(scenes['images'])} scenes, {n_obj} objects + {n_dis} "
+          f"OTHER distractors ({t['data']:.1f} s)")
     print(f"  classifier   MLP 400-25-2, 5-fold CV {pct(m['cv_accuracy_mean'])} "
           f"(± {pct(m['cv_accuracy_std'])}; paper {TABLE1_CHOICE_ACCURACY:.2f} %) -> {RUN}/ "
           f"({t['train']:.1f} s)")
+    rej = m["reject"]
+    thr = ", ".join(f"{c} {v:.3f}" for c, v in rej["thresholds"].items())
+    print(f"  reject       OTHER below {thr}: the lowest thresholds reaching "
+          f"{pct(rej['precision_target'])} precision on the CV outputs")
     print(f"  export       {EXPORT}/model.onnx + pickplace.json ({t['export']:.1f} s)")
     print(f"  scenes       FE accuracy {pct(e['fe_accuracy'])} (paper {pct(TEXT['fe_accuracy'])}), "
           f"classifier {pct(e['classifier_accuracy'])}, whole system "
           f"{pct(e['whole_system_accuracy'])} (paper {pct(TEXT['whole_system_accuracy'])}), "
           f"centre error {e['center_error_cm_median']:.3f} cm")
+    so = e["sorting"]
+    per = ", ".join(f"{c} P {pct(v['precision'])} R {pct(v['recall'])}"
+                    for c, v in e["per_class"].items())
+    print(f"  sorting      {per}; {so['sorted_right']} sorted right, {so['sorted_wrong']} "
+          f"wrong bin, {so['left']} left on the table ({so['left_junk']} not a part of a class)")
     print(f"  label boxes  classifier {pct(lab['classifier_accuracy'])} on the scenes' "
           f"{lab['objects']} label boxes (paper {100 * TEXT['classifier_accuracy']:.2f} %) "
           f"({t['labels']:.1f} s)")
-    print(f"  arm (sim)    {SCENE.name} sorted through the serial protocol; see the deploy "
-          f"lines above, journal and byte log in {SORT}/ ({t['sort']:.1f} s)")
+    left = arm.get("sim_others_left_share")
+    print(f"  arm (sim)    {SCENE.name} sorted through the serial protocol: "
+          f"{pct(arm['sim_right_share'])} in the right bin"
+          + (f", {pct(left)} of its distractors left on the table" if left is not None else "")
+          + f"; journal and byte log in {SORT}/ ({t['sort']:.1f} s)")
     print(f"  outputs      {PRED}, {PRED.parent}/scenes_images/, {EVAL}/table2.md, table2.png")
     print(f"  total        {time.perf_counter() - t0:.1f} s")
 
