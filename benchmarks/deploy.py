@@ -110,9 +110,12 @@ def main() -> None:
           f"{ms:.1f} ms (target <= 20 ms)")
     for passes in (1, 3):  # one look, then the sim camera looking again after each job
         s = sorting(str(DATA), [f"weights={w}", f"passes={passes}"])
+        others = (f"; {s['sim_others'] - s['sim_others_in_bins']}/{s['sim_others']} OTHER "
+                  f"distractors in no bin = {100 * s['sim_others_left_share']:.1f} % "
+                  "(target >= 95 %)" if s.get("sim_others") else "")
         print(f"sorting, {w} on {DATA} (arm=sim, passes={passes}): {s['sim_right']}/"
               f"{s['sim_present']} objects in the right bin = {100 * s['sim_right_share']:.1f} % "
-              f"(target >= 98 %); deploy's own median frame to first command "
+              f"(target >= 98 %){others}; deploy's own median frame to first command "
               f"{s['first_command_ms_median']:.1f} ms")
     with tempfile.TemporaryDirectory() as tmp:
         g = sorting(str(truth_jsonl(Path(tmp) / "truth.jsonl")), [])

@@ -60,19 +60,17 @@ def main() -> None:
         "sort": stage("sort a scene with the simulated arm", "pickplace.deploy",
                       f"weights={EXPORT}", f"source={SCENE}", "arm=sim", f"out={SORT}"),
     }
-    scenes = json.loads((DATA / "meta" / "scenes.json").read_text())
-    train = json.loads((DATA / "meta" / "train.json").read_text())["images"]
+    scenes, train = (json.loads((DATA / "meta" / f"{s}.json").read_text())["images"]
+                     for s in ("scenes", "train"))
     n_other = sum(o["label"] == "OTHER" for r in train for o in r["objects"])
-    objs = [o["label"] for r in scenes["images"] for o in r["objects"]]
-    n_obj, n_dis = sum(x != "OTHER" for x in objs), sum(x == "OTHER" for x in objs)
-    arm = json.loads((SORT / "summary.json").read_text())
-    m = json.loads((RUN / "metrics.json").read_text())
-    e = json.loads((EVAL / "metrics.json").read_text())
-    lab = json.loads((LABELS_EVAL / "metrics.json").read_text())
+    n_dis = sum(o["label"] == "OTHER" for r in scenes for o in r["objects"])
+    m, e, lab, arm = (json.loads(p.read_text()) for p in (
+        RUN / "metrics.json", EVAL / "metrics.json", LABELS_EVAL / "metrics.json",
+        SORT / "summary.json"))
     pct = lambda v: f"{100 * v:.1f} %"  # noqa: E731
     print("\n== summary")
     print(f"  dataset      {DATA}: {len(train) - n_other} training photos + {n_other} of "
-          f"neither class (OTHER), {len(scenes['images'])} scenes, {n_obj} objects + {n_dis} "
+          f"neither class (OTHER), {len(scenes)} scenes, {e['objects']} objects + {n_dis} "
           f"OTHER distractors ({t['data']:.1f} s)")
     print(f"  classifier   MLP 400-25-2, 5-fold CV {pct(m['cv_accuracy_mean'])} "
           f"(± {pct(m['cv_accuracy_std'])}; paper {TABLE1_CHOICE_ACCURACY:.2f} %) -> {RUN}/ "
@@ -96,9 +94,8 @@ def main() -> None:
           f"({t['labels']:.1f} s)")
     left = arm.get("sim_others_left_share")
     print(f"  arm (sim)    {SCENE.name} sorted through the serial protocol: "
-          f"{pct(arm['sim_right_share'])} in the right bin"
-          + (f", {pct(left)} of its distractors left on the table" if left is not None else "")
-          + f"; journal and byte log in {SORT}/ ({t['sort']:.1f} s)")
+          f"{pct(arm['sim_right_share'])} in the right bin, {pct(left or 0)} of its distractors "
+          f"left on the table; journal and byte log in {SORT}/ ({t['sort']:.1f} s)")
     print(f"  outputs      {PRED}, {PRED.parent}/scenes_images/, {EVAL}/table2.md, table2.png")
     print(f"  total        {time.perf_counter() - t0:.1f} s")
 

@@ -70,3 +70,24 @@ def test_draw_marks_the_box():
     img = np.full((80, 100, 3), 255, np.uint8)
     out = draw(img, _rec()["detections"])
     assert (out[20, 10:40] != 255).any() and (img == 255).all()
+
+
+def test_probs_round_trip_and_a_bad_probs_is_named(tmp_path):
+    d = detection((1, 2, 3, 4), (2.5, 4.0), (0.1, 0.2), "OTHER", 0.41,
+                  {"CAP": 0.41234567, "RES": 0.2})
+    assert d["probs"] == {"CAP": 0.412346, "RES": 0.2} and d["label"] == "OTHER"
+    p = write_jsonl(tmp_path / "d.jsonl", [_rec(detections=[d])])
+    assert read_jsonl(p)[0]["detections"][0] == d
+    bad = {**d, "probs": {"CAP": "high"}}
+    (tmp_path / "b.jsonl").write_text(json.dumps(_rec(detections=[bad])) + "\n")
+    with pytest.raises(ValueError, match="b.jsonl:1: detection 0 does not follow the contract"):
+        read_jsonl(tmp_path / "b.jsonl")
+
+
+def test_draw_shows_a_rejected_detection_as_a_thin_grey_box_without_text():
+    img = np.full((80, 100, 3), 255, np.uint8)
+    rej = detection((10, 20, 30, 40), (25.0, 40.0), (0.6, 1.0), "OTHER", 0.3)
+    out = draw(img, [rej])
+    b, g, r = (int(v) for v in out[20, 25])
+    assert b == g == r < 200  # the top edge, grey
+    assert (out[21:59, 11:39] == 255).all()  # inside: no label text, no marker
