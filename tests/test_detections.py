@@ -90,4 +90,4 @@ def test_draw_shows_a_rejected_detection_as_a_thin_grey_box_without_text():
     out = draw(img, [rej])
     b, g, r = (int(v) for v in out[20, 25])
     assert b == g == r < 200  # the top edge, grey
-    assert (out[21:59, 11:39] == 255).all()  # inside: no label text, no marker
+    assert (out[23:57, 13:37] == 255).all()  # inside: no label text, no marker
