@@ -60,10 +60,11 @@ cnn: $(VENV)
 	$(PY) -m pickplace.evaluate predictions=experiments/cnn/scenes.jsonl source=data/synthetic split=scenes out=experiments/cnn/scenes_eval
 	$(PY) -m pickplace.evaluate predictions=experiments/cnn/labels.jsonl source=data/synthetic split=scenes out=experiments/cnn/labels_eval
 
-# The same on real photos: train on partscounter label crops with a fifth of the capture runs held
+# The same on real photos: train on partscounter's label boxes, their blobs and the blobs on no box
+# (negatives for the class each frame labels: the reject class) with a fifth of the capture runs held
 # out, export, and run the exported model on the held-out frames (robust pipeline and label boxes).
-# The small CNN: 98.9 % on the held-out label boxes where the MLP gets 97.0 % (README).
-REAL_MODEL := model=cnn optim=adam
+# 30 Adam epochs: the ~5000 crops (4x the label boxes alone) then take as many steps as 150 did.
+REAL_MODEL := model=cnn optim=adam optim.epochs=30
 REAL_RUN := experiments/runs/partscounter_holdout
 PC       := ../shared/data/partscounter
 real: $(VENV)
