@@ -86,10 +86,13 @@ def dtype_of(cfg: DictConfig) -> torch.dtype:
 
 
 def make_folds(cfg: DictConfig, data: TrainData) -> list[np.ndarray]:
-    n_cls, k = int((data.y >= 0).sum()), int(cfg.folds)
-    if data.groups is None and n_cls < k:  # every fold must hold crops of the classes to score
-        raise UserError(f"folds={k}: only {n_cls} samples of the classes {data.classes} "
-                        f"(besides {len(data.y) - n_cls} negatives)")
+    # Every fold must hold crops of the classes to score: count the samples (or groups) with one.
+    cls, k = (data.y >= 0).numpy(), int(cfg.folds)
+    n_cls = int(cls.sum()) if data.groups is None else len(np.unique(data.groups[cls]))
+    if n_cls < k:
+        what = "samples" if data.groups is None else "groups (images or capture runs)"
+        raise UserError(f"folds={k}: only {n_cls} {what} with crops of the classes "
+                        f"{data.classes} (besides {int((~cls).sum())} negative crops)")
     try:
         return kfold(data.y.numpy(), int(cfg.folds), int(cfg.seed), data.groups)
     except ValueError as e:
