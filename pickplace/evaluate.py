@@ -19,8 +19,9 @@ from pickplace.data.sources import list_source, read_names
 from pickplace.detections import read_jsonl
 from pickplace.errors import UserError
 from pickplace.evaluation.load import evaluate_split
+from pickplace.evaluation.pr import PR_THRESHOLDS
 from pickplace.evaluation.render import pct, write_outputs
-from pickplace.evaluation.score import PR_THRESHOLDS, summarize
+from pickplace.evaluation.score import summarize
 
 
 def options(cfg: DictConfig) -> tuple[list[str], dict[str, list[str]]]:

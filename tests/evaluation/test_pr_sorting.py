@@ -7,17 +7,9 @@ import pytest
 
 from pickplace.detections import OTHER, detection
 from pickplace.evaluation.load import evaluate_split, resolve_partial
+from pickplace.evaluation.pr import ClassScores, called_score, pr_class, thin
 from pickplace.evaluation.render import jsonable, write_outputs
-from pickplace.evaluation.score import (
-    ClassScores,
-    Evaluation,
-    Frame,
-    called_score,
-    pr_class,
-    score_frame,
-    summarize,
-    thin,
-)
+from pickplace.evaluation.score import Frame, score_frame, summarize
 from tests.evaluation.test_table2 import _dataset, rec
 
 CLASSES = ["CAP", "RES"]
@@ -136,9 +128,8 @@ def test_a_long_curve_is_thinned_keeping_both_ends():
     f = Frame("x.jpg", np.array([[0, 0, 10, 10]], float), ("CAP",), ("CAP",), dets)
     s = score_frame(f, CLASSES)
     assert isinstance(s.pr["CAP"], ClassScores)
-    v = pr_class(Evaluation([s], CLASSES, "none"), "CAP", {"frames": 1, "precision": 0.0,
-                                                              "recall": 0.0, "detections": 999},
-                 [0.5])
+    v = pr_class([s.pr["CAP"]], {"frames": 1, "precision": 0.0, "recall": 0.0,
+                                 "detections": 999}, [0.5])
     assert v["distinct_scores"] == 999 and len(v["curve"]["thresholds"]) == 200
     assert v["curve"]["thresholds"][0] == 0.001 and v["curve"]["thresholds"][-1] == 0.999
     assert v["table"] == [{"threshold": 0.5, "precision": 0.0, "recall": 0.0, "called": 500}]
