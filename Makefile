@@ -63,8 +63,9 @@ cnn: $(VENV)
 # The same on real photos: train on partscounter's label boxes, their blobs and the blobs on no box
 # (negatives for the class each frame labels: the reject class) with a fifth of the capture runs held
 # out, export, and run the exported model on the held-out frames (robust pipeline and label boxes).
-# 30 Adam epochs: the ~5000 crops (4x the label boxes alone) then take as many steps as 150 did.
-REAL_MODEL := model=cnn optim=adam optim.epochs=30
+# 60 Adam epochs on the ~5000 crops (4x the label boxes alone): chosen over 30 by the CV recall at
+# the reject's 95 % precision (CAP 87.1 / RES 81.1 % against 76.4 / 84.8 %), not by the held-out runs.
+REAL_MODEL := model=cnn optim=adam optim.epochs=60
 REAL_RUN := experiments/runs/partscounter_holdout
 PC       := ../shared/data/partscounter
 real: $(VENV)
