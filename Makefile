@@ -76,6 +76,10 @@ real: $(VENV)
 	$(PY) -m pickplace.predict weights=checkpoints/partscounter source=$(PC) split=train only=$(REAL_RUN)/holdout.txt detector=labels out=experiments/real/holdout_labels.jsonl
 	$(PY) -m pickplace.evaluate predictions=experiments/real/holdout.jsonl source=$(PC) split=train only=$(REAL_RUN)/holdout.txt out=experiments/real/holdout_eval
 	$(PY) -m pickplace.evaluate predictions=experiments/real/holdout_labels.jsonl source=$(PC) split=train only=$(REAL_RUN)/holdout.txt out=experiments/real/holdout_labels_eval
+	cp experiments/real/holdout_eval/table2.md experiments/results/table2_partscounter_holdout.md
+	cp experiments/real/holdout_labels_eval/table2.md experiments/results/table2_partscounter_holdout_labels.md
+	cp experiments/real/holdout_eval/table2.png experiments/results/figures/table2_partscounter_holdout.png
+	cp experiments/real/holdout_eval/pr.png experiments/results/figures/pr_partscounter_holdout.png
 
 # Detections JSONL for the synthetic scenes, with annotated images and the paper's stage pictures.
 extract: $(VENV)
