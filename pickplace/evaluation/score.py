@@ -58,6 +58,12 @@ class Frame:
     centers_cm: np.ndarray | None = None  # (n, 2) true centres from meta, when known
 
 
+def add_counts(into, other) -> None:
+    """Add a count dataclass's fields into another of its kind (summing frames)."""
+    for f in fields(into):
+        setattr(into, f.name, getattr(into, f.name) + getattr(other, f.name))
+
+
 @dataclass
 class ClassCount:
     """One class on the frames that label it."""
@@ -68,8 +74,7 @@ class ClassCount:
     hits: int = 0  # of those, the one hit of an object of the class
 
     def add(self, other: ClassCount) -> None:
-        for k in ("objects", "correct", "detections", "hits"):
-            setattr(self, k, getattr(self, k) + getattr(other, k))
+        add_counts(self, other)
 
 
 @dataclass
@@ -86,8 +91,7 @@ class Sorting:
     objects_left: int = 0
 
     def add(self, other: Sorting) -> None:
-        for f in fields(self):
-            setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
+        add_counts(self, other)
 
     def as_dict(self) -> dict[str, int]:
         """The counts as metrics.json writes them, with the sums a reader checks them by."""

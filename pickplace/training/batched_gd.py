@@ -33,6 +33,7 @@ import torch
 import torch.nn.functional as F
 
 from pickplace.errors import UserError
+from pickplace.models.cost import targets_of
 from pickplace.models.mlp import EX4_EPSILON
 
 KERNEL_COLS = 64  # a product narrower than this costs about as much as one this wide
@@ -125,11 +126,13 @@ class _Bin:
         self.is_cls = z(nb, n_max, 1)  # rows that are one of the classes: accuracy counts them
         self.is_clsv = None if self.Xv is None else z(nb, self.Xv.shape[1], 1)
         self.m_data = torch.full((nb, 1, j_max), math.inf, **kw)  # known pairs / K, per job
+        # Targets once per data matrix, not per block.
+        targets = {d: _targets(ys[d], k, kw) for d in {jobs[b.jobs[0]].data for b in blocks}}
         for bi, b in enumerate(blocks):
             data = jobs[b.jobs[0]].data
             n = len(b.rows)
             self.X[bi, :n] = xs[data][torch.as_tensor(b.rows)].to(**kw)
-            t, known = _targets(ys[data], k, kw)
+            t, known = targets[data]
             rows = torch.as_tensor(b.rows)
             self.Y[bi, :n, : len(b.jobs) * k] = t[rows].repeat(1, len(b.jobs))
             self.known[bi, :n] = known[rows]
@@ -306,8 +309,8 @@ class _Bin:
 
 def _targets(y: torch.Tensor, k: int, kw: dict) -> tuple[torch.Tensor, torch.Tensor]:
     """(n, K) targets with unknowns as 0, and (n, K) 1/0 known mask, from class indices or
-    (n, K) targets with NaN where unknown."""
-    t = F.one_hot(y.long(), k).to(**kw) if y.ndim == 1 else y.to(**kw)
+    (n, K) targets with NaN where unknown (the cost's own reading, `targets_of`)."""
+    t = targets_of(y, k, kw["dtype"]).to(kw["device"])
     known = ~torch.isnan(t)
     return torch.nan_to_num(t, nan=0.0), known.to(t.dtype)
 
