@@ -29,6 +29,7 @@ COMMANDS = {
     "export": ("pickplace.export", "export"),
     "deploy": ("pickplace.deploy", "deploy"),
     "preview": ("pickplace.data.preview", "preview"),
+    "gap": ("pickplace.data.gap.__main__", "gap"),
 }
 
 # (command, overrides, the key the one line must name)
@@ -148,6 +149,12 @@ BAD = [
     ("preview", ["scene=-1"], "scene=-1"),
     ("preview", ["stages=[paper,fancy]"], "stages=[paper,fancy]"),
     ("preview", ["root=null"], "root=null"),
+    # gap
+    ("gap", ["n=0"], "n=0: expected an integer >= 1"),
+    ("gap", ["margin=-0.1"], "margin=-0.1"),
+    ("gap", ["classes=[]"], "classes=[]"),
+    ("gap", ["synth=null"], "synth=null"),
+    ("gap", ["real_exclude=oops"], "real_exclude=oops"),
 ]
 
 
@@ -325,7 +332,7 @@ def test_only_the_entry_points_import_the_cli():
     import ast
 
     entry = {"train.py", "extract.py", "predict.py", "evaluate.py", "export.py", "deploy.py",
-             "data/synth/__main__.py", "data/preview.py", "cli.py"}
+             "data/synth/__main__.py", "data/preview.py", "data/gap/__main__.py", "cli.py"}
     pkg = ROOT / "pickplace"
     below = []
     for p in sorted(pkg.rglob("*.py")):

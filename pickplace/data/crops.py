@@ -97,6 +97,37 @@ class CropSet:
         return CropSet(self.x[keep], self.y[keep], self.classes, self.image[keep], self.box[keep],
                        self.files, {**self.stats, **stats}, self.t[keep])
 
+    @classmethod
+    def concat(cls, parts: Mapping[str, CropSet]) -> CropSet:
+        """Several datasets' crops as one (a data mix), in the order given.
+
+        Each part's image indices move past the files before it, and its file names get its key
+        (`real/1_1782...jpg`): names stay unique across datasets and say where they came from.
+        The stats add up. The parts must share their classes, in one order.
+        """
+        if not parts:
+            raise ValueError("CropSet.concat: no parts")
+        items = list(parts.values())
+        classes = items[0].classes
+        for key, p in parts.items():
+            if list(p.classes) != list(classes):
+                raise ValueError(f"CropSet.concat: {key} has classes {p.classes}, not {classes}")
+        offsets = np.cumsum([0] + [len(p.files) for p in items[:-1]])
+        stats: dict[str, int] = {}
+        for p in items:
+            for k, v in p.stats.items():
+                stats[k] = stats.get(k, 0) + v
+        return cls(
+            x=np.concatenate([p.x for p in items]),
+            y=np.concatenate([p.y for p in items]),
+            classes=list(classes),
+            image=np.concatenate([p.image + o for p, o in zip(items, offsets, strict=True)]),
+            box=np.concatenate([p.box for p in items]),
+            files=[f"{key}/{f}" for key, p in parts.items() for f in p.files],
+            stats=stats,
+            t=np.concatenate([p.t for p in items]),
+        )
+
 
 def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> CropSet:
     """Read every image of the split and cut its crops (no cache)."""

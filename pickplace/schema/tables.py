@@ -262,6 +262,14 @@ COMMANDS: Mapping[str, Table] = {
         "root": PATH, "out": OUT, "scene": Int(0),
         "stages": Seq(choice("paper", "robust")),
     },
+    "gap": {
+        "synth": PATH, "synth_splits": Seq(Text(hint="a split name"), null=True),
+        "real": Text(null=True, hint="a path"),  # null: off
+        "real_splits": Seq(Text(hint="a split name"), null=True),
+        "real_exclude": Seq(Text(numbers=True, hint="image names")),
+        "classes": Seq(Text(hint="a class name"), min_n=1, unique=True),
+        "n": COUNT, "cols": COUNT, "cell": Int(16), "margin": NONNEG, "seed": SEED, "out": OUT,
+    },
 }
 
 
