@@ -96,6 +96,21 @@ def _git_commit() -> str | None:
         return None
 
 
+def _first_dataset(data: dict) -> dict:
+    """The dataset whose scale the export carries: the run's one, or a mix's first set
+    (configs/data/mix.yaml lists first the photos the model will meet)."""
+    return next(iter(data["sets"].values())) if "sets" in data else data
+
+
+def _training_data(data: dict) -> dict:
+    """pickplace.json's record of the data trained on; a mix gives each set's crops and name."""
+    if "sets" not in data:
+        return {"data": data["name"], "crops": data["crops"]}
+    sets = data["sets"]
+    return {"data": data["name"], "crops": {k: s["crops"] for k, s in sets.items()},
+            "sets": {k: s["name"] for k, s in sets.items()}}
+
+
 def metadata(ck: dict, run: Path, onnx_path: Path, parity: float) -> dict:
     cfg = ck["config"]
     return {
@@ -117,13 +132,12 @@ def metadata(ck: dict, run: Path, onnx_path: Path, parity: float) -> dict:
         "grayscale": "matlab",
         "extractor": cfg["extractor"],
         "workspace": {
-            "px_per_cm": float(cfg["data"]["px_per_cm"]),
+            "px_per_cm": float(_first_dataset(cfg["data"])["px_per_cm"]),
             "size_cm": None,
             "corners_px": None,
         },
         "training": {
-            "data": cfg["data"]["name"],
-            "crops": cfg["data"]["crops"],
+            **_training_data(cfg["data"]),
             "optim": cfg["optim"]["name"],
             "lam": cfg["lam"],
             "folds": cfg["folds"],

@@ -57,8 +57,8 @@ def run(cfg: DictConfig) -> float:
     d = data[pre]
     m = report.metrics(cfg, res, d)
     report.tensorboard(run_dir, cfg, res, d, m)
-    if d.holdout:  # frames never trained on, for predict/evaluate `only=`
-        write_file(run_dir / "holdout.txt", "".join(n + "\n" for n in d.holdout).encode())
+    for name, held in d.holdout_files().items():  # frames never trained on, for `only=`
+        write_file(run_dir / name, "".join(n + "\n" for n in held).encode())
     if cfg.final_model:
         report.save_checkpoint(run_dir / "model.pt", cfg, res, d, m)
     report.write_metrics(run_dir / "metrics.json", m)  # last: its presence means "finished"

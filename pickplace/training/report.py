@@ -46,7 +46,7 @@ def metrics(cfg: DictConfig, res: ConfigResult, data: TrainData) -> dict[str, An
     y = data.y.numpy()[res.val_index]
     cls = y >= 0
     cm = confusion(y[cls], res.val_pred[cls], len(data.classes))
-    return {
+    m = {
         "cv_accuracy_mean": res.mean,
         "cv_accuracy_std": res.std,
         "fold_accuracy": res.fold_acc,
@@ -59,6 +59,24 @@ def metrics(cfg: DictConfig, res: ConfigResult, data: TrainData) -> dict[str, An
         "crop_stats": data.crops.stats,
         "final_train_accuracy": res.final_history[-1]["train_acc"] if res.final_history else None,
         "config": OmegaConf.to_container(cfg, resolve=True),
+    }
+    if data.sets:  # a mix: what each dataset gave (n_crops and crop_stats above are their sums)
+        m["sets"] = sets_section(data)
+    return m
+
+
+def sets_section(data: TrainData) -> dict[str, Any]:
+    """Per set of a mix: its dataset, the crops it gave, and the file listing its holdout."""
+    return {
+        k: {
+            "name": s.name,
+            "root": str(s.root),
+            "split": s.spec.split,
+            "n_crops": s.n_crops,
+            "crop_stats": s.stats,
+            "holdout": f"holdout_{k}.txt" if s.holdout else None,
+        }
+        for k, s in data.sets.items()
     }
 
 
