@@ -28,6 +28,7 @@ lint: $(VENV)
 data: $(VENV)
 	$(PY) -m pickplace.data.synth $(PYFLAGS)
 	$(PY) -m pickplace.data.preview root=data/synthetic out=data/synthetic/preview
+	$(PY) -m pickplace.data.gap synth=data/synthetic real=../shared/data/partscounter out=data/synthetic/preview
 
 # One training run on the built-in default: 5-fold CV + a final model (experiments/runs/...).
 train: $(VENV)
