@@ -2,7 +2,7 @@
 # Table 1, the paper's protocol (configs/experiment/table1.yaml):
 #   python -m pickplace.train -m +experiment=table1
 defaults:
-  - data: synthetic          # synthetic | partscounter | yolo (data.root=PATH)
+  - data: synthetic          # synthetic | partscounter | tray | yolo (data.root=PATH) | mix
   - preprocess: resize       # resize (Model 1) | center (Model 2)
   - model: mlp               # mlp (the paper) | cnn
   - optim: gd                # gd (the paper) | cg | lbfgs | adam
@@ -30,7 +30,8 @@ hydra:
     chdir: false             # never run inside the output folder: paths stay as the user typed them
     config:
       override_dirname:      # sweep job folders are named by the swept settings, not by paths
-        exclude_keys: [data.root, cache_dir, progress, device, log_every, hydra.sweep.dir]
+        exclude_keys: [data.root, data.sets.real.root, data.sets.tray.root, cache_dir, progress,
+                       device, log_every, hydra.sweep.dir]   # (data.sets.*: data=mix's roots)
   run:
     dir: experiments/runs/${now:%Y-%m-%d_%H-%M-%S}_${data.name}_${model.name}_h${hidden}
   sweep:

@@ -274,6 +274,9 @@ def test_every_key_of_every_config_file_has_a_rule():
             elif isinstance(rule, schema.ByKey):
                 for opt, sub in v.items():
                     yield from keys(rule.options[opt], sub, f"{prefix}{k}.{opt}.")
+            elif isinstance(rule, schema.Sets):  # data=mix: each set is a dataset config
+                for name, sub in v.items():
+                    yield from keys(rule.table, sub, f"{prefix}{k}.{name}.")
             elif isinstance(rule, dict) and isinstance(v, dict):
                 yield from keys(rule, v, f"{prefix}{k}.")
 

@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from pickplace.errors import ConfigError
-from pickplace.schema.rules import MISSING, ByKey, Each, Pick, Rule, Table, show
+from pickplace.schema.rules import MISSING, ByKey, Each, Pick, Rule, Sets, Table, show
 from pickplace.schema.tables import COMMANDS, CROSS, _at
 
 __all__ = ["COMMANDS", "check", "message", "plain", "show"]
@@ -52,6 +52,13 @@ def _walk(table: Table, cfg: Mapping, prefix: str) -> tuple[str, Any, str] | Non
             found = _walk(sub, v, name + ".")
             if found:
                 return found
+        elif isinstance(rule, Sets):
+            if not isinstance(v, Mapping) or len(v) < rule.min_n:
+                return name, v, f"expected a mapping of at least {rule.min_n} {rule.what}"
+            for k, sv in v.items():
+                found = _walk(rule.table, sv, f"{name}.{k}.")
+                if found:
+                    return found
         elif isinstance(rule, ByKey):
             if v is None:
                 continue

@@ -241,10 +241,20 @@ class Pick:
 
 
 @dataclass(frozen=True)
+class Sets:
+    """A mapping of names the user picks to configs that each follow `table` (a data mix's
+    datasets, data.sets.<name>), at least `min_n` of them."""
+
+    table: Mapping[str, Any]
+    min_n: int = 1
+    what: str = "entry"
+
+
+@dataclass(frozen=True)
 class ByKey:
     """A mapping of option names to tables, several at once (arm.settings.grbl / .acl)."""
 
     options: Mapping[str, Mapping]
 
 
-Table = Mapping[str, "Rule | Pick | ByKey | Table"]
+Table = Mapping[str, "Rule | Pick | ByKey | Sets | Table"]

@@ -18,6 +18,7 @@ from pickplace.schema.rules import (
     Labelled,
     Pick,
     Seq,
+    Sets,
     Table,
     Text,
     choice,
@@ -82,7 +83,7 @@ ROBUST: Table = {
 
 EXTRACTOR = Pick("name", {"paper": PAPER, "robust": ROBUST})
 
-DATA: Table = {
+DATASET: Table = {  # one dataset (configs/data/*.yaml but mix.yaml)
     "name": Text(),
     "root": Text(hint="a dataset root folder"),
     "split": Text(),
@@ -98,6 +99,8 @@ DATA: Table = {
     "negatives": Bool(),
     "exhaustive": Labelled(),  # its classes must be data.classes: a cross check below
 }
+# A mix (configs/data/mix.yaml) states name and classes and lists its datasets, each checked as one.
+DATA: Table = {**DATASET, "sets": Sets(DATASET, what="dataset (data.sets.<name>)")}
 
 PREPROCESS = Pick("method", {
     m: {"method": choice(m), "size": COUNT} for m in ("resize", "center")
@@ -305,20 +308,40 @@ def _one_per_scene(c: Mapping):
     return None
 
 
+def _datasets(c: Mapping) -> list[tuple[str, Mapping]]:
+    """(key, config) of each dataset trained on: `data`, or each set of a mix."""
+    sets = _at(c, "data.sets")
+    if isinstance(sets, Mapping):
+        return [(f"data.sets.{k}", v) for k, v in sets.items() if isinstance(v, Mapping)]
+    data = _at(c, "data")
+    return [("data", data)] if isinstance(data, Mapping) else []
+
+
 def _exhaustive_classes(c: Mapping):
-    rule, classes = _at(c, "data.exhaustive"), _at(c, "data.classes") or []
-    if isinstance(rule, Mapping):
-        for k, v in rule.items():
-            bad = [x for x in v if x not in classes]
-            if bad:
-                return f"data.exhaustive.{k}", f"{bad[0]!r} is not one of data.classes {classes}"
+    for key, d in _datasets(c):
+        rule, classes = d.get("exhaustive"), d.get("classes") or []
+        if isinstance(rule, Mapping):
+            for k, v in rule.items():
+                bad = [x for x in v if x not in classes]
+                if bad:
+                    return (f"{key}.exhaustive.{k}",
+                            f"{bad[0]!r} is not one of {key}.classes {classes}")
+    return None
+
+
+def _mix_classes(c: Mapping):
+    """A mix trains one classifier: each of its sets lists the mix's classes, in its order."""
+    classes = _at(c, "data.classes")
+    for key, d in _datasets(c):
+        if key != "data" and d.get("classes") != classes:
+            return f"{key}.classes", f"must equal data.classes {show(classes)} (one order)"
     return None
 
 
 _ROBUST_ORDER = [_not_above(f"extractor.min_{k}", f"extractor.max_{k}")
                  for k in ("area_cm2", "side_cm")]
 CROSS: Mapping[str, list[Callable[[Mapping], tuple[str, str] | None]]] = {
-    "train": [_cnn_size, _exhaustive_classes, *_ROBUST_ORDER],
+    "train": [_cnn_size, _exhaustive_classes, _mix_classes, *_ROBUST_ORDER],
     "synth": [_one_per_scene],
     "extract": _ROBUST_ORDER,
     "predict": _ROBUST_ORDER,
