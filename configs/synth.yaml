@@ -1,7 +1,9 @@
 # python -m pickplace.data.synth — the built-in synthetic workspace (the paper's setup, NOTES.md).
 # Writes a YOLO-layout dataset: data.yaml, images/<split>/, labels/<split>/, meta/<split>.json.
 defaults:
-  - _self_
+  - _self_                   # first, so that a look (below) may change the counts and `out`
+  - look: paper              # paper: the paper's white sheet (Table 1, the demo) | tray: a phone's
+                             #   view of a parts tray on a desk, randomised (configs/look/tray.yaml)
   - override hydra/job_logging: stdout   # log to the terminal only: a dataset run leaves no log files
 
 out: data/synthetic          # dataset root; written to a temp folder, then swapped in whole
@@ -18,17 +20,6 @@ gap_cm: 0.15                 # least gap between bodies that are not meant to to
 # A scene whose parts, kept gap_cm apart, would need over half the workspace is refused at once
 # (the message gives the areas); one that fits but leaves a part no spot is laid out afresh.
 px_per_cm: 37.79527559055118 # one calibrated scale, 96/2.54 (the paper's 37.875 is a typo)
-
-look:                        # how parts and photos look
-  size_spread: 0.15          # every part scaled by U(1 - s, 1 + s)
-  lead_len_cm: [0.3, 1.2]    # lead length beyond the body, uniform in [min, max]
-  lead_w_cm: 0.05            # lead thickness (0.5 mm wire)
-  blue_resistor_share: 0.4   # share of blue 5-band (1 %) resistors; the rest beige 4-band
-  shadow: 0.35               # darkening under a part's soft shadow, 0 = none
-  lighting: 0.12             # strength of the lighting gradient across the frame
-  noise: [1.5, 3.5]          # sensor noise sigma range, grey levels
-  blur: [0.35, 0.8]          # Gaussian blur sigma range, px
-  jpeg_quality: [80, 95]     # JPEG quality range
 
 hydra:
   output_subdir: null        # no .hydra folder: the dataset's meta records its settings

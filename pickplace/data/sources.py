@@ -8,6 +8,7 @@ from pathlib import Path
 from pickplace.data.yolo import IMAGE_SUFFIXES, read_data_yaml, split_images
 
 REPO = Path(__file__).resolve().parents[2]
+MADE = {"synthetic": "paper", "tray": "tray"}  # datasets made on first use, by their look
 HINTS = {
     "synthetic": "run `make data` to make it",
     "partscounter": "it is read from ../shared/data/partscounter beside the repo, not shipped",
@@ -17,20 +18,22 @@ HINTS = {
 def resolve_root(root: str | Path, name: str = "yolo") -> Path:
     """A dataset root that exists: relative paths are tried against the working dir, then the repo.
 
-    The built-in synthetic dataset is made on first use (about 4 s) so a fresh clone just works.
+    The built-in synthetic datasets are made on first use (`synthetic` about 6 s, `tray` about
+    25 s) so a fresh clone just works.
     """
     p = Path(root).expanduser()
     for cand in [p] if p.is_absolute() else [Path.cwd() / p, REPO / p]:
         if (cand / "data.yaml").is_file():
             return cand
-    if name == "synthetic":
-        from pickplace.data.synth import SynthConfig, build, write
+    if name in MADE:
+        from pickplace.data.synth import build, write
+        from pickplace.data.synth.settings import look_config
 
         target = p if p.is_absolute() else Path.cwd() / p
-        print(
-            f"data: {root} is missing; making the default synthetic dataset there", file=sys.stderr
-        )
-        return write(SynthConfig(), build(SynthConfig()), target)
+        print(f"data: {root} is missing; making the {name} dataset there (look={MADE[name]})",
+              file=sys.stderr)
+        cfg = look_config(MADE[name])
+        return write(cfg, build(cfg), target)
     hint = HINTS.get(name, "point data.root= at a YOLO dataset root (a folder with data.yaml)")
     raise FileNotFoundError(f"data={name}: no dataset at {root} ({hint})")
 

@@ -180,6 +180,54 @@ PATH = Text(hint="a path")
 MAYBE = Text(null=True, hint="a path or a name")  # null: not given (the command says if required)
 OUT = Text(hint="an output path")
 SEED = Int(0)
+LOOK_PAPER: Table = {
+    "name": choice("paper"),
+    "size_spread": Float(0, lt=1),
+    "lead_len_cm": pair(NONNEG),
+    "lead_w_cm": NONNEG,
+    "blue_resistor_share": SHARE,
+    "shadow": SHARE,
+    "lighting": SHARE,
+    "noise": pair(NONNEG),
+    "blur": pair(NONNEG),
+    "jpeg_quality": pair(Int(1, 100)),
+}
+
+LOOK_TRAY: Table = {
+    "name": choice("tray"),
+    "image_px": Seq(Int(64), n=2),
+    "scale_px_per_cm": pair(POSITIVE),
+    "tilt_deg": Float(0, 30),
+    "size_spread": Float(0, lt=1),
+    "lead_len_cm": pair(NONNEG),
+    "lead_w_cm": NONNEG,
+    "lead_kink_deg": Float(0, 90),
+    "blue_resistor_share": SHARE,
+    "cap_kinds": Seq(SHARE, n=3),  # sums to 1: checked by TrayLook.validate
+    "train_objects": pair(Int(0)),
+    "pile_depth": pair(NONNEG),
+    "desk_wood_share": SHARE,
+    "desk_clutter_share": SHARE,
+    "tray_cm": pair(POSITIVE),
+    "tray_rim_cm": pair(NONNEG),
+    "scratches": pair(Int(0)),
+    "reflections": pair(Int(0)),
+    "hand_share": SHARE,
+    "fingers": pair(Int(0)),
+    "shadow": pair(SHARE),
+    "shadow_offset_px": pair(NONNEG),
+    "shadow_blur_px": pair(NONNEG),
+    "white_balance": pair(POSITIVE),
+    "exposure": pair(POSITIVE),
+    "vignette": SHARE,
+    "focus_blur": pair(POSITIVE),
+    "motion_blur_share": SHARE,
+    "motion_blur_px": pair(NONNEG),
+    "noise": pair(NONNEG),
+    "shot_noise": NONNEG,
+    "jpeg_quality": pair(Int(1, 100)),
+}
+
 THREADS = Int(0)  # onnxruntime threads; 0: onnxruntime picks
 REJECT = {"enabled": Bool(), "threshold": Float(0, 1, null=True)}
 
@@ -213,17 +261,7 @@ COMMANDS: Mapping[str, Table] = {
         "train_size_cm": Seq(POSITIVE, n=2),
         "gap_cm": NONNEG,
         "px_per_cm": POSITIVE,
-        "look": {
-            "size_spread": Float(0, lt=1),
-            "lead_len_cm": pair(NONNEG),
-            "lead_w_cm": NONNEG,
-            "blue_resistor_share": SHARE,
-            "shadow": SHARE,
-            "lighting": SHARE,
-            "noise": pair(NONNEG),
-            "blur": pair(NONNEG),
-            "jpeg_quality": pair(Int(1, 100)),
-        },
+        "look": Pick("name", {"paper": LOOK_PAPER, "tray": LOOK_TRAY}),
     },
     "extract": {
         "extractor": EXTRACTOR, "workspace": WORKSPACE,

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 from collections.abc import Collection
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -23,6 +25,7 @@ from pickplace.data.synth.scene import (
     place_single,
     sample_part,
 )
+from pickplace.data.synth.tray import TrayLook, tray_frame
 from pickplace.data.yolo import data_yaml_text, format_label
 from pickplace.errors import UserError
 from pickplace.paper import PX_PER_CM_96DPI
@@ -46,7 +49,12 @@ class SynthConfig:
     workspace_cm: tuple[float, float] = (30.0, 20.0)
     train_size_cm: tuple[float, float] = (5.0, 3.75)
     gap_cm: float = 0.15
-    look: Look = Look(px_per_cm=PX_PER_CM_96DPI)
+    look: Look | TrayLook = Look(px_per_cm=PX_PER_CM_96DPI)
+
+    @property
+    def tray(self) -> bool:
+        """look=tray: phone frames of a tray on a desk instead of the paper's white sheet."""
+        return isinstance(self.look, TrayLook)
 
     def validate(self) -> None:
         """Raise ValueError naming the first setting that cannot make a dataset."""
@@ -72,6 +80,8 @@ class SynthConfig:
             raise ValueError(f"lead_len_cm={[lo, hi]}: needs 0 <= min <= max")
         if not 0 <= self.look.size_spread < 1:
             raise ValueError(f"size_spread={self.look.size_spread}: must lie in [0, 1)")
+        if self.tray:
+            self.look.validate()
 
 
 def _size_px(size_cm, px_per_cm: float) -> tuple[int, int]:
@@ -200,6 +210,8 @@ def render_scene(cfg: SynthConfig, i: int, n: int, seed, keep: Collection[int] |
     what the random stream draws does not depend on which parts are drawn. The record then lists
     the parts drawn.
     """
+    if cfg.tray:
+        return _tray_frame(cfg, seed, n, cfg.distractors_per_scene, f"scene_{i:03d}", keep)
     return draw_scene(cfg, i, scene_layout(cfg, n, seed), keep)
 
 
@@ -242,7 +254,8 @@ def config_dict(cfg: SynthConfig) -> dict:
 def config_from_dict(d: dict) -> SynthConfig:
     """Inverse of `config_dict` (lists back to the tuples the dataclasses hold)."""
     tup = lambda v: tuple(v) if isinstance(v, list) else v  # noqa: E731
-    look = Look(**{k: tup(v) for k, v in d["look"].items()})
+    kind = TrayLook if d["look"].get("name") == "tray" else Look
+    look = kind(**{k: tup(v) for k, v in d["look"].items()})
     return SynthConfig(**{k: tup(v) for k, v in d.items() if k != "look"}, look=look)
 
 
@@ -255,8 +268,14 @@ def scene_counts(rng: np.random.Generator, n_scenes: int, n_objects: int) -> lis
 
 
 def build(cfg: SynthConfig) -> dict[str, list]:
-    """Render every split in memory: {split: [(stem, image, record, jpeg_quality)]}."""
+    """Render every split in memory: {split: [(stem, image, record, jpeg_quality)]}.
+
+    With look=tray the image is already JPEG bytes (frames are made in worker processes, and a
+    1280x720 frame is 30x smaller encoded than raw).
+    """
     cfg.validate()
+    if cfg.tray:
+        return _build_tray(cfg)
     s_train, _, _, s_other = root_streams(cfg.seed)
     counts, seeds = scene_seeds(cfg)
     # Every scene is laid out before anything is drawn, so a request that cannot fit fails fast.
@@ -267,6 +286,46 @@ def build(cfg: SynthConfig) -> dict[str, list]:
         + make_train_other(cfg, s_other.spawn(cfg.n_train_other)),
         "scenes": make_scenes(cfg, layouts),
     }
+
+
+def _tray_frame(cfg: SynthConfig, seed, n_parts: int | None, n_other: int, stem: str, keep=None):
+    """One look=tray frame (raw image) with the generator's placement settings."""
+    return tray_frame(cfg.look, seed, n_parts, n_other, stem, cfg.touch_share, cfg.gap_cm, keep)
+
+
+def _encoded(job: tuple) -> tuple[str, bytes, dict, int]:
+    """A look=tray frame made and JPEG-encoded (in a worker process)."""
+    stem, img, rec, q = _tray_frame(*job)
+    ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, q])
+    if not ok:
+        raise RuntimeError(f"JPEG encoding failed for {stem}")
+    return stem, buf.tobytes(), rec, q
+
+
+def _build_tray(cfg: SynthConfig) -> dict[str, list]:
+    """look=tray: `n_train` frames of `look.train_objects` parts, `n_train_other` frames of
+    OTHER parts only, and `n_scenes` frames sharing `n_scene_objects`; each with distractors."""
+    s_train, _, _, s_other = root_streams(cfg.seed)
+    counts, seeds = scene_seeds(cfg)
+    d = cfg.distractors_per_scene
+    jobs = {
+        "train": [(cfg, ss, None, d, f"train_{i:04d}") for i, ss in
+                  enumerate(s_train.spawn(cfg.n_train))]
+        + [(cfg, ss, 0, max(d, 1) * 3, f"train_other_{i:04d}") for i, ss in
+           enumerate(s_other.spawn(cfg.n_train_other))],
+        "scenes": [(cfg, ss, n, d, f"scene_{i:03d}") for i, (n, ss) in
+                   enumerate(zip(counts, seeds, strict=True))],
+    }
+    flat = [j for js in jobs.values() for j in js]
+    workers = min(os.cpu_count() or 1, 8, max(len(flat) // 8, 1))
+    if workers == 1:
+        made = [_encoded(j) for j in flat]
+    else:  # spawn, not fork: a parent that has started torch's threads must not be forked
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+            made = list(pool.map(_encoded, flat, chunksize=4))
+    n_train = len(jobs["train"])
+    return {"train": made[:n_train], "scenes": made[n_train:]}
 
 
 def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
@@ -286,10 +345,12 @@ def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
             (tmp / "images" / split).mkdir(parents=True)
             (tmp / "labels" / split).mkdir(parents=True)
             for stem, img, rec, q in items:
-                ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, q])
-                if not ok:
-                    raise RuntimeError(f"JPEG encoding failed for {stem}")
-                (tmp / "images" / split / f"{stem}.jpg").write_bytes(buf.tobytes())
+                if not isinstance(img, bytes):  # look=tray frames come encoded
+                    ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, q])
+                    if not ok:
+                        raise RuntimeError(f"JPEG encoding failed for {stem}")
+                    img = buf.tobytes()
+                (tmp / "images" / split / f"{stem}.jpg").write_bytes(img)
                 lines = [
                     format_label(o["class_id"], o["bbox"], rec["width"], rec["height"])
                     for o in rec["objects"]
@@ -300,6 +361,8 @@ def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
         (tmp / "meta").mkdir()
         for split, items in splits.items():
             size = cfg.train_size_cm if split == "train" else cfg.workspace_cm
+            if cfg.tray:  # the frame at the nominal scale; each record has its own px_per_cm
+                size = tuple(round(v / cfg.look.px_per_cm, 4) for v in cfg.look.image_px)
             meta = {
                 "split": split,
                 "seed": cfg.seed,

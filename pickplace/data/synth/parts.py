@@ -57,6 +57,11 @@ class Part:
     lead_w: float  # px
     colours: np.ndarray  # (k, 3) BGR: body colour first, then bands/stripe
     lead_bend: float = 0.0  # radians, leads splay a little as real ones do
+    # look=tray only (the paper's look draws straight leads of one length): per lead, a bend
+    # (radians) part-way along, where it kinks, and a length factor, as leads bent by handling.
+    lead_kinks: tuple[float, ...] = ()
+    lead_kink_at: float = 0.5
+    lead_scales: tuple[float, ...] = ()
 
     @property
     def label(self) -> str:
@@ -99,13 +104,28 @@ def _leads(p: Part, u, v, ends: list[tuple[float, float, float]]) -> np.ndarray:
     return d - p.lead_w / 2
 
 
+def lead_ends(p: Part) -> list[tuple[float, float, float]]:
+    """Where each lead leaves the body, in the part's frame: (u, v, direction angle)."""
+    a, b, bend = p.length / 2, p.width / 2, p.lead_bend
+    if p.kind in ("resistor", "diode"):  # axial: one out of each end
+        return [(-a + 1, 0, np.pi + bend), (a - 1, 0, -bend)]
+    if p.kind == "electrolytic_lying":  # radial: both out of one end
+        gap = 0.45 * b
+        return [(-a + 1, -gap, np.pi + bend), (-a + 1, gap, np.pi - bend)]
+    if p.kind == "ceramic":  # both out of one side of the disc
+        gap = 0.35 * b
+        return [(-0.8 * a, -gap, np.pi + bend), (-0.8 * a, gap, np.pi - bend)]
+    if p.kind == "transistor":  # three out of the flat side
+        return [(-a + 1, g * b * 0.6, np.pi + g * bend) for g in (-1, 0, 1)]
+    return []  # a standing can hides its leads underneath
+
+
 def render_local(p: Part, u: np.ndarray, v: np.ndarray):
     """Evaluate a part in its local frame: (body_sd, body_bgr, lead_sd), all in px."""
     a, b = p.length / 2, p.width / 2
     c = p.colours
     bgr = np.empty(u.shape + (3,), np.float32)
     bgr[:] = c[0]
-    bend = p.lead_bend
     if p.kind in ("resistor", "diode"):
         # Axial: a dog-bone body (end caps slightly wider), leads out of both ends.
         if p.kind == "resistor":
@@ -121,7 +141,7 @@ def render_local(p: Part, u: np.ndarray, v: np.ndarray):
             sd = _sd_box(u, v, a, b, b * 0.3)
             bgr[np.abs(u - 0.65 * a) < 0.12 * a] = c[1]
         bgr *= _cylinder_shade(v, b)[..., None]
-        leads = _leads(p, u, v, [(-a + 1, 0, np.pi + bend), (a - 1, 0, -bend)])
+        leads = _leads(p, u, v, lead_ends(p))
     elif p.kind == "electrolytic_lying":
         # Radial can lying on its side: leads leave one end, polarity stripe along one edge.
         sd = _sd_box(u, v, a, b, b * 0.35)
@@ -129,8 +149,7 @@ def render_local(p: Part, u: np.ndarray, v: np.ndarray):
         bgr[stripe] = c[1]
         bgr[(u > 0.82 * a)] = c[2]  # the rubber/aluminium end
         bgr *= _cylinder_shade(v, b)[..., None]
-        gap = 0.45 * b
-        leads = _leads(p, u, v, [(-a + 1, -gap, np.pi + bend), (-a + 1, gap, np.pi - bend)])
+        leads = _leads(p, u, v, lead_ends(p))
     elif p.kind == "electrolytic_standing":
         # Can standing up: a silver top with a vent cross, ringed by the dark sleeve and its stripe.
         r = np.hypot(u, v)
@@ -149,14 +168,12 @@ def render_local(p: Part, u: np.ndarray, v: np.ndarray):
         sd = np.hypot(u / a, v / b) * min(a, b) - min(a, b)
         rr = np.hypot(u / a, v / b)
         bgr *= (0.8 + 0.3 * (1 - rr.clip(0, 1)) ** 0.5)[..., None]
-        gap = 0.35 * b
-        leads = _leads(p, u, v, [(-0.8 * a, -gap, np.pi + bend), (-0.8 * a, gap, np.pi - bend)])
+        leads = _leads(p, u, v, lead_ends(p))
     elif p.kind == "transistor":
         # TO-92 lying flat: a D-shaped black body, three leads out of the flat side.
         sd = np.maximum(_sd_box(u, v, a, b, b * 0.9), -(u + a * 0.95))
         bgr *= (0.85 + 0.3 * np.exp(-((v / b) ** 2) * 4))[..., None]
-        ends = [(-a + 1, g * b * 0.6, np.pi + g * bend) for g in (-1, 0, 1)]
-        leads = _leads(p, u, v, ends)
+        leads = _leads(p, u, v, lead_ends(p))
     else:
         raise ValueError(f"unknown part kind {p.kind!r}")
     return sd, bgr, leads

@@ -43,7 +43,12 @@ def _jitter(rng: np.random.Generator, bgr, amount: float = 18.0) -> np.ndarray:
     return np.clip(np.asarray(bgr, np.float32) + rng.uniform(-amount, amount, 3), 0, 255)
 
 
-def sample_part(rng: np.random.Generator, label: str, look: Look) -> Part:
+CAP_KINDS = (0.5, 0.2, 0.3)  # electrolytic lying, electrolytic standing, ceramic disc
+
+
+def sample_part(
+    rng: np.random.Generator, label: str, look: Look, cap_kinds: tuple = CAP_KINDS
+) -> Part:
     """A random part of class `label` (CAP, RES or OTHER) at the origin, sizes in px."""
     s = look.px_per_cm * rng.uniform(1 - look.size_spread, 1 + look.size_spread)
     u = rng.uniform
@@ -58,7 +63,7 @@ def sample_part(rng: np.random.Generator, label: str, look: Look) -> Part:
         colours = np.vstack([body, *bands])
     elif label == "CAP":
         kind = rng.choice(
-            ["electrolytic_lying", "electrolytic_standing", "ceramic"], p=[0.5, 0.2, 0.3]
+            ["electrolytic_lying", "electrolytic_standing", "ceramic"], p=list(cap_kinds)
         )
         if kind == "ceramic":
             d = u(0.4, 0.75) * s
@@ -192,6 +197,7 @@ def place_scene(
     touch_share: float,
     gap_px: float,
     tries: int = 400,
+    touch_range: tuple[float, float] = (0.8, 1.0),
 ) -> list[bool] | None:
     """Scatter parts so bodies stay apart, except a `touch_share` placed against a neighbour.
 
@@ -212,9 +218,10 @@ def place_scene(
             if want_touch and k < tries:
                 partner = int(rng.choice(placed))
                 q = parts[partner]
-                # Mean radii, so elongated bodies end up touching or slightly overlapping.
+                # Mean radii times touch_range, so elongated bodies touch or overlap (a low
+                # factor piles one on another).
                 d = (0.25 * (p.length + p.width) + 0.25 * (q.length + q.width)) * rng.uniform(
-                    0.8, 1.0
+                    *touch_range
                 )
                 a = rng.uniform(0, 2 * np.pi)
                 p.cx, p.cy = q.cx + d * np.cos(a), q.cy + d * np.sin(a)

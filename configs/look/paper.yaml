@@ -1,0 +1,14 @@
+# @package _global_
+# look=paper (the default): single parts and scenes on the paper's white sheet, as they were.
+look:                        # how parts and photos look
+  name: paper                # which look (configs/look/)
+  size_spread: 0.15          # every part scaled by U(1 - s, 1 + s)
+  lead_len_cm: [0.3, 1.2]    # lead length beyond the body, uniform in [min, max]
+  lead_w_cm: 0.05            # lead thickness (0.5 mm wire)
+  blue_resistor_share: 0.4   # share of blue 5-band (1 %) resistors; the rest beige 4-band
+  shadow: 0.35               # darkening under a part's soft shadow, 0 = none
+  lighting: 0.12             # strength of the lighting gradient across the frame
+  noise: [1.5, 3.5]          # sensor noise sigma range, grey levels
+  blur: [0.35, 0.8]          # Gaussian blur sigma range, px
+  jpeg_quality: [80, 95]     # JPEG quality range
+
