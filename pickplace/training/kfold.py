@@ -219,6 +219,45 @@ def _run_batched(cfg, datas, hiddens, folds) -> dict:
     return out
 
 
+@dataclass
+class FinalModel:
+    """A model trained on every crop of a dataset, no folds (`fit_final`)."""
+
+    model: torch.nn.Module  # in eval mode, on device_of(cfg) in dtype_of(cfg); outputs are logits
+    history: list[dict]  # rows {"step", "loss", "train_acc"}
+    seconds: float  # wall time of the training alone
+
+
+def fit_final(cfg: DictConfig, data: TrainData, hidden: int | None = None) -> FinalModel:
+    """Only the final model of a train run: the same trainer, initial weights and steps as
+    `run_grid`'s final model (`cfg.final_model`), without the k folds before it.
+
+    For what measures a trained model elsewhere (benchmarks/sim2real.py) rather than the model's
+    cross-validated accuracy: 1/(k+1) of the training time."""
+    h = int(cfg.hidden if hidden is None else hidden)
+    dev, dt = device_of(cfg), dtype_of(cfg)
+    n_in, n_out = data.x[0].numel(), len(data.classes)
+    seed = job_seed(cfg.seed, int(cfg.folds), h)  # fold = k: the final model's weights
+    what = f"{cfg.model.name}/{cfg.optim.name}"
+    t0 = time.perf_counter()
+    if cfg.model.name == "mlp" and cfg.optim.name == "gd":
+        # The batched trainer, as run_grid trains the paper's MLP, here with one job.
+        r = train_gd([data.x.flatten(1)], [data.t], [Job(0, np.arange(len(data.y)), h, seed)],
+                     n_out=n_out, lam=float(cfg.lam), lr=float(cfg.optim.lr), iters=_steps(cfg),
+                     log_every=int(cfg.log_every), dtype=dt, device=dev)[0]
+        hist = r.history
+        _check_finite(hist, what)
+        model = MLP(n_in, h, n_out).to(dev, dt)
+        with torch.no_grad():
+            model.theta1.copy_(r.theta1)
+            model.theta2.copy_(r.theta2)
+    else:
+        model = make_model(cfg, h, n_in, n_out, seed).to(dev, dt)
+        hist = _fit(cfg, model, data.x.to(dev, dt), data.t.to(dev, dt), None, None)
+        _check_finite(hist, what)
+    return FinalModel(model.eval(), hist, time.perf_counter() - t0)
+
+
 def _fit(cfg, model, x, y, val, on_log) -> list[dict]:
     o, lam = cfg.optim, float(cfg.lam)
     hist: list[dict] = []
