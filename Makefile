@@ -3,7 +3,7 @@ PY      := .venv/bin/python
 VENV    := .venv/.installed
 PYFLAGS ?=
 
-.PHONY: install demo test lint data train table1 cnn real extract bench tb clean
+.PHONY: install demo test lint data train table1 cnn real extract bench sim2real tb clean
 
 install: $(VENV)
 
@@ -97,6 +97,13 @@ bench: $(VENV) checkpoints/demo/pickplace.json
 	$(PY) benchmarks/predict.py
 	@if [ -f checkpoints/partscounter/pickplace.json ]; then $(PY) benchmarks/predict.py --weights checkpoints/partscounter; fi
 	taskset -c 0 $(PY) benchmarks/deploy.py
+
+# Sim-to-real transfer: the paper's MLP and the small CNN trained on synthetic look=paper, on the
+# tray look, on the real frames and on tray + real, each tested on the real label boxes (all, and
+# the held-out capture runs), beside the robust extractor's found rate on tray vs real frames.
+# One final model per row, no CV; ~30 min on 2 cores. Needs ../shared/data/partscounter.
+sim2real: $(VENV)
+	$(PY) benchmarks/sim2real.py --out experiments/results/sim2real.md
 
 checkpoints/demo/pickplace.json: | $(VENV)
 	$(PY) -m pickplace.demo $(PYFLAGS)
