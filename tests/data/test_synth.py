@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -348,3 +349,45 @@ def test_defaults_teach_other_in_train_and_scenes():
     assert (cfg.n_train, cfg.n_train_other) == (312, 104)
     assert (cfg.n_scene_objects, cfg.distractors_per_scene) == (448, 3)
     assert config_from(compose_cfg("synth")) == cfg  # the yaml says the same
+
+
+# sha256 over the default dataset (look=paper, seed 0): one line "<sha256 of the file>  <path>\n"
+# per file, paths relative to the root in sorted order, joined and hashed (see _tree_digest). It
+# pins look=paper's bytes to those of before look=tray existed (checked file by file then): a
+# change here means the default dataset, Table 1's data, moved. If that is meant, recompute it:
+#   python -m pickplace.data.synth out=/tmp/ds && cd /tmp/ds && find . -type f | cut -c3- \
+#     | LC_ALL=C sort | while read f; do echo "$(sha256sum "$f" | cut -c1-64)  $f"; done | sha256sum
+DEFAULT_DATASET_SHA256 = "be36b66333fb24bab6f2a4a5bb8fe28aa7b9e050b760eef0a79de20576ddd582"
+
+
+def _tree_digest(root: Path) -> str:
+    files = sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file())
+    lines = "".join(f"{hashlib.sha256((root / f).read_bytes()).hexdigest()}  {f}\n" for f in files)
+    return hashlib.sha256(lines.encode()).hexdigest()
+
+
+def test_the_default_dataset_keeps_its_bytes(default_dataset):
+    assert len([p for p in default_dataset.rglob("*") if p.is_file()]) == 1 + 2 * (416 + 32) + 2
+    assert _tree_digest(default_dataset) == DEFAULT_DATASET_SHA256
+
+
+def test_each_look_yaml_composes_to_its_dataclass_defaults():
+    """configs/look/*.yaml and the dataclasses cannot drift apart: paper composes to exactly
+    SynthConfig(), tray to TrayLook() with the counts its yaml sets, the rest as SynthConfig()."""
+    from dataclasses import fields
+
+    from omegaconf import OmegaConf
+
+    from pickplace.data.synth.settings import CONFIGS, look_config
+    from pickplace.data.synth.tray import TrayLook
+
+    assert look_config("paper") == SynthConfig()
+    paper = OmegaConf.load(CONFIGS / "look" / "paper.yaml")
+    assert set(paper.look) == {"name"} | {f.name for f in fields(Look)} - {"px_per_cm"}
+    tray = look_config("tray")
+    assert tray.look == TrayLook() and tray.tray and not SynthConfig().tray
+    yaml = OmegaConf.load(CONFIGS / "look" / "tray.yaml")
+    assert set(yaml.look) == {f.name for f in fields(TrayLook)} - {"px_per_cm"}  # every key said
+    top = {k: v for k, v in OmegaConf.to_container(yaml).items() if k not in ("look", "out")}
+    assert top.pop("px_per_cm") == TrayLook().px_per_cm
+    assert top and tray == replace(SynthConfig(), **top, look=TrayLook())
