@@ -13,3 +13,7 @@ holdout: 0.0                   # share of frames kept out of training
 exclude: []                    # image names (stems) left out entirely
 negatives: true                # blobs on no label box (tray rim, fingers, leads) are 0 for all classes
 exhaustive: all                # every part of every class is boxed in a synthetic frame
+label_pad: [0.05, 0.4]        # training crops of label boxes grown by U(min, max) x their size on
+                               #   each side: the generator's boxes are exact, people's are loose
+                               #   (partscounter's resistor boxes are ~1.5x the body), and a model
+                               #   must not learn one framing

@@ -24,7 +24,7 @@ look:
   lead_w_cm: 0.05            # lead thickness (0.5 mm wire)
   lead_kink_deg: 35.0        # each lead bends by up to this much part-way along (handled parts)
   blue_resistor_share: 0.35  # share of blue 5-band resistors; the rest beige 4-band
-  cap_kinds: [0.7, 0.15, 0.15]  # capacitors: electrolytic lying, standing, ceramic disc (shares)
+  cap_kinds: [0.75, 0.15, 0.1]  # capacitors: electrolytic lying, standing, ceramic disc (shares)
   train_objects: [8, 28]     # CAP + RES parts per train frame, uniform in [min, max]
   pile_depth: [0.5, 1.0]     # a touching part's distance, in mean radii: < 0.8 piles bodies
   desk_wood_share: 0.3       # share of wooden desks; the rest dark grey to blue-black
@@ -39,11 +39,11 @@ look:
   shadow: [0.15, 0.45]       # darkening under a part's shadow
   shadow_offset_px: [2, 9]   # how far the one light casts shadows, image px
   shadow_blur_px: [1.5, 5]   # shadow softness (Gaussian sigma), image px
-  white_balance: [0.88, 1.12]  # per-channel gain (a phone's auto white balance)
+  white_balance: [0.94, 1.06]  # per-channel gain (a phone's auto white balance)
   exposure: [0.85, 1.25]     # overall gain (auto exposure)
   vignette: 0.3              # darkening towards the corners, at most
-  focus_blur: [0.8, 2.2]     # Gaussian sigma of defocus, px
-  motion_blur_share: 0.4     # share of frames smeared by a moving hand or camera
+  focus_blur: [0.4, 1.2]     # Gaussian sigma of defocus, px
+  motion_blur_share: 0.25    # share of frames smeared by a moving hand or camera
   motion_blur_px: [2, 9]     # length of that smear, px
   noise: [1.5, 4.0]          # read noise sigma, grey levels
   shot_noise: 0.02           # noise variance per grey level of signal (brighter is noisier)

@@ -58,6 +58,7 @@ class CropSpec:
     px_per_cm: float = PX_PER_CM_96DPI
     negatives: bool = False  # also the blobs on no label box and boxes of other classes
     exhaustive: Any = "all"  # which classes each frame labels in full (data/exhaustive.py)
+    label_pad: tuple[float, float] = (0.0, 0.0)  # label boxes grown by U(lo, hi) x size a side
 
     @property
     def uses_extractor(self) -> bool:
@@ -69,6 +70,8 @@ class CropSpec:
         d["root"] = str(Path(self.root).resolve())
         d["extractor"] = dict(self.extractor) if self.uses_extractor else None
         d["exhaustive"] = self.exhaustive if self.negatives else None
+        if not any(self.label_pad):  # unpadded: the key (and cache) of before the setting
+            del d["label_pad"]
         d["files"] = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in files]
         d["version"] = CROP_VERSION
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
@@ -129,6 +132,22 @@ class CropSet:
         )
 
 
+def _padded(box, pad: tuple[float, float], key: tuple[int, int], w: int, h: int):
+    """A label box grown on every side by its own U(lo, hi) share of its size, inside the image.
+
+    People box parts loosely (partscounter's resistor boxes are ~1.5x the body); a model trained
+    on exact synthetic boxes learns their tight framing. The draw is seeded by (image, object),
+    so the crops, and their cache, stay deterministic.
+    """
+    if not any(pad):
+        return box
+    x, y, bw, bh = box
+    left, top, right, bottom = np.random.default_rng(key).uniform(*pad, 4)
+    x0, y0 = max(int(round(x - left * bw)), 0), max(int(round(y - top * bh)), 0)
+    x1, y1 = min(int(round(x + bw + right * bw)), w), min(int(round(y + bh + bottom * bh)), h)
+    return [x0, y0, x1 - x0, y1 - y0]
+
+
 def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> CropSet:
     """Read every image of the split and cut its crops (no cache)."""
     from pickplace.vision.extractors import make_extractor
@@ -182,7 +201,8 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
             centres = np.array([b.center for b in blobs]).reshape(-1, 2)
             inside = centres_in_boxes(np.array([o[0] for o in objs]).reshape(-1, 4), centres)
         for k, (box, target) in enumerate(objs):
-            crop_boxes = [box] if spec.crops != "extractor" else []
+            crop_boxes = [_padded(box, spec.label_pad, (i, k), w, h)] if spec.crops != "extractor" \
+                else []
             if spec.crops != "labels":
                 hit = np.nonzero(inside[k])[0]
                 if len(hit) == 1:

@@ -98,6 +98,7 @@ DATASET: Table = {  # one dataset (configs/data/*.yaml but mix.yaml)
     "exclude": Seq(Text(numbers=True, hint="image names")),
     "negatives": Bool(),
     "exhaustive": Labelled(),  # its classes must be data.classes: a cross check below
+    "label_pad": pair(NONNEG),  # training label boxes grown by U(min, max) x size a side
 }
 # A mix (configs/data/mix.yaml) states name and classes and lists its datasets, each checked as one.
 DATA: Table = {**DATASET, "sets": Sets(DATASET, what="dataset (data.sets.<name>)")}

@@ -92,6 +92,7 @@ def crop_spec(cfg: DictConfig, preprocess: str | None = None,
         exhaustive=OmegaConf.to_container(d.exhaustive, resolve=True)
         if isinstance(d.get("exhaustive"), DictConfig)
         else str(d.get("exhaustive", "all")),
+        label_pad=tuple(float(v) for v in d.get("label_pad", None) or (0.0, 0.0)),
     )
 
 

@@ -302,14 +302,10 @@ def test_rerendering_without_a_part_keeps_the_rest_of_the_frame():
     assert n >= 25
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: desk.fingers keeps only fingers clear of the *drawn* bodies' boxes, so a re-render "
-    "without a part can gain a fingertip where it was, and draw_fingers then draws from the "
-    "frame's stream per finger kept: exposure, noise and JPEG quality of the whole frame change"))
 def test_rerendering_without_a_part_keeps_the_hand_and_the_rest_of_the_frame():
     """With a hand in every frame: the hand, and all the frame's stream draws after it (exposure,
-    noise, JPEG quality), must not depend on which parts are drawn. At the time of writing, scene
-    0 without part 6 gains a second fingertip where that part lay, and its quality goes 59 -> 64."""
+    noise, JPEG quality), must not depend on which parts are drawn. (Before fingers kept clear of
+    every part, scene 0 without part 6 gained a fingertip where it lay, and a new JPEG quality.)"""
     cfg = _cfg("look.hand_share=1", "look.fingers=[3,3]", "n_scenes=6", "n_scene_objects=40")
     for case in _drop_one_each(cfg):
         _assert_same_but_near(*case)

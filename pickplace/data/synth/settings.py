@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
 from pathlib import Path
 
 from omegaconf import DictConfig, ListConfig
@@ -51,6 +52,9 @@ def config_from(cfg: DictConfig) -> SynthConfig:
 def _tray_look(cfg: DictConfig) -> TrayLook:
     """look=tray's settings: every key of configs/look/tray.yaml, lists as tuples."""
     keys = {k: tuple(v) if isinstance(v, ListConfig) else v for k, v in cfg.look.items()}
+    unknown = sorted(set(keys) - {f.name for f in fields(TrayLook)})
+    if unknown:
+        raise ValueError(f"look.{unknown[0]}: not a setting of look=tray (configs/look/tray.yaml)")
     return TrayLook(px_per_cm=float(cfg.px_per_cm), **keys)
 
 

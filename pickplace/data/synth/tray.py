@@ -36,7 +36,7 @@ class TrayLook:
     lead_w_cm: float = 0.05
     lead_kink_deg: float = 35.0
     blue_resistor_share: float = 0.35
-    cap_kinds: tuple[float, float, float] = (0.7, 0.15, 0.15)
+    cap_kinds: tuple[float, float, float] = (0.75, 0.15, 0.1)
     train_objects: tuple[int, int] = (8, 28)
     pile_depth: tuple[float, float] = (0.5, 1.0)
     desk_wood_share: float = 0.3
@@ -50,11 +50,11 @@ class TrayLook:
     shadow: tuple[float, float] = (0.15, 0.45)
     shadow_offset_px: tuple[float, float] = (2.0, 9.0)
     shadow_blur_px: tuple[float, float] = (1.5, 5.0)
-    white_balance: tuple[float, float] = (0.88, 1.12)
+    white_balance: tuple[float, float] = (0.94, 1.06)
     exposure: tuple[float, float] = (0.85, 1.25)
     vignette: float = 0.3
-    focus_blur: tuple[float, float] = (0.8, 2.2)
-    motion_blur_share: float = 0.4
+    focus_blur: tuple[float, float] = (0.4, 1.2)
+    motion_blur_share: float = 0.25
     motion_blur_px: tuple[float, float] = (2.0, 9.0)
     noise: tuple[float, float] = (1.5, 4.0)
     shot_noise: float = 0.02
@@ -83,13 +83,14 @@ def sample_tray_part(rng: np.random.Generator, label: str, look: TrayLook, scale
     paper = Look(px_per_cm=scale, size_spread=look.size_spread, lead_len_cm=look.lead_len_cm,
                  lead_w_cm=look.lead_w_cm, blue_resistor_share=look.blue_resistor_share)
     p = sample_part(rng, label, paper, cap_kinds=look.cap_kinds)
-    # Real tray parts are slimmer than the paper look's: 1/4 W resistors (6 x 2.3 mm) and small
-    # cans (5 x 11 mm) whose printed stripe is grey, not white.
+    # Real tray parts: slim resistors (about 7 x 2.5 mm) and small black cans (5 x 11 mm) whose
+    # printed stripe is grey, not white, and whose sleeve is nearer black than blue.
     if p.kind == "resistor":
-        p.length, p.width = (float(scale * rng.uniform(*r)) for r in ((0.5, 0.72), (0.17, 0.25)))
+        p.length, p.width = (float(scale * rng.uniform(*r)) for r in ((0.6, 0.8), (0.2, 0.28)))
     elif p.kind == "electrolytic_lying":
-        p.length, p.width = (float(scale * rng.uniform(*r)) for r in ((0.7, 1.15), (0.4, 0.58)))
+        p.length, p.width = (float(scale * rng.uniform(*r)) for r in ((0.8, 1.2), (0.42, 0.6)))
     if p.kind.startswith("electrolytic"):
+        p.colours[0] *= rng.uniform(0.45, 0.8)
         p.colours[1] = 0.45 * p.colours[1] + 0.55 * p.colours[0]
     n = 3 if p.kind == "transistor" else 2
     kink = np.radians(look.lead_kink_deg)
@@ -239,7 +240,13 @@ class TrayFrame:
             x0, y0 = win[1].start + xs.min(), win[0].start + ys.min()
             boxes.append([int(x0), int(y0), int(xs.max() - xs.min() + 1),
                           int(ys.max() - ys.min() + 1)])
-        desk.draw_fingers(rng, img, desk.fingers(rng, self.size, look, self.scale, boxes))
+        # Fingers keep clear of every part, drawn or not, so a re-render without some parts
+        # draws the same hand (and the stream after it stays the same).
+        clear = [[w.start for w in win[::-1]] + [win[1].stop - win[1].start,
+                                                   win[0].stop - win[0].start]
+                 for p in self.parts
+                 if (win := camera.image_window(self.m, p.cx, p.cy, body_radius(p), self.size))]
+        desk.draw_fingers(rng, img, desk.fingers(rng, self.size, look, self.scale, clear))
         return camera.photo(rng, img, look), idx, boxes
 
     def record(self, name: str, idx: list[int], boxes: list[list[int]]) -> dict:
