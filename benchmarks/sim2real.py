@@ -33,8 +33,10 @@ With ../shared/data/partscounter absent it says so in one line and exits 0.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
+import subprocess
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -53,6 +55,8 @@ from pickplace.cli import CONFIG_DIR  # noqa: E402
 from pickplace.data.crops import CropSet, load  # noqa: E402
 from pickplace.data.folds import capture_runs  # noqa: E402
 from pickplace.data.sources import resolve_root  # noqa: E402
+from pickplace.data.synth.generate import config_dict  # noqa: E402
+from pickplace.data.synth.settings import look_config  # noqa: E402
 from pickplace.data.yolo import pixel_box, read_data_yaml, read_labels, split_images  # noqa: E402
 from pickplace.evaluation.match import FEScore, match_frame, score  # noqa: E402
 from pickplace.schema import check  # noqa: E402
@@ -99,10 +103,9 @@ class RealTest:
     excluded: int  # frames the real set's config leaves out
 
 
-def real_test(cfg: DictConfig, real: TrainData) -> RealTest:
-    """The label boxes of the real frames, cut with `cfg`'s preprocessing; `real` is row c's
+def real_test(cfg: DictConfig, d: DictConfig, real: TrainData) -> RealTest:
+    """The label boxes of the real set `d`, cut with `cfg`'s preprocessing; `real` is row c's
     training data (its holdout names the held-out frames)."""
-    d = compose_train(REAL).data
     spec = replace(crop_spec(cfg, data=d), crops="labels", negatives=False)
     cs = load(spec, cfg.cache_dir, log=sys.stderr)
     stems = np.array([Path(f).stem for f in cs.files])
@@ -161,6 +164,28 @@ def found_rate(cfg: DictConfig, d: DictConfig) -> tuple[FEScore, int]:
     return score(matches, dets), len(files)
 
 
+def git_state() -> str:
+    """The commit the code and configs came from, and whether they differed from it."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True,
+                              capture_output=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "pickplace", "configs"],
+                               cwd=ROOT, text=True, capture_output=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return "an unknown commit"
+    n = len(dirty.splitlines())
+    return f"commit {head}" + (f" (+ {n} uncommitted files in pickplace/, configs/)" if n else "")
+
+
+def same_look(root: Path, look: str) -> bool:
+    """Whether a synthetic dataset's meta records the settings configs/look/<look>.yaml gives
+    now (a dataset made on first use is never remade when the look changes); True if unknown."""
+    meta = root / "meta" / "train.json"
+    if not meta.is_file():
+        return True
+    return json.loads(meta.read_text()).get("config") == config_dict(look_config(look))
+
+
 def log(msg: str) -> None:
     print(f"sim2real: {msg}", file=sys.stderr, flush=True)
 
@@ -185,7 +210,14 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out.resolve() if args.out else None
     os.chdir(ROOT)  # the configs' relative roots and cache, as `make` runs the product
 
+    # Every config composed before any work: one snapshot of configs/ for all rows, while others
+    # may be editing it (the tray look is tuned as this runs).
     ref_cfg = compose_train(REAL)
+    tray_cfg = compose_train(ROWS["b"][1])
+    jobs = [(r, m, model_overrides(m, args.iters, args.epochs) + ROWS[r][1])
+            for r in rows for m in models]
+    cfgs = [compose_train(o) for _, _, o in jobs]
+    state = git_state()
     try:
         resolve_root(ref_cfg.data.root, ref_cfg.data.name)
     except FileNotFoundError as e:
@@ -200,34 +232,31 @@ def main(argv: list[str] | None = None) -> int:
     real = load_train_data(ref_cfg)
     tests: dict[tuple, RealTest] = {}
     results, lines = [], []
-    for r in rows:
-        for m in models:
-            overrides = model_overrides(m, args.iters, args.epochs) + ROWS[r][1]
-            cfg = compose_train(overrides)
-            log(f"{r}/{m}: {' '.join(overrides)}: loading crops")
-            data = load_train_data(cfg)
-            if tray_stamp is None and tray_yaml.is_file():
-                tray_stamp = tray_yaml.stat().st_mtime_ns
-            # Rows c and d must hold out the very runs the other rows are scored on.
-            held = {"c": lambda d: d.holdout, "d": lambda d: d.sets["real"].holdout}.get(r)
-            if held is not None:
-                assert held(data) == real.holdout, f"row {r} holds out other real frames"
-            key = (str(cfg.preprocess.method), int(cfg.preprocess.size))
-            if key not in tests:
-                tests[key] = real_test(cfg, real)
-            test = tests[key]
-            log(f"{r}/{m}: training on {len(data.y)} crops")
-            fin = fit_final(cfg, data)
-            loss = fin.history[-1]["loss"]
-            log(f"{r}/{m}: trained in {fin.seconds:.1f} s (final loss {loss:.4f})")
-            every = np.ones(len(test.crops.y), bool)
-            results.append({
-                "model": m, "row": r, "crops": len(data.y), "neg": int((data.y < 0).sum()),
-                "seconds": fin.seconds,
-                "all": None if r in TRAINS_ON_REAL else scores(fin.model, cfg, test.crops, every),
-                "held": scores(fin.model, cfg, test.crops, test.held),
-            })
-            lines.append(f"- {r}/{m}: `{' '.join(overrides)}`")
+    for (r, m, overrides), cfg in zip(jobs, cfgs, strict=True):
+        log(f"{r}/{m}: {' '.join(overrides)}: loading crops")
+        data = load_train_data(cfg)
+        if tray_stamp is None and tray_yaml.is_file():
+            tray_stamp = tray_yaml.stat().st_mtime_ns
+        # Rows c and d must hold out the very runs the other rows are scored on.
+        if r in TRAINS_ON_REAL:
+            got = data.holdout if r == "c" else data.sets["real"].holdout
+            assert got == real.holdout, f"row {r} holds out other real frames than row c"
+        key = (str(cfg.preprocess.method), int(cfg.preprocess.size))
+        if key not in tests:
+            tests[key] = real_test(cfg, ref_cfg.data, real)
+        test = tests[key]
+        log(f"{r}/{m}: training on {len(data.y)} crops")
+        fin = fit_final(cfg, data)
+        loss = fin.history[-1]["loss"]
+        log(f"{r}/{m}: trained in {fin.seconds:.1f} s (final loss {loss:.4f})")
+        every = np.ones(len(test.crops.y), bool)
+        results.append({
+            "model": m, "row": r, "crops": len(data.y), "neg": int((data.y < 0).sum()),
+            "seconds": fin.seconds,
+            "all": None if r in TRAINS_ON_REAL else scores(fin.model, cfg, test.crops, every),
+            "held": scores(fin.model, cfg, test.crops, test.held),
+        })
+        lines.append(f"- {r}/{m}: `{' '.join(overrides)}`")
 
     classes = list(real.classes)
     test = next(iter(tests.values()))
@@ -251,7 +280,6 @@ def main(argv: list[str] | None = None) -> int:
            "Overrides of configs/train.yaml per row:", *lines]
 
     log("found rates of the robust extractor")
-    tray_cfg = compose_train(ROWS["b"][1])
     fr_tray, n_tray = found_rate(tray_cfg, tray_cfg.data)
     fr_real, n_real = found_rate(ref_cfg, ref_cfg.data)
     md += ["", "Robust extractor found rate (label boxes with exactly one blob centre inside, "
@@ -263,11 +291,15 @@ def main(argv: list[str] | None = None) -> int:
            f"{100 * fr_real.recall:.1f} % ({fr_real.found} / {fr_real.objects} boxes)",
            f"- difference tray − real: {100 * (fr_tray.recall - fr_real.recall):+.1f} points"]
     total = time.perf_counter() - t_all
-    md += ["", f"Command: `{command}` ({args.threads} torch threads, {total:.0f} s in all; "
+    md += ["", f"Command: `{command}` at {state} ({args.threads} torch threads, "
+           f"{total:.0f} s in all; "
            f"MLP `optim.iters={args.iters} optim.passes=1`, CNN `optim.epochs={args.epochs}`)"]
     now = tray_yaml.stat().st_mtime_ns if tray_yaml.is_file() else None
     if tray_stamp is not None and now != tray_stamp:
         md.append(f"Note: {tray_yaml.parent} was rewritten while this ran.")
+    if not same_look(tray_yaml.parent, "tray"):
+        md.append(f"Note: {tray_yaml.parent} was made with other look=tray settings than "
+                  "configs/look/tray.yaml holds now (it is made only when missing).")
     text = "\n".join(md) + "\n"
     print(text, end="")
     if out is not None:
