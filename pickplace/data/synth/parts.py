@@ -62,6 +62,7 @@ class Part:
     lead_kinks: tuple[float, ...] = ()
     lead_kink_at: float = 0.5
     lead_scales: tuple[float, ...] = ()
+    print_seed: int = -1  # look=tray: a can's printed text and gloss from this seed; -1: none
 
     @property
     def label(self) -> str:

@@ -92,6 +92,8 @@ def sample_tray_part(rng: np.random.Generator, label: str, look: TrayLook, scale
     if p.kind.startswith("electrolytic"):
         p.colours[0] *= rng.uniform(0.45, 0.8)
         p.colours[1] = 0.45 * p.colours[1] + 0.55 * p.colours[0]
+    if p.kind == "electrolytic_lying":
+        p.print_seed = int(rng.integers(2**31))
     n = 3 if p.kind == "transistor" else 2
     kink = np.radians(look.lead_kink_deg)
     p.lead_kinks = tuple(float(k) for k in rng.uniform(-kink, kink, n))
@@ -129,9 +131,26 @@ def _body(m, m_inv, p: Part, size):
     x, y = camera.plane_grid(m_inv, *win)
     dx, dy = x - p.cx, y - p.cy
     ca, sa = np.cos(p.angle), np.sin(p.angle)
-    sd, bgr, _ = render_local(p, dx * ca + dy * sa, -dx * sa + dy * ca)
+    u, v = dx * ca + dy * sa, -dx * sa + dy * ca
+    sd, bgr, _ = render_local(p, u, v)
+    if p.print_seed >= 0:
+        _print_and_gloss(p, u, v, bgr)
     k = camera.local_scale(m, p.cx, p.cy)  # sd is in plane px: image px = k * plane px
     return win, np.clip(0.5 - sd * k, 0, 1), bgr
+
+
+def _print_and_gloss(p: Part, u: np.ndarray, v: np.ndarray, bgr: np.ndarray) -> None:
+    """A lying can's printed value (blocks of grey text) and the glossy line along its sleeve."""
+    a, b = p.length / 2, p.width / 2
+    r = np.random.default_rng(p.print_seed)
+    ink = r.uniform(110, 190)
+    for uc in np.linspace(-0.55, 0.45, 5) * a:
+        for vc in (-0.35 * b, 0.05 * b):
+            if r.random() < 0.55:
+                cell = (np.abs(u - uc) < 0.08 * a) & (np.abs(v - vc) < 0.14 * b)
+                bgr[cell] = ink
+    side = r.choice([-1.0, 1.0])
+    bgr += (r.uniform(30, 80) * np.exp(-(((v - side * 0.45 * b) / (0.1 * b)) ** 2)))[..., None]
 
 
 def _leads_alpha(lines: list[np.ndarray], width: float, size) -> tuple[tuple, np.ndarray] | None:
