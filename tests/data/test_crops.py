@@ -124,3 +124,26 @@ def test_negatives_targets_follow_the_frames_exhaustive_classes(tiny, tmp_path):
         collect(CropSpec(str(root), "scenes", negatives=True, exhaustive={"3_*": ["CAP"]}))
     with pytest.raises(ValueError, match="class 'DIODE' is not one of"):
         collect(CropSpec(str(root), "scenes", negatives=True, exhaustive={"s*": ["DIODE"]}))
+
+
+def test_label_pad_grows_each_box_inside_its_bounds_and_keeps_the_old_key(tiny):
+    plain = collect(CropSpec(str(tiny), "train", crops="labels"))
+    spec = CropSpec(str(tiny), "train", crops="labels", label_pad=(0.1, 0.4))
+    a, b = collect(spec), collect(spec)
+    assert np.array_equal(a.box, b.box) and np.array_equal(a.x, b.x)  # seeded per (image, box)
+    import cv2
+
+    width = cv2.imread(str(sorted((tiny / "images" / "train").iterdir())[0])).shape[1]
+    for (x, y, w, h), (px, py, pw, ph) in zip(plain.box, a.box, strict=True):
+        # Every side moved out by 10-40 % of the box's size (rounded; clipped at the image).
+        assert px <= x - 0.1 * w + 0.5 or px == 0
+        assert px >= x - 0.4 * w - 0.5 and py >= y - 0.4 * h - 0.5
+        assert px + pw >= x + w + 0.1 * w - 0.5 or px + pw == width
+        assert pw <= w * 1.8 + 1 and ph <= h * 1.8 + 1
+    assert not np.array_equal(plain.x, a.x)
+    files = sorted((tiny / "images" / "train").iterdir())
+    # No padding: the key of the crops made before the setting existed (caches stay valid).
+    assert CropSpec(str(tiny), "train", crops="labels", label_pad=(0.0, 0.0)).key(files) == (
+        CropSpec(str(tiny), "train", crops="labels").key(files)
+    )
+    assert spec.key(files) != CropSpec(str(tiny), "train", crops="labels").key(files)
