@@ -1,5 +1,6 @@
 """Classifier crops from a YOLO dataset: labels and extractor modes, the cache and its key."""
 
+import cv2
 import numpy as np
 import pytest
 
@@ -131,8 +132,6 @@ def test_label_pad_grows_each_box_inside_its_bounds_and_keeps_the_old_key(tiny):
     spec = CropSpec(str(tiny), "train", crops="labels", label_pad=(0.1, 0.4))
     a, b = collect(spec), collect(spec)
     assert np.array_equal(a.box, b.box) and np.array_equal(a.x, b.x)  # seeded per (image, box)
-    import cv2
-
     width = cv2.imread(str(sorted((tiny / "images" / "train").iterdir())[0])).shape[1]
     for (x, y, w, h), (px, py, pw, ph) in zip(plain.box, a.box, strict=True):
         # Every side moved out by 10-40 % of the box's size (rounded; clipped at the image).
