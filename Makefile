@@ -24,11 +24,15 @@ test: $(VENV)
 lint: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
 
-# The built-in synthetic workspace, plus a montage and an annotated scene to look at.
+# The built-in synthetic workspaces (look=paper, the default, and look=tray), each with a montage,
+# an annotated scene, and the gap to the real photos: their crops side by side and body sizes.
 data: $(VENV)
 	$(PY) -m pickplace.data.synth $(PYFLAGS)
 	$(PY) -m pickplace.data.preview root=data/synthetic out=data/synthetic/preview
 	$(PY) -m pickplace.data.gap synth=data/synthetic real=../shared/data/partscounter out=data/synthetic/preview
+	$(PY) -m pickplace.data.synth look=tray $(PYFLAGS)
+	$(PY) -m pickplace.data.preview root=data/tray out=data/tray/preview
+	$(PY) -m pickplace.data.gap synth=data/tray real=../shared/data/partscounter out=data/tray/preview
 
 # One training run on the built-in default: 5-fold CV + a final model (experiments/runs/...).
 train: $(VENV)

@@ -69,8 +69,10 @@ def run(cfg: DictConfig) -> None:
     out.mkdir(parents=True, exist_ok=True)
     tiles = [cv2.imread(str(root / "images" / "train" / r["file"])) for r in train["images"][:32]]
     if tiles:
-        cell = (tiles[0].shape[1], tiles[0].shape[0])
-        cv2.imwrite(str(out / "train_montage.png"), montage(tiles, 8, cell))
+        # Cells at most 320 px wide: a look=tray frame is 1280 px, 8 of them a 10k px picture.
+        f = min(320 / tiles[0].shape[1], 1.0)
+        cell = (round(tiles[0].shape[1] * f), round(tiles[0].shape[0] * f))
+        cv2.imwrite(str(out / "train_montage.png"), montage(tiles, 8 if f == 1 else 4, cell))
     if scenes["images"]:
         rec = scenes["images"][int(cfg.scene) % len(scenes["images"])]
         img = cv2.imread(str(root / "images" / "scenes" / rec["file"]))
