@@ -1,38 +1,46 @@
-"""How long the default synthetic dataset takes to make (target: under 30 s here).
+"""How long the synthetic datasets take to make (targets here: look=paper < 30 s, look=tray < 60 s).
 
-    .venv/bin/python benchmarks/synth.py [--repeats 3]
+    .venv/bin/python benchmarks/synth.py [--repeats 3] [--look paper,tray]
 
-Prints the median wall time of building + writing the default dataset into a temp folder.
+Prints the median wall time of building + writing each look's default dataset into a temp folder
+(look=tray makes its frames in worker processes: one per core, at most 8).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
 from pathlib import Path
 
-from pickplace.data.synth import SynthConfig, build, write
+from pickplace.data.synth import build, write
+from pickplace.data.synth.settings import look_config
+
+TARGET_S = {"paper": 30, "tray": 60}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--look", default="paper,tray", help="comma list of paper, tray")
     args = ap.parse_args()
-    cfg = SynthConfig()
-    times = []
-    for _ in range(args.repeats):
-        with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
-            write(cfg, build(cfg), Path(d) / "ds")
-            times.append(time.perf_counter() - t0)
-    print(
-        f"synth default dataset (312 + 104 OTHER train photos, 32 scenes of 448 objects + 96 "
-        f"OTHER distractors): "
-        f"median {statistics.median(times):.2f} s over {len(times)} runs "
-        f"(min {min(times):.2f}, max {max(times):.2f}); target < 30 s"
-    )
+    for look in args.look.split(","):
+        cfg = look_config(look)
+        times = []
+        for _ in range(args.repeats):
+            with tempfile.TemporaryDirectory() as d:
+                t0 = time.perf_counter()
+                write(cfg, build(cfg), Path(d) / "ds")
+                times.append(time.perf_counter() - t0)
+        other = cfg.n_train_other
+        print(
+            f"synth look={look} ({cfg.n_train} train + {other} OTHER, {cfg.n_scenes} scenes of "
+            f"{cfg.n_scene_objects} objects + {cfg.distractors_per_scene} distractors each; "
+            f"{os.cpu_count()} cores): median {statistics.median(times):.2f} s over {len(times)} "
+            f"runs (min {min(times):.2f}, max {max(times):.2f}); target < {TARGET_S[look]} s"
+        )
 
 
 if __name__ == "__main__":
