@@ -127,8 +127,9 @@ def test_a_bad_set_is_one_line_naming_it(sets, extra, culprit):
 
 
 def test_a_missing_set_names_its_root_key(sets, tmp_path):
-    cfg = compose_cfg("train", _mix(sets, f"data.sets.tray.root={tmp_path}/none"))
-    with pytest.raises(UserError, match=r"^data\.sets\.tray: .*data\.sets\.tray\.root="):
+    # The real set: a missing tray (or synthetic) root is made on first use instead.
+    cfg = compose_cfg("train", _mix(sets, f"data.sets.real.root={tmp_path}/none"))
+    with pytest.raises(UserError, match=r"^data\.sets\.real: data=partscounter: no dataset at"):
         load_train_data(cfg)
 
 
