@@ -105,7 +105,8 @@ bench: $(VENV) checkpoints/demo/pickplace.json
 # Sim-to-real transfer: the paper's MLP and the small CNN trained on synthetic look=paper, on the
 # tray look, on the real frames and on tray + real, each tested on the real label boxes (all, and
 # the held-out capture runs), beside the robust extractor's found rate on tray vs real frames.
-# One final model per row, no CV; ~30 min on 2 cores. Needs ../shared/data/partscounter.
+# One final model per row, no CV; ~10 min on 2 free cores (far longer when they are shared).
+# Needs ../shared/data/partscounter.
 sim2real: $(VENV)
 	$(PY) benchmarks/sim2real.py --out experiments/results/sim2real.md
 

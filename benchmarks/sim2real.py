@@ -73,8 +73,9 @@ ROWS = {  # row -> (what it trains on, its data overrides)
 }
 REAL = ROWS["c"][1]  # the real set and its held-out runs, as rows c and d hold them out
 TRAINS_ON_REAL = {"c", "d"}
-# The paper's 2 x 20000 GD steps take ~16 min on the tray set's ~7400 crops on 2 shared cores;
-# 10000 steps (one pass), as `make table1` uses on partscounter, ~4 min.
+# The paper's 2 x 20000 GD steps: 4x the MLP's time, ~70 s on tray's ~7300 crops on 2 free cores
+# but up to ~16 min when other jobs share them. 10000 steps (one pass), as `make table1` uses on
+# partscounter; `--iters 40000` is the paper's schedule (the passes are consecutive GD steps).
 DEFAULT_ITERS = 10000
 DEFAULT_EPOCHS = 30
 
