@@ -2,10 +2,16 @@
 
 One line per image: `{"image": str, "width": int, "height": int, "detections": [{"label": str|null,
 "score": float|null, "bbox": [xmin, ymin, w, h], "center_px": [x, y], "center_cm": [x, y],
-"probs": {class: float}}]}`, in pixels of the image as given. `label` and `score` are null until a
-classifier has run; `label` is `OTHER` when the classifier rejects the detection as neither class
-(its `score` is then its largest output), and `probs` (optional) holds every class's output, which
-the evaluation's precision-recall curves are drawn from.
+"angle_deg": float, "probs": {class: float}}]}`, in pixels of the image as given. `label` and
+`score` are null until a classifier has run; `label` is `OTHER` when the classifier rejects the
+detection as neither class (its `score` is then its largest output), and `probs` (optional) holds
+every class's output, which the evaluation's precision-recall curves are drawn from.
+
+`angle_deg` is the body's long-axis angle in degrees in [0, 180), in image pixels from the +x axis
+(right) towards +y (down), i.e. clockwise on screen: the synthetic generator's meta `angle_deg`.
+Extractors give the blob's `cv2.minAreaRect` long side (`vision.geometry.long_axis_deg`), boxes
+without a mask (label boxes) 0 when w >= h else 90; a square or round body gives whatever
+minAreaRect gives. Files from before it have no `angle_deg` and stay readable.
 """
 
 from __future__ import annotations
@@ -25,8 +31,9 @@ COLOURS = {"CAP": (40, 40, 220), "RES": (200, 110, 20), OTHER: (150, 150, 150), 
 
 
 def detection(bbox, center_px, center_cm, label: str | None = None, score: float | None = None,
-              probs: dict[str, float] | None = None):
-    """One detection as the contract spells it (plain floats/ints, JSON-ready)."""
+              probs: dict[str, float] | None = None, angle_deg: float | None = None):
+    """One detection as the contract spells it (plain floats/ints, JSON-ready); `angle_deg`
+    (left out when None) is put in [0, 180) and rounded to 3 decimals."""
     d = {
         "label": label,
         "score": None if score is None else round(float(score), 6),
@@ -34,6 +41,8 @@ def detection(bbox, center_px, center_cm, label: str | None = None, score: float
         "center_px": [round(float(v), 3) for v in center_px],
         "center_cm": [round(float(v), 4) for v in center_cm],
     }
+    if angle_deg is not None:
+        d["angle_deg"] = round(float(angle_deg) % 180.0, 3) % 180.0  # 179.9996 -> 0.0
     if probs is not None:
         d["probs"] = {k: round(float(v), 6) for k, v in probs.items()}
     return d
@@ -72,6 +81,10 @@ def _check(rec: Any, where: str) -> dict:
             isinstance(v, int | float) for v in pr.values())))
         if not ok:
             raise ValueError(f"{where}: detection {j} does not follow the contract")
+        a = d.get("angle_deg")
+        if "angle_deg" in d and (isinstance(a, bool) or not isinstance(a, int | float)):
+            raise ValueError(f"{where}: detection {j}: 'angle_deg' must be a number "
+                             f"(degrees in [0, 180)), got {repr(a)[:40]}")
     return rec
 
 

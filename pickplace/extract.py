@@ -69,7 +69,8 @@ def run(cfg: DictConfig) -> None:
         t0 = time.perf_counter()
         found = locate(bgr, ex, ws)
         t_run += time.perf_counter() - t0
-        dets = [detection(o.blob.bbox, o.center_px, o.center_cm) for o in found]
+        dets = [detection(o.blob.bbox, o.center_px, o.center_cm, angle_deg=o.angle_deg)
+                for o in found]
         h, w = bgr.shape[:2]
         records.append({"image": str(path), "width": w, "height": h, "detections": dets})
         if cfg.save_images:

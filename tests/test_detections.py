@@ -91,3 +91,32 @@ def test_draw_shows_a_rejected_detection_as_a_thin_grey_box_without_text():
     b, g, r = (int(v) for v in out[20, 25])
     assert b == g == r < 200  # the top edge, grey
     assert (out[23:57, 13:37] == 255).all()  # inside: no label text, no marker
+
+
+def test_angle_deg_follows_center_cm_in_range_and_rounded(tmp_path):
+    d = detection((1, 2, 3, 4), (2.5, 4.0), (0.1, 0.2), "CAP", 0.5, {"CAP": 0.5},
+                  angle_deg=30.12345)
+    assert list(d) == ["label", "score", "bbox", "center_px", "center_cm", "angle_deg", "probs"]
+    assert d["angle_deg"] == 30.123
+    assert detection((1, 2, 3, 4), (0, 0), (0, 0), angle_deg=-30)["angle_deg"] == 150.0
+    assert detection((1, 2, 3, 4), (0, 0), (0, 0), angle_deg=179.9999)["angle_deg"] == 0.0
+    assert "angle_deg" not in detection((1, 2, 3, 4), (0, 0), (0, 0))
+    p = write_jsonl(tmp_path / "d.jsonl", [_rec(detections=[d])])
+    assert read_jsonl(p)[0]["detections"][0]["angle_deg"] == 30.123
+
+
+def test_old_lines_without_angle_deg_stay_readable_and_a_string_angle_is_named(tmp_path):
+    old = _rec()
+    assert "angle_deg" not in old["detections"][0]
+    p = tmp_path / "old.jsonl"
+    p.write_text(json.dumps(old) + "\n")
+    assert read_jsonl(p)[0]["detections"][0]["bbox"] == [10, 20, 30, 40]
+    for bad in ("30", None, True):
+        rec = _rec()
+        rec["detections"][0]["angle_deg"] = bad
+        p.write_text(json.dumps(old) + "\n" + json.dumps(rec) + "\n")
+        with pytest.raises(ValueError) as e:
+            read_jsonl(p)
+        msg = str(e.value)
+        assert msg == f"{p}:2: detection 0: 'angle_deg' must be a number (degrees in [0, 180)), " \
+            f"got {bad!r}" and "\n" not in msg

@@ -111,6 +111,7 @@ def test_predict_classifies_and_never_imports_torch(trained, tmp_path):
         assert d["score"] == pytest.approx(d["probs"][top], abs=1e-6)
         assert (d["label"] == "OTHER") == (d["probs"][top] < thr[top])
         assert d["label"] in ("OTHER", top)
+        assert 0 <= d["angle_deg"] < 180 and list(d).index("angle_deg") == 5
 
 
 def test_reject_can_be_switched_off_or_set_for_all_classes(trained, tmp_path):
@@ -153,6 +154,7 @@ def test_labels_detector_classifies_every_label_box(trained, tmp_path):
         for d, o in zip(rec["detections"], objs, strict=True):
             x, y, w, h = o["bbox"]
             assert abs(d["bbox"][0] - x) <= 1 and abs(d["bbox"][2] - w) <= 1
+            assert d["angle_deg"] == (0.0 if d["bbox"][2] >= d["bbox"][3] else 90.0)  # box rule
     assert len(list((tmp_path / "l_images").glob("*.jpg"))) == 2
 
 

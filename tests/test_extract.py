@@ -29,6 +29,7 @@ def test_yolo_root_gives_contract_lines_that_find_the_parts(scenes, tmp_path, ex
     meta = json.loads((scenes / "meta" / "scenes.json").read_text())
     assert [rec["image"].split("/")[-1] for rec in recs] == [m["file"] for m in meta["images"]]
     found = objects = 0
+    axis_err = []
     s = meta["px_per_cm"]
     for rec, m in zip(recs, meta["images"], strict=True):
         assert (rec["width"], rec["height"]) == (m["width"], m["height"])
@@ -41,7 +42,14 @@ def test_yolo_root_gives_contract_lines_that_find_the_parts(scenes, tmp_path, ex
                          np.array([d["center_px"] for d in rec["detections"]]).reshape(-1, 2))
         found += fm.found
         objects += len(m["objects"])
+        for d, i in zip(rec["detections"], fm.owner, strict=True):
+            assert 0 <= d["angle_deg"] < 180
+            if i >= 0 and m["objects"][i]["kind"] in ("resistor", "electrolytic_lying"):
+                # an elongated body's long axis, in the generator's own convention
+                axis_err.append(abs((d["angle_deg"] - m["objects"][i]["angle_deg"] + 90) % 180
+                                    - 90))
     assert found / objects >= (0.9 if extractor == "robust" else 0.7)
+    assert len(axis_err) >= 6 and np.median(axis_err) <= 2 and max(axis_err) <= 15, axis_err
     assert len(list((tmp_path / "d_images").glob("*.jpg"))) == 2
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from pickplace.detections import OTHER, detection
 from pickplace.runtime.bundle import Bundle
 from pickplace.vision.extractors import make_extractor
+from pickplace.vision.geometry import box_axis_deg
 from pickplace.vision.locate import WorkspaceSpec, frame_to_cm, locate
 from pickplace.vision.preprocess import preprocess
 
@@ -99,7 +100,7 @@ class Predictor:
         found = locate(bgr, self.extractor, self.ws)
         labels, scores, probs = self.classify(bgr, [o.blob.bbox for o in found])
         return [
-            detection(o.blob.bbox, o.center_px, o.center_cm, lab, s, pr)
+            detection(o.blob.bbox, o.center_px, o.center_cm, lab, s, pr, angle_deg=o.angle_deg)
             for o, lab, s, pr in zip(found, labels, scores, probs, strict=True)
         ]
 
@@ -109,5 +110,6 @@ class Predictor:
         out = []
         for b, lab, s, pr in zip(boxes, labels, scores, probs, strict=True):
             c = (b[0] + b[2] / 2, b[1] + b[3] / 2)
-            out.append(detection(b, c, frame_to_cm(self.ws, bgr.shape, c), lab, s, pr))
+            cm = frame_to_cm(self.ws, bgr.shape, c)
+            out.append(detection(b, c, cm, lab, s, pr, angle_deg=box_axis_deg(b[2], b[3])))
         return out

@@ -16,17 +16,20 @@ import numpy as np
 
 from pickplace.paper import PX_PER_CM_96DPI
 from pickplace.vision.extractors import Extractor
+from pickplace.vision.geometry import blob_axis_deg
 from pickplace.vision.types import Blob
 from pickplace.vision.workspace import Workspace
 
 
 @dataclass(frozen=True)
 class Located:
-    """One object: its blob in frame pixels, the eq. 10-11 centre, and that centre in cm."""
+    """One object: its blob in frame pixels, the eq. 10-11 centre, that centre in cm, and its
+    long axis in frame pixels (`vision.geometry`: degrees in [0, 180), +x towards +y)."""
 
     blob: Blob
     center_px: tuple[float, float]
     center_cm: tuple[float, float]
+    angle_deg: float
 
 
 @dataclass(frozen=True)
@@ -82,14 +85,16 @@ def locate(bgr: np.ndarray, extractor: Extractor, ws: WorkspaceSpec) -> list[Loc
     if ws.corners_px is not None:
         w = Workspace.from_corners(ws.corners_px, tuple(ws.size_cm), ws.px_per_cm)
         blobs = extractor(bgr)
-        return [Located(b, b.center, tuple(w.px_to_cm(b.center))) for b in blobs]
+        return [Located(b, b.center, tuple(w.px_to_cm(b.center)), blob_axis_deg(b)) for b in blobs]
     if ws.size_cm is not None:
         w = Workspace(tuple(ws.size_cm), ws.px_per_cm)
         fitted = w.fit(bgr)
         sx, sy = bgr.shape[1] / fitted.shape[1], bgr.shape[0] / fitted.shape[0]
         out = []
-        for b in extractor(fitted):
+        for b in extractor(fitted):  # the angle from the fitted mask mapped to frame pixels
             cx, cy = b.center
-            out.append(Located(_scaled(b, sx, sy), (cx * sx, cy * sy), tuple(w.px_to_cm((cx, cy)))))
+            out.append(Located(_scaled(b, sx, sy), (cx * sx, cy * sy), tuple(w.px_to_cm((cx, cy))),
+                               blob_axis_deg(b, (sx, sy))))
         return out
-    return [Located(b, b.center, frame_to_cm(ws, bgr.shape, b.center)) for b in extractor(bgr)]
+    return [Located(b, b.center, frame_to_cm(ws, bgr.shape, b.center), blob_axis_deg(b))
+            for b in extractor(bgr)]
