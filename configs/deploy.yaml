@@ -7,6 +7,8 @@ defaults:
   - override hydra/job_logging: stdout   # terminal only
 
 weights: null                # an export folder (model.onnx + pickplace.json); not needed for a .jsonl source
+                             #   (a heatnet export, task=detect, is the learned detector)
+classifier: null             # with a heatnet export: a classifier export that relabels its boxes
 source: null                 # an image, a folder or YOLO root, a camera index (0), a video file, or a
                              #   detections .jsonl (predict's output): required
 split: null                  # for a YOLO root: the split to read (default: scenes)

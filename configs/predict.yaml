@@ -9,7 +9,10 @@ weights: null                # an export folder (model.onnx + pickplace.json): r
 source: null                 # an image, a folder of images, or a YOLO dataset root: required
 split: null                  # for a YOLO root: the split to read (default: scenes, else the first)
 only: null                   # a file of image names (e.g. a run's holdout.txt): process just those
-detector: pipeline           # pipeline: extract, then classify | labels: classify the label boxes
+detector: auto               # auto: learned for a heatnet export, else pipeline | pipeline: extract, then
+                             #   classify | labels: classify the label boxes | learned: heatnet (task=detect)
+classifier: null             # with a heatnet export: a classifier export that relabels its boxes (its
+                             #   reject says OTHER); null: the heatmap's class
 out: experiments/predict/detections.jsonl   # the JSONL written (atomically, when all is done)
 save_images: false           # also write annotated copies (boxes, labels, scores, cm) to <out stem>_images/
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)

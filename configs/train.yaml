@@ -7,6 +7,7 @@ defaults:
   - model: mlp               # mlp (the paper) | cnn
   - optim: gd                # gd (the paper) | cg | lbfgs | adam
   - extractor: robust        # cuts the crops when data.crops=extractor (paper: 96.5 % CV, robust 99.0 %)
+  - task: classify           # classify (crops: the paper) | detect (heatnet on whole frames)  (after the groups it overrides)
   - override hydra/job_logging: stdout  # the run folder holds metrics.json and TensorBoard events
   - _self_
 

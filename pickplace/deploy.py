@@ -13,7 +13,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.arm.cell import Cell, Faulted, Options, settings_for
@@ -79,8 +78,7 @@ def run(cfg: DictConfig) -> None:
 
         predictor = predictor_from(cfg)
         # a first inference is slow (allocations): not on a live frame
-        predictor.frame(np.full((64, 64, 3), 255, np.uint8))
-        predictor.classify(np.ones((32, 32), np.float32), [(0, 0, 20, 20)])
+        predictor.warm()
     todo = jobs(cfg.source, predictor, int(cfg.frames), cfg.split)
     opts = Options(Path(cfg.out), passes, float(cfg.min_score), bool(cfg.dry_run),
                    bool(cfg.resume), bool(cfg["yes"]), cfg.scene)

@@ -156,6 +156,10 @@ def metadata(ck: dict, run: Path, onnx_path: Path, parity: float) -> dict:
 def export(run: Path, out: Path, opset: int = 17) -> Path:
     """Write the export folder for `run` to `out`; returns `out`."""
     ck = load_checkpoint(run)
+    if ck.get("task") == "detect":  # heatnet: a whole-frame graph, its own metadata
+        from pickplace.training.detect_export import export_detector
+
+        return export_detector(ck, run, out, opset, _git_commit())
     net = build_model(ck)
     flushed = flush_denormals(net)
     size = int(ck["input_size"])
@@ -202,6 +206,12 @@ def run(cfg: DictConfig) -> None:
         raise UserError("run=RUN_DIR (a training run folder with model.pt) is required")
     out = export(Path(cfg.run), Path(cfg.out), int(cfg.opset))
     meta = json.loads((out / META).read_text())
+    if meta.get("task") == "detect":
+        thr = ", ".join(f"{c} {v:.2f}" for c, v in meta["thresholds"].items())
+        print(f"export: {cfg.run} -> {out} (model.onnx, {META}); heatnet at "
+              f"{meta['input']['px_per_cm']:g} px/cm, classes {meta['classes']}, peak thresholds "
+              f"{thr}, ONNX parity {meta['parity_max_abs_diff']:.1e}")
+        return
     acc = meta["metrics"]["cv_accuracy_mean"]
     thr = meta.get("thresholds") or {}
     rej = ", reject below " + ", ".join(f"{c} {v:.3f}" for c, v in thr.items()) if thr else ""

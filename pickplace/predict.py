@@ -1,5 +1,6 @@
 """`python -m pickplace.predict weights=DIR source=IMAGE|FOLDER|YOLO_ROOT [split=NAME]
-[detector=pipeline|labels] [extractor=...] out=FILE.jsonl [save_images=true]`
+[detector=auto|pipeline|labels|learned] [classifier=DIR]
+[extractor=...] out=FILE.jsonl [save_images=true]`
 
 Classified detections in the JSONL contract, with onnxruntime, numpy and OpenCV only: this module
 and everything it imports stay clear of torch, so it runs on a small robot PC.
@@ -37,11 +38,11 @@ def run(cfg: DictConfig) -> None:
     if cfg.source is None:
         raise UserError("source=IMAGE|FOLDER|YOLO_ROOT is required")
     t_start = time.perf_counter()
+    if cfg.detector not in ("auto", "pipeline", "labels", "learned"):
+        raise UserError(f"detector={cfg.detector!r}: choose auto, pipeline, labels or learned")
     pred = predictor_from(cfg)
     files, root, split = list_source(cfg.source, cfg.split)
     files = keep_only(files, read_names(cfg.only) if cfg.only else None, f"only={cfg.only}")
-    if cfg.detector not in ("pipeline", "labels"):
-        raise UserError(f"detector={cfg.detector!r}: choose pipeline or labels")
     names = None
     if cfg.detector == "labels":
         if root is None:
@@ -79,13 +80,19 @@ def run(cfg: DictConfig) -> None:
     write_jsonl(out, records)
     n = sum(len(r["detections"]) for r in records)
     n_other = sum(d["label"] == OTHER for r in records for d in r["detections"])
-    thr = pred.thresholds
+    learned = pred.bundle.task == "detect"
+    kind = ("learned" if learned else "pipeline") if cfg.detector == "auto" else cfg.detector
+    thr = pred.classifier.thresholds if learned and pred.classifier else pred.thresholds
     rej = (f", {n_other} rejected as {OTHER} (below " + ", ".join(
         f"{c} {v:.3f}" for c, v in thr.items()) + ")") if thr else ", no reject (argmax)"
+    if learned:
+        rej = ", heat peaks above " + ", ".join(
+            f"{c} {v:.2f}" for c, v in pred.thresholds.items()) + (
+            f", relabelled by classifier={cfg.classifier}{rej}" if pred.classifier else "")
     per_frame.sort()
     med = 1000 * per_frame[len(per_frame) // 2]
     print(
-        f"predict: {len(records)} images, {n} detections ({cfg.detector}){rej}, first result "
+        f"predict: {len(records)} images, {n} detections ({kind}){rej}, first result "
         f"{first:.2f} s after start, median {med:.1f} ms/frame -> {out}"
         + (f"; skipped {len(skipped)} unreadable file(s)" if skipped else "")
     )

@@ -44,6 +44,8 @@ def run(cfg: DictConfig) -> float:
             f"train: {run_dir} already finished (cv {100 * m['cv_accuracy_mean']:.2f} %), skipped"
         )
         return m["cv_accuracy_mean"]
+    if cfg.task.name == "detect":
+        return _detect(cfg, run_dir)
     grid = sweep_grid(cfg)
     pre = str(cfg.preprocess.method)
     if grid is None:
@@ -70,6 +72,25 @@ def run(cfg: DictConfig) -> float:
         f"in {res.seconds:.1f} s{batched} -> {run_dir}"
     )
     return res.mean
+
+
+def _detect(cfg: DictConfig, run_dir: Path) -> float:
+    """task=detect: heatnet on whole frames (training/detect.py); returns held-out found."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from pickplace.training.detect import save, train_detector
+
+    with SummaryWriter(str(run_dir)) as tb:
+        ck = train_detector(cfg, tb)
+    save(run_dir, ck)
+    m = ck["metrics"]
+    held = m["held_out"]
+    got = (f"held-out found {100 * held['found']:.1f} %, whole system "
+           f"{100 * held['whole_system']:.1f} %, thresholds " + ", ".join(
+               f"{c} {v:.2f}" for c, v in ck["thresholds"].items())) if held else "nothing held out"
+    print(f"train: {cfg.data.name} heatnet {m['steps']} steps in {m['train_seconds']:.0f} s on "
+          f"{m['device']}: {got} -> {run_dir}")
+    return held["found"] if held else 0.0
 
 
 def main() -> None:

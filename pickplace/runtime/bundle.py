@@ -34,6 +34,11 @@ class Bundle:
         return list(self.meta["classes"])
 
     @property
+    def task(self) -> str:
+        """classify (crops -> class outputs) or detect (a frame -> heatmaps)."""
+        return str(self.meta.get("task", "classify"))
+
+    @property
     def size(self) -> int:
         return int(self.meta["preprocess"]["size"])
 
@@ -59,6 +64,7 @@ def load_bundle(root: str | Path, threads: int = 1) -> Bundle:
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise BundleError(f"{meta_p}: not valid JSON ({e})") from None
     for key in ("format", "classes", "preprocess", "extractor", "workspace", "onnx_sha256"):
+        # (a detector's preprocess and extractor are null: it cuts no crops)
         if key not in meta:
             raise BundleError(f"{meta_p}: no '{key}' entry")
     if meta["format"] != FORMAT:
@@ -73,6 +79,8 @@ def load_bundle(root: str | Path, threads: int = 1) -> Bundle:
         sess = ort.InferenceSession(blob, opts, providers=["CPUExecutionProvider"])
     except Exception as e:  # onnxruntime raises its own types for a bad graph
         raise BundleError(f"{onnx_p}: cannot load ({str(e).splitlines()[0][:120]})") from None
+    if meta.get("task") == "detect":
+        return _detector(root, meta, meta_p, sess)
     (inp,), (out,) = sess.get_inputs(), sess.get_outputs()
     s = int(meta["preprocess"]["size"])
     if list(inp.shape[1:]) != [1, s, s]:
@@ -81,4 +89,24 @@ def load_bundle(root: str | Path, threads: int = 1) -> Bundle:
         raise BundleError(
             f"{meta_p}: {len(meta['classes'])} classes but model.onnx outputs {out.shape[-1]}"
         )
+    return Bundle(root, meta, sess)
+
+
+def _detector(root: Path, meta: dict, meta_p: Path, sess) -> Bundle:
+    """A task=detect export: input `frame` (1, 3, H, W), outputs `heat` (K channels) and `reg`."""
+    ins, outs = sess.get_inputs(), sess.get_outputs()
+    names = [o.name for o in outs]
+    if [i.name for i in ins] != ["frame"] or names != ["heat", "reg"]:
+        raise BundleError(f"{meta_p}: task detect, but model.onnx maps "
+                          f"{[i.name for i in ins]} -> {names}, not frame -> heat, reg")
+    k = outs[0].shape[1]
+    if k != len(meta["classes"]):
+        raise BundleError(f"{meta_p}: {len(meta['classes'])} classes but model.onnx's heat has "
+                          f"{k} channels")
+    for key in ("input", "thresholds"):
+        if not isinstance(meta.get(key), dict):
+            raise BundleError(f"{meta_p}: task detect needs an '{key}' entry")
+    missing = [c for c in meta["classes"] if c not in meta["thresholds"]]
+    if missing:
+        raise BundleError(f"{meta_p}: thresholds name no {missing[0]!r}")
     return Bundle(root, meta, sess)

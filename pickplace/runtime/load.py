@@ -1,4 +1,8 @@
-"""An export folder and the user's overrides -> a ready Predictor (used by predict and deploy)."""
+"""An export folder and the user's overrides -> a ready Predictor (used by predict and deploy).
+
+A classify export gives the extract-then-classify Predictor; a detect export (heatnet) the
+DetectPredictor, optionally with `classifier=` (a classify export) labelling its boxes.
+"""
 
 from __future__ import annotations
 
@@ -8,19 +12,46 @@ from omegaconf import OmegaConf
 
 from pickplace.errors import UserError
 from pickplace.runtime.bundle import BundleError, load_bundle
+from pickplace.runtime.detector import DetectPredictor
 from pickplace.runtime.predictor import Predictor
 
 
-def predictor_from(cfg: Any) -> Predictor:
+def _plain(cfg: Any, key: str):
+    return OmegaConf.to_container(cfg[key], resolve=True) if cfg.get(key) else None
+
+
+def predictor_from(cfg: Any) -> Predictor | DetectPredictor:
     """`cfg.weights` (an export folder), `cfg.threads`, and optional `extractor` / `workspace` /
-    `reject` overrides; a missing or inconsistent export is a UserError naming the file."""
+    `reject` / `detector` / `classifier` overrides; a missing or inconsistent export, or one that
+    does not fit `detector=`, is a UserError naming the file."""
     if cfg.weights is None:
         raise UserError("weights=DIR (an export folder from pickplace.export) is required")
+    detector = None if cfg.get("detector") == "auto" else cfg.get("detector")
     try:
         bundle = load_bundle(cfg.weights, int(cfg.threads))
-        ex = OmegaConf.to_container(cfg.extractor, resolve=True) if cfg.get("extractor") else None
-        ws = OmegaConf.to_container(cfg.workspace, resolve=True) if cfg.get("workspace") else None
-        rej = OmegaConf.to_container(cfg.reject, resolve=True) if cfg.get("reject") else None
-        return Predictor(bundle, ex, ws, rej)
+        ex, ws, rej = _plain(cfg, "extractor"), _plain(cfg, "workspace"), _plain(cfg, "reject")
+        if bundle.task != "detect":
+            if detector == "learned":
+                raise UserError(f"detector=learned: weights={cfg.weights} is a classifier export;"
+                                " give a task=detect export (heatnet), the classifier as "
+                                "classifier=DIR")
+            if cfg.get("classifier"):
+                raise UserError("classifier= relabels a learned detector's boxes: weights= must "
+                                "then be a task=detect export")
+            return Predictor(bundle, ex, ws, rej)
+        if detector not in (None, "learned"):
+            raise UserError(f"detector={detector}: weights={cfg.weights} is a learned detector "
+                            "(heatnet) export; use detector=learned")
+        clf = None
+        if cfg.get("classifier"):
+            cb = load_bundle(cfg.classifier, int(cfg.threads))
+            if cb.task != "classify":
+                raise UserError(f"classifier={cfg.classifier}: not a classifier export")
+            clf = Predictor(cb, ex, ws, rej)
+        # Without a classifier, reject.threshold is the one peak threshold of every class.
+        thr = None
+        if clf is None and rej and rej.get("threshold") is not None:
+            thr = {c: float(rej["threshold"]) for c in bundle.classes}
+        return DetectPredictor(bundle, ws, thr, clf)
     except (BundleError, ValueError, TypeError) as e:
         raise UserError(str(e)) from None

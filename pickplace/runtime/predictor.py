@@ -104,6 +104,11 @@ class Predictor:
             for o, lab, s, pr in zip(found, labels, scores, probs, strict=True)
         ]
 
+    def warm(self) -> None:
+        """A first inference allocates: run it before a live frame."""
+        self.frame(np.full((64, 64, 3), 255, np.uint8))
+        self.classify(np.ones((32, 32), np.float32), [(0, 0, 20, 20)])
+
     def boxes(self, bgr: np.ndarray, boxes: list[tuple[int, int, int, int]]) -> list[dict]:
         """Classify given boxes (label boxes, `detector=labels`) instead of extracting."""
         labels, scores, probs = self.classify(bgr, boxes)

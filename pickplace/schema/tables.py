@@ -110,6 +110,8 @@ PREPROCESS = Pick("method", {
 MODEL = Pick("name", {
     "mlp": {"name": choice("mlp"), "init": choice("ex4", "torch")},
     "cnn": {"name": choice("cnn"), "channels": Seq(COUNT, n=2)},
+    "heatnet": {"name": choice("heatnet"), "px_per_cm": POSITIVE, "channels": Seq(COUNT, n=4),
+                "blocks": Int(0)},
 })
 
 OPTIM = Pick("name", {
@@ -118,6 +120,20 @@ OPTIM = Pick("name", {
     "lbfgs": {"name": choice("lbfgs"), "iters": COUNT, "passes": COUNT, "history": COUNT},
     "adam": {"name": choice("adam"), "lr": POSITIVE, "epochs": COUNT, "batch_size": COUNT,
              "passes": COUNT},
+    "adamw": {"name": choice("adamw"), "lr": POSITIVE, "weight_decay": NONNEG, "steps": COUNT,
+              "warmup": Int(0), "batch": COUNT},
+})
+
+TASK = Pick("name", {
+    "classify": {"name": choice("classify")},
+    "detect": {
+        "name": choice("detect"), "holdout": Float(0, lt=1, null=True), "crop": Int(32),
+        "threshold": Float(gt=0, lt=1), "val_every": COUNT,
+        "loss_weights": {k: NONNEG for k in ("heat", "offset", "size", "angle")},
+        "augment": {"scale": Float(1, 3), "object_crop_p": SHARE, "white_balance": Float(0, lt=1),
+                    "brightness": Float(0, lt=1), "contrast": Float(0, lt=1), "blur_p": SHARE,
+                    "blur_sigma": Float(0.3, 10), "noise": NONNEG},
+    },
 })
 
 MARGIN = POSITIVE  # a wait for motion may take this many times the estimated time
@@ -234,7 +250,7 @@ REJECT = {"enabled": Bool(), "threshold": Float(0, 1, null=True)}
 
 COMMANDS: Mapping[str, Table] = {
     "train": {
-        "data": DATA, "preprocess": PREPROCESS, "model": MODEL, "optim": OPTIM,
+        "task": TASK, "data": DATA, "preprocess": PREPROCESS, "model": MODEL, "optim": OPTIM,
         "extractor": EXTRACTOR,
         "hidden": COUNT,
         "lam": NONNEG,
@@ -272,7 +288,7 @@ COMMANDS: Mapping[str, Table] = {
     "predict": {
         "extractor": EXTRACTOR, "workspace": WORKSPACE,
         "weights": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
-        "detector": choice("pipeline", "labels"),
+        "detector": choice("auto", "pipeline", "labels", "learned"), "classifier": MAYBE,
         "out": OUT, "save_images": Bool(), "threads": THREADS, "reject": REJECT,
     },
     "evaluate": {
@@ -289,7 +305,7 @@ COMMANDS: Mapping[str, Table] = {
     },
     "deploy": {
         "arm": ARM, "extractor": EXTRACTOR, "workspace": WORKSPACE,
-        "weights": MAYBE, "split": MAYBE,
+        "weights": MAYBE, "split": MAYBE, "classifier": MAYBE,
         "source": Text(null=True, numbers=True, hint="a path or a camera index"),
         "frames": COUNT,
         "passes": COUNT,

@@ -1,0 +1,31 @@
+# @package _global_
+# The learned detector (pickplace/training/detect.py): heatnet trained on whole frames, the synthetic
+# tray scenes and the real photos together, validated on held-out capture runs of the real ones.
+#   python -m pickplace.train task=detect model=heatnet
+defaults:
+  - override /data: mix        # data.sets.real (partscounter) + data.sets.tray (synthetic tray)
+  - override /model: heatnet
+  - override /optim: adamw
+
+task:
+  name: detect
+  holdout: 0.2                   # share of each capture-run dataset's frames held out (whole runs, the
+                                 #   same runs as the classifier's data.holdout=0.2): validation and the
+                                 #   threshold choice; null: each dataset's own data.holdout
+  crop: 256                      # training crops (net pixels, square): 12.8 x 12.8 cm at 20 px/cm
+  threshold: 0.3                 # peak threshold before the held-out choice (and where nothing is held out)
+  val_every: 250                 # steps between held-out evaluations (TensorBoard val/*)
+  loss_weights:                  # CenterNet's: the heat carries the detection, the rest refine it
+    heat: 1.0                    #   focal loss on the class heatmaps
+    offset: 1.0                  #   L1 of the centre's sub-cell offset
+    size: 0.5                    #   L1 of log box width and height
+    angle: 0.5                   #   L1 of (sin 2θ, cos 2θ), where the angle is known (synthetic frames)
+  augment:                       # per crop, after scaling the frame to model.px_per_cm
+    scale: 1.3                   #   zoom by a log-uniform factor in [1/scale, scale] (a user's px/cm errs)
+    object_crop_p: 0.85          #   share of crops placed around a part (the rest anywhere: junk, desk)
+    white_balance: 0.12          #   per-channel gain in 1 +- this
+    brightness: 0.3              #   exposure gain in 1 +- this
+    contrast: 0.3                #   contrast about the mean in 1 +- this
+    blur_p: 0.3                  #   share of crops blurred (Gaussian, sigma up to blur_sigma px)
+    blur_sigma: 1.5
+    noise: 0.03                  #   sensor noise: Gaussian sigma up to this (of full scale)

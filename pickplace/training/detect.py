@@ -1,0 +1,225 @@
+"""`task=detect`: train heatnet on whole frames, validate on held-out capture runs, pick thresholds.
+
+A plain loop (nanoGPT): AdamW with warm-up and cosine decay over `optim.steps` batches of random
+augmented crops; every `val_every` steps the net runs on the held-out frames whole, through the same
+decoder and scoring as deployment (`runtime/detector.py`, `evaluation/`), and TensorBoard gets the
+losses, found, whole-system accuracy, per-class precision and one frame's heatmaps. At the end each
+class's peak threshold is chosen on the held-out frames (the F1 of the class on the frames that
+label it, the other class fixed), so the export carries thresholds chosen on frames it never
+trained on; with no held-out frames the thresholds stay at `detect.threshold`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from pickplace.errors import UserError
+from pickplace.evaluation.load import evaluate_split
+from pickplace.evaluation.score import summarize
+from pickplace.models.heatnet import HeatNet, focal_loss, reg_loss
+from pickplace.runtime.detector import net_input, records
+from pickplace.training.detect_data import DetectFrame, batch, load_frames
+from pickplace.training.kfold import device_of
+from pickplace.vision.locate import WorkspaceSpec
+
+GRID = np.round(np.arange(0.05, 0.95, 0.05), 2)  # candidate peak thresholds
+
+
+def make_net(cfg: DictConfig, n_classes: int) -> HeatNet:
+    return HeatNet(n_classes, tuple(cfg.model.channels), int(cfg.model.blocks))
+
+
+def infer(net: HeatNet, frames: list[DetectFrame], dev: torch.device) -> list[tuple]:
+    """(heat, reg) numpy outputs of each whole frame, in eval mode."""
+    net.eval()
+    out = []
+    with torch.no_grad():
+        for f in frames:
+            z, reg = net(torch.from_numpy(net_input(f.image)).to(dev))
+            out.append((torch.sigmoid(z)[0].cpu().numpy(), reg[0].cpu().numpy()))
+    net.train()
+    return out
+
+
+def _records(frames, outs, classes, thr, ppcm_net) -> list[dict]:
+    recs = []
+    for f, (heat, reg) in zip(frames, outs, strict=True):
+        h, w = round(f.image.shape[0] / f.scale), round(f.image.shape[1] / f.scale)
+        ws = WorkspaceSpec(px_per_cm=ppcm_net / f.scale)
+        dets = records(heat, reg, classes, thr, (f.scale, f.scale), (h, w, 3), ws)
+        recs.append({"image": f.name, "width": w, "height": h, "detections": dets})
+    return recs
+
+
+def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, Any]:
+    """metrics of the held-out frames at per-class thresholds `thr`, as `evaluate` computes them,
+    summed over datasets: found, whole system and per class precision / recall."""
+    groups = defaultdict(list)
+    for i, f in enumerate(frames):
+        groups[(f.root, f.split)].append(i)
+    tot = defaultdict(float)
+    per = {c: defaultdict(float) for c in classes}
+    for (root, split), idx in groups.items():
+        recs = _records([frames[i] for i in idx], [outs[i] for i in idx], classes, thr, ppcm_net)
+        ev = evaluate_split(recs, root, split, classes, only={frames[i].name for i in idx})
+        s = summarize(ev)
+        for k in ("objects", "found", "tp", "tn", "detections"):
+            tot[k] += s[k]
+        for c in classes:
+            for k in ("objects", "correct", "detections"):
+                per[c][k] += s["per_class"][c][k]
+            per[c]["hits"] += s["per_class"][c]["precision"] * s["per_class"][c]["detections"] \
+                if s["per_class"][c]["detections"] else 0.0
+
+    def r(a, b):
+        return a / b if b else float("nan")
+
+    return {
+        "objects": int(tot["objects"]), "found": r(tot["found"], tot["objects"]),
+        "whole_system": r(tot["tp"] + tot["tn"], tot["objects"]),
+        "detections_per_frame": r(tot["detections"], len(frames)),
+        "per_class": {c: {"precision": r(p["hits"], p["detections"]),
+                          "recall": r(p["correct"], p["objects"]), "objects": int(p["objects"])}
+                      for c, p in per.items()},
+    }
+
+
+def choose_thresholds(frames, outs, classes, start: float, ppcm_net) -> np.ndarray:
+    """Per class the grid threshold of the best F1 of that class, the others held fixed."""
+    thr = np.full(len(classes), start, np.float32)
+    for k, c in enumerate(classes):
+        best = (-1.0, start)
+        for t in GRID:
+            thr[k] = t
+            p = score(frames, outs, classes, thr, ppcm_net)["per_class"][c]
+            pr, rc = p["precision"], p["recall"]
+            f1 = 0.0 if not (pr + rc > 0) else 2 * pr * rc / (pr + rc)
+            if f1 > best[0]:
+                best = (f1, float(t))
+        thr[k] = best[1]
+    return thr
+
+
+def _heat_image(heat: np.ndarray) -> np.ndarray:
+    """(K, h, w) heat -> a (3, h, w) picture: CAP red, RES blue, as the annotated frames."""
+    pic = np.zeros((3,) + heat.shape[1:], np.float32)
+    pic[0] = heat[0]
+    if len(heat) > 1:
+        pic[2] = heat[1]
+    return pic
+
+
+def _lr(cfg: DictConfig, step: int) -> float:
+    o = cfg.optim
+    warm = int(o.warmup)
+    if step < warm:
+        return float(o.lr) * (step + 1) / warm
+    t = (step - warm) / max(1, int(o.steps) - warm)
+    return float(o.lr) * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * t)))
+
+
+def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
+    """Train; returns the checkpoint dict (state_dict, thresholds, metrics, config)."""
+    if cfg.model.name != "heatnet":
+        raise UserError(f"task=detect trains model=heatnet, not model={cfg.model.name}")
+    classes = list(cfg.data.classes)
+    t0 = time.perf_counter()
+    frames, held = load_frames(cfg)
+    if not frames:
+        raise UserError(f"data={cfg.data.name}: no training frames")
+    torch.manual_seed(int(cfg.seed))
+    rng = np.random.default_rng(int(cfg.seed))
+    dev = device_of(cfg)
+    net = make_net(cfg, len(classes)).to(dev)
+    o, a, dcfg = cfg.optim, cfg.task.augment, cfg.task
+    opt = torch.optim.AdamW(net.parameters(), lr=float(o.lr), weight_decay=float(o.weight_decay))
+    by_set: dict[str, list[int]] = defaultdict(list)
+    for i, f in enumerate(frames):
+        by_set[f.set].append(i)
+    w = {k: float(v) for k, v in dcfg.loss_weights.items()}
+    ppcm = float(cfg.model.px_per_cm)
+    thr0 = np.full(len(classes), float(dcfg.threshold), np.float32)
+    history = []
+    for step in range(int(o.steps)):
+        for g in opt.param_groups:
+            g["lr"] = _lr(cfg, step)
+        b = batch(rng, frames, by_set, int(o.batch), int(dcfg.crop), a, len(classes))
+        t = {k: torch.from_numpy(v).to(dev) for k, v in b.items()}
+        z, reg = net(t["x"])
+        losses = {"heat": focal_loss(z, t["heat"], t["channel_mask"]),
+                  **reg_loss(reg, t["reg"], t["reg_mask"], t["angle_mask"])}
+        loss = sum(w[k] * v for k, v in losses.items())
+        if not torch.isfinite(loss):
+            raise RuntimeError(f"task=detect: the loss is {float(loss)} at step {step}; "
+                               "try a lower optim.lr")
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        last = step + 1 == int(o.steps)
+        if writer is not None and (step % int(cfg.log_every) == 0 or last):
+            writer.add_scalar("loss/total", loss.item(), step)
+            for k, v in losses.items():
+                writer.add_scalar(f"loss/{k}", v.item(), step)
+            writer.add_scalar("lr", opt.param_groups[0]["lr"], step)
+        if held and (step % int(dcfg.val_every) == 0 and step or last):
+            outs = infer(net, held, dev)
+            m = score(held, outs, classes, thr0, ppcm)
+            history.append({"step": step, "loss": loss.item(), **m})
+            log(f"detect: step {step + 1}/{o.steps} loss {loss.item():.3f} held-out found "
+                f"{100 * m['found']:.1f} %, whole system {100 * m['whole_system']:.1f} %, "
+                + ", ".join(f"{c} precision {100 * p['precision']:.1f} %"
+                            for c, p in m["per_class"].items()))
+            if writer is not None:
+                writer.add_scalar("val/found", m["found"], step)
+                writer.add_scalar("val/whole_system", m["whole_system"], step)
+                for c, p in m["per_class"].items():
+                    writer.add_scalar(f"val/precision_{c}", p["precision"], step)
+                writer.add_image("val/heat", _heat_image(outs[0][0]), step)
+        elif not held and (step % int(dcfg.val_every) == 0 or last):
+            log(f"detect: step {step + 1}/{o.steps} loss {loss.item():.3f}")
+    seconds = time.perf_counter() - t0
+    thr, held_m = thr0, None
+    if held:
+        outs = infer(net, held, dev)
+        thr = choose_thresholds(held, outs, classes, float(dcfg.threshold), ppcm)
+        held_m = score(held, outs, classes, thr, ppcm)
+    ck_cfg = OmegaConf.to_container(cfg, resolve=True)
+    net = net.cpu().eval()
+    return {
+        "task": "detect",
+        "model": "heatnet",
+        "state_dict": net.state_dict(),
+        "classes": classes,
+        "config": ck_cfg,
+        "px_per_cm": ppcm,
+        "thresholds": {c: float(v) for c, v in zip(classes, thr, strict=True)},
+        "metrics": {"task": "detect", "train_seconds": seconds, "steps": int(o.steps),
+                    "frames": {"train": len(frames), "held_out": len(held)},
+                    "held_out_names": sorted(f"{f.set}/{f.name}" for f in held),
+                    "held_out": held_m, "history": history,
+                    "thresholds": {c: float(v) for c, v in zip(classes, thr, strict=True)},
+                    "device": str(dev)},
+    }
+
+
+def save(run_dir: Path, ck: dict) -> None:
+    """model.pt, then metrics.json (last: its presence means finished) into the run folder."""
+    import json
+
+    from pickplace.atomic import write_file
+
+    def pt(f):
+        torch.save(ck, f)
+
+    write_file(run_dir / "model.pt", pt)
+    m = {**ck["metrics"], "classes": ck["classes"], "thresholds": ck["thresholds"],
+         "config": ck["config"]}
+    write_file(run_dir / "metrics.json", (json.dumps(m, indent=1, default=float) + "\n").encode())
