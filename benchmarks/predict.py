@@ -7,17 +7,24 @@ Start-up: wall time from spawning a fresh Python to its first frame's detections
 onnxruntime predictor and for one that loads model.pt with torch. Per frame: extraction +
 crops + classification on 1280x720 frames (real partscounter frames when present, and synthetic
 scenes resized), decoding excluded, one thread everywhere.
+
+A heatnet export (task=detect) as --weights: the learned detector (DetectPredictor: scale, pad,
+onnxruntime, heatmap decoding; target <= 20 ms per 1280x720 frame on one core) beside the same net
+in torch (built from the export's source run, model.pt) behind the same scaling and heatmap
+decoding, both timed at start-up and per frame (image decoding excluded, one thread).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -57,6 +64,49 @@ with torch.no_grad():
 print("FIRST", len(out), flush=True)
 """
 
+OURS_DETECT = """
+import sys, cv2
+cv2.setNumThreads(1)
+from pickplace.runtime.bundle import load_bundle
+from pickplace.runtime.detector import DetectPredictor
+from pickplace.vision.image import read_image
+p = DetectPredictor(load_bundle(sys.argv[1]))
+d = p.frame(read_image(sys.argv[2]))
+print("FIRST", len(d), flush=True)
+"""
+
+TORCH_DETECT = """
+import sys, cv2, torch
+cv2.setNumThreads(1); torch.set_num_threads(1)
+sys.path.insert(0, "benchmarks")
+from predict import torch_detector
+from pickplace.vision.image import read_image
+d = torch_detector(sys.argv[1]).frame(read_image(sys.argv[2]))
+print("FIRST", len(d), flush=True)
+"""
+
+
+def torch_detector(weights: str):
+    """The export's heatnet in torch, from its source run's model.pt, behind DetectPredictor's
+    own scaling, padding and decoding: only the net's runtime differs from ours."""
+    import torch
+
+    from pickplace.export import load_checkpoint
+    from pickplace.models.heatnet import HeatNetOutputs
+    from pickplace.runtime.detector import DetectPredictor
+    from pickplace.training.detect_export import build_heatnet
+
+    meta = json.loads((Path(weights) / "pickplace.json").read_text())
+    net = HeatNetOutputs(build_heatnet(load_checkpoint(Path(meta["source_run"])))).eval()
+
+    class Session:  # the one onnxruntime call DetectPredictor makes, answered by torch
+        def run(self, names, feeds):
+            with torch.no_grad():
+                heat, reg = net(torch.from_numpy(feeds["frame"]))
+            return [{"heat": heat, "reg": reg}[n].numpy() for n in names]
+
+    return DetectPredictor(SimpleNamespace(meta=meta, session=Session()))
+
 
 def first_frame_seconds(code: str, weights: str, image: str) -> float:
     t0 = time.perf_counter()
@@ -81,6 +131,9 @@ def main() -> None:
         raise SystemExit(f"predict benchmark: no export at {args.weights} (run `make demo`)")
     cv2.setNumThreads(1)
     fr = frames(args.frames)
+    meta = json.loads((Path(args.weights) / "pickplace.json").read_text())
+    if meta.get("task") == "detect":
+        return detector(args, fr)
     with tempfile.TemporaryDirectory() as d:
         img = str(Path(d) / "frame.png")
         cv2.imwrite(img, fr[0][1])
@@ -109,6 +162,54 @@ def main() -> None:
         print(f"{kind} frames: {len(imgs)} x 1280x720, one core: median "
               f"{1000 * statistics.median(per):.1f} ms/frame (extract + classify, "
               f"{np.median(n_det):.0f} objects/frame; target 15 ms)")
+
+
+def per_frame_ms(fn, imgs: list[np.ndarray], repeats: int) -> tuple[float, float]:
+    """(median over frames of each frame's median ms over repeats, median detections)."""
+    per, n_det = [], []
+    for im in imgs:
+        ts = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            dets = fn(im)
+            ts.append(time.perf_counter() - t0)
+        per.append(statistics.median(ts))
+        n_det.append(len(dets))
+    return 1000 * statistics.median(per), float(np.median(n_det))
+
+
+def detector(args, fr: list[tuple[str, np.ndarray]]) -> None:
+    """A heatnet export: ours (onnxruntime) against the same net in torch, one thread each."""
+    with tempfile.TemporaryDirectory() as d:
+        img = str(Path(d) / "frame.png")
+        cv2.imwrite(img, fr[0][1])
+        ours = [first_frame_seconds(OURS_DETECT, args.weights, img) for _ in range(args.starts)]
+        torch_ = [first_frame_seconds(TORCH_DETECT, args.weights, img) for _ in range(args.starts)]
+    print(f"heatnet start-up to the first frame's detections (median of {args.starts} fresh "
+          "processes):")
+    print(f"  ours: onnxruntime + numpy + OpenCV   {statistics.median(ours):6.2f} s   "
+          "(target 1.5 s)")
+    print(f"  same net in torch                    {statistics.median(torch_):6.2f} s")
+
+    import torch
+
+    from pickplace.runtime.bundle import load_bundle
+    from pickplace.runtime.detector import DetectPredictor
+
+    torch.set_num_threads(1)
+    ours_p = DetectPredictor(load_bundle(args.weights, threads=1))
+    torch_p = torch_detector(args.weights)
+    # A first inference allocates; it also checks the baseline is the same net (same detections).
+    a, b = (p.frame(fr[0][1]) for p in (ours_p, torch_p))
+    if [d["label"] for d in a] != [d["label"] for d in b]:
+        print("note: the torch net's detections differ from ours on the first frame")
+    for kind in sorted({k for k, _ in fr}):
+        imgs = [im for k, im in fr if k == kind]
+        ms, n = per_frame_ms(ours_p.frame, imgs, args.repeats)
+        ms_t, _ = per_frame_ms(torch_p.frame, imgs, args.repeats)
+        print(f"{kind} frames: {len(imgs)} x 1280x720, one core: median {ms:.1f} ms/frame "
+              f"(scale + heatnet + decode, {n:.0f} detections/frame; target 20 ms); same net "
+              f"in torch {ms_t:.1f} ms/frame")
 
 
 if __name__ == "__main__":
