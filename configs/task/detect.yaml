@@ -21,7 +21,8 @@ task:
     size: 0.5                    #   L1 of log box width and height
     angle: 0.5                   #   L1 of (sin 2θ, cos 2θ), where the angle is known (synthetic frames)
   augment:                       # per crop, after scaling the frame to model.px_per_cm
-    scale: 1.3                   #   zoom by a log-uniform factor in [1/scale, scale] (a user's px/cm errs)
+    scale: 1.5                   #   zoom by a log-uniform factor in [1/scale, scale]: a user's px/cm errs,
+                                 #   and the tray frames span 30-60 px/cm about the export's one scale
     object_crop_p: 0.85          #   share of crops placed around a part (the rest anywhere: junk, desk)
     white_balance: 0.12          #   per-channel gain in 1 +- this
     brightness: 0.3              #   exposure gain in 1 +- this

@@ -27,6 +27,10 @@ def predictor_from(cfg: Any) -> Predictor | DetectPredictor:
     if cfg.weights is None:
         raise UserError("weights=DIR (an export folder from pickplace.export) is required")
     detector = None if cfg.get("detector") == "auto" else cfg.get("detector")
+    if int(cfg.threads) > 0:  # OpenCV's resizes and filters too: "one core" means one core
+        import cv2
+
+        cv2.setNumThreads(int(cfg.threads))
     try:
         bundle = load_bundle(cfg.weights, int(cfg.threads))
         ex, ws, rej = _plain(cfg, "extractor"), _plain(cfg, "workspace"), _plain(cfg, "reject")

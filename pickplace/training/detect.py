@@ -69,7 +69,10 @@ def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, 
     per = {c: defaultdict(float) for c in classes}
     for (root, split), idx in groups.items():
         recs = _records([frames[i] for i in idx], [outs[i] for i in idx], classes, thr, ppcm_net)
-        ev = evaluate_split(recs, root, split, classes, only={frames[i].name for i in idx})
+        # Each frame scores the classes it labels exhaustively, as the training masks them.
+        lab = {frames[i].name: [c for c, k in zip(classes, frames[i].labelled, strict=True) if k]
+               for i in idx}
+        ev = evaluate_split(recs, root, split, classes, "prefix", lab, only=set(lab))
         s = summarize(ev)
         for k in ("objects", "found", "tp", "tn", "detections"):
             tot[k] += s[k]

@@ -1,0 +1,204 @@
+"""task=detect: augmentation keeps boxes and angles on their pixels, frames are held out by
+capture run, and heatnet learns a small tray set, exports with ONNX parity and runs in predict and
+deploy without torch."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from pickplace.data.synth import build, write
+from pickplace.data.synth.settings import config_from
+from pickplace.training.detect import infer, score, train_detector
+from pickplace.training.detect_data import _flip_turn, load_frames, sample
+from pickplace.vision.geometry import long_axis_deg
+from tests.conftest import PARTSCOUNTER, compose_cfg, run_module
+
+SMALL = ["look=tray", "look.image_px=[320,240]", "look.scale_px_per_cm=[30,34]",
+         "look.tray_cm=[14,16]", "n_train=6", "n_scenes=2", "n_scene_objects=12",
+         "look.train_objects=[5,7]", "look.hand_share=0", "look.tilt_deg=0"]
+TINY = ["task=detect", "data=tray", "optim.steps=220", "optim.batch=6", "optim.warmup=20",
+        "optim.lr=0.01", "task.crop=96", "model.channels=[12,24,32,32]", "model.blocks=1",
+        "task.val_every=1000", "device=cpu", "task.augment.scale=1.1", "task.threshold=0.3"]
+
+
+def _bar(angle: float, shape=(60, 80)) -> tuple[np.ndarray, np.ndarray]:
+    img = np.zeros(shape + (3,), np.uint8)
+    pts = cv2.boxPoints(((40.0, 30.0), (30.0, 8.0), angle)).astype(np.int32)
+    cv2.fillPoly(img, [pts], (255, 255, 255))
+    ys, xs = np.nonzero(img[..., 0])
+    return img, np.array([[xs.min(), ys.min(), np.ptp(xs) + 1, np.ptp(ys) + 1]], float)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_flips_and_turns_move_boxes_and_angles_with_the_pixels(seed):
+    img, box = _bar(30.0)
+    out, b, a = _flip_turn(np.random.default_rng(seed), img, box, np.array([30.0]))
+    ys, xs = np.nonzero(out[..., 0])
+    np.testing.assert_array_equal(b[0], [xs.min(), ys.min(), np.ptp(xs) + 1, np.ptp(ys) + 1])
+    got = long_axis_deg(out[..., 0] > 0)
+    assert min(abs(got - a[0]), 180 - abs(got - a[0])) < 3
+
+
+@pytest.fixture(scope="module")
+def tray(tmp_path_factory):
+    cfg = config_from(compose_cfg("synth", SMALL))
+    return write(cfg, build(cfg), tmp_path_factory.mktemp("tray") / "ds")
+
+
+def test_a_crop_s_targets_sit_on_its_parts(tray):
+    cfg = compose_cfg("train", [*TINY, f"data.root={tray}"])
+    frames, held = load_frames(cfg, log=None)
+    assert len(frames) == 6 and not held
+    f = frames[0]
+    assert abs(f.scale - 20.0 / json.loads((tray / "meta" / "train.json").read_text())
+               ["images"][0]["px_per_cm"]) < 1e-3  # each synthetic frame by its own scale
+    a = cfg.task.augment
+    x, t = sample(np.random.default_rng(0), f, 96, a, 2)
+    assert x.shape == (3, 96, 96) and t.heat.shape == (2, 24, 24)
+    # every peak cell holds a box centre of its class within its cell
+    for k, iy, ix in zip(*np.nonzero(t.heat == 1), strict=True):
+        c = np.array([ix, iy]) + t.reg[0:2, iy, ix]
+        assert t.reg_mask[iy, ix] == 1 and np.all((c >= 0) & (c <= 24)), (k, iy, ix)
+
+
+def test_real_frames_are_held_out_by_whole_capture_runs():
+    if not PARTSCOUNTER.is_dir():
+        pytest.skip("../shared/data/partscounter absent")
+    cfg = compose_cfg("train", ["task=detect", "~data.sets.tray"])
+    from pickplace.data.folds import capture_runs
+
+    frames, held = load_frames(cfg, log=None)
+    assert held and frames
+    names = sorted(p.name for p in (PARTSCOUNTER / "images" / "train").iterdir())
+    runs = dict(zip(names, capture_runs(names), strict=True))
+    assert not {runs[f.name] for f in held} & {runs[f.name] for f in frames}
+    assert all(not f.labelled.all() and f.labelled.any() for f in held)  # one class per frame
+    assert 0.15 < len(held) / (len(held) + len(frames)) < 0.35
+
+
+@pytest.fixture(scope="module")
+def trained(tray, tmp_path_factory):
+    torch.set_num_threads(2)
+    cfg = compose_cfg("train", [*TINY, f"data.root={tray}"])
+    ck = train_detector(cfg, log=lambda *a: None)
+    work = tmp_path_factory.mktemp("heatnet")
+    from pickplace.training.detect import save
+
+    (work / "run").mkdir()
+    save(work / "run", ck)
+    return cfg, ck, work
+
+
+def test_heatnet_learns_the_parts_of_its_frames(trained):
+    cfg, ck, _ = trained
+    from pickplace.training.detect import make_net
+
+    frames, _ = load_frames(cfg, log=None)
+    net = make_net(cfg, 2)
+    net.load_state_dict(ck["state_dict"])
+    m = score(frames, infer(net, frames, torch.device("cpu")), ["CAP", "RES"],
+              np.array([0.3, 0.3], np.float32), 20.0)
+    assert m["objects"] > 25
+    # An untrained net finds none; 220 steps on these 6 frames find about two thirds of them.
+    assert m["found"] >= 0.5, m
+    assert ck["metrics"]["steps"] == 220 and set(ck["thresholds"]) == {"CAP", "RES"}
+
+
+def test_export_has_parity_and_predict_runs_it_without_torch(trained, tray):
+    _, ck, work = trained
+    r = run_module("pickplace.export", f"run={work / 'run'}", f"out={work / 'exp'}")
+    assert r.returncode == 0, r.stderr
+    meta = json.loads((work / "exp" / "pickplace.json").read_text())
+    assert meta["task"] == "detect" and meta["classes"] == ["CAP", "RES"]
+    assert meta["parity_max_abs_diff"] < 1e-4 and meta["input"]["px_per_cm"] == 20.0
+    out = work / "p.jsonl"
+    code = (
+        f"import sys, runpy; sys.argv = ['predict', 'weights={work / 'exp'}', "
+        f"'source={tray}', 'split=scenes', 'detector=learned', 'out={out}']\n"
+        "try:\n    runpy.run_module('pickplace.predict', run_name='__main__')\n"
+        "except SystemExit as e:\n    assert not e.code, e.code\n"
+        "assert 'torch' not in sys.modules, 'torch was imported'\nprint('NO_TORCH')"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and "NO_TORCH" in p.stdout, p.stderr
+    recs = [json.loads(line) for line in out.read_text().splitlines()]
+    dets = [d for rec in recs for d in rec["detections"]]
+    assert len(recs) == 2 and dets
+    assert all(d["label"] in ("CAP", "RES") and 0 <= d["angle_deg"] < 180 for d in dets)
+    thr = meta["thresholds"]
+    assert all(d["score"] >= thr[d["label"]] for d in dets)
+    r = run_module("pickplace.evaluate", f"predictions={out}", f"source={tray}", "split=scenes",
+                   f"out={work / 'ev'}")
+    assert r.returncode == 0, r.stderr
+    ev = json.loads((work / "ev" / "metrics.json").read_text())
+    assert ev["fe_accuracy"] >= 0.3, ev["fe_accuracy"]  # scenes it never saw, after 220 steps
+
+
+def test_a_classifier_export_with_detector_learned_is_one_line(tmp_path, trained):
+    _, _, work = trained
+    r = run_module("pickplace.predict", f"weights={work / 'exp'}", "source=.", "detector=labels",
+                   f"out={tmp_path / 'x.jsonl'}")
+    assert r.returncode != 0 and "detector=learned" in r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_wrong_model_for_task_detect_is_one_line(tmp_path, tray):
+    r = run_module("pickplace.train", "task=detect", "model=mlp", f"data.root={tray}",
+                   "data=tray", f"hydra.run.dir={tmp_path}")
+    assert r.returncode != 0 and "model=heatnet" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_every_config_group_composes_with_task_detect():
+    for extra in ([], ["data=tray"], ["data=partscounter"], ["model.channels=[8,8,8,8]"]):
+        cfg = compose_cfg("train", ["task=detect", *extra])
+        assert cfg.task.name == "detect" and cfg.model.name == "heatnet"
+        assert cfg.optim.name == "adamw"
+    assert compose_cfg("train").task.name == "classify"
+    assert Path(compose_cfg("train", ["task=detect"]).data.sets.real.root).name == "partscounter"
+
+
+def test_deploy_sorts_a_tray_scene_with_heatnet_and_never_imports_torch(trained, tray):
+    _, _, work = trained
+    if not (work / "exp" / "model.onnx").is_file():
+        pytest.skip("needs the export of test_export_has_parity_and_predict_runs_it_without_torch")
+    image = tray / "images" / "scenes" / "scene_000.jpg"
+    out = work / "deploy"
+    code = (
+        f"import sys, runpy; sys.argv = ['deploy', 'weights={work / 'exp'}', "
+        f"'source={image}', 'out={out}', 'passes=1']\n"
+        "try:\n    runpy.run_module('pickplace.deploy', run_name='__main__')\n"
+        "except SystemExit as e:\n    assert not e.code, e.code\n"
+        "assert 'torch' not in sys.modules, 'torch was imported'\nprint('NO_TORCH')"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180)
+    assert p.returncode == 0 and "NO_TORCH" in p.stdout, p.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["sim_present"] >= 3 and s["sim_right"] >= 1, s  # a tiny net: the plumbing
+    journal = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+    assert sum(j.get("state") == "done" or j.get("event") == "done" for j in journal) >= 3
+
+
+def test_a_detector_export_that_disagrees_with_its_graph_is_one_line(trained, tmp_path):
+    import shutil
+
+    _, _, work = trained
+    if not (work / "exp" / "model.onnx").is_file():
+        pytest.skip("needs the export of test_export_has_parity_and_predict_runs_it_without_torch")
+    bad = tmp_path / "bad"
+    shutil.copytree(work / "exp", bad)
+    meta = json.loads((bad / "pickplace.json").read_text())
+    meta["classes"] = ["CAP", "RES", "LED"]
+    meta["thresholds"]["LED"] = 0.5
+    (bad / "pickplace.json").write_text(json.dumps(meta))
+    r = run_module("pickplace.predict", f"weights={bad}", f"source={bad}",
+                   f"out={tmp_path / 'x.jsonl'}")
+    assert r.returncode != 0 and "3 classes but model.onnx's heat has 2 channels" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
