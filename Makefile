@@ -111,12 +111,12 @@ sim2real: $(VENV)
 	$(PY) benchmarks/sim2real.py --out experiments/results/sim2real.md
 
 # The learned detector against the robust extractor (issue 13, item 5): the robust extractor + CNN
-# (tray + real, 5-fold CV), heatnet (task=detect) and heatnet's boxes relabelled by that CNN, each
+# (tray + real, 3-fold CV), heatnet (task=detect) and heatnet's boxes relabelled by that CNN, each
 # trained, exported and run by predict/evaluate on the held-out real capture runs and the tray
 # scenes. Run folders under experiments/detect/ (a finished training is reused on a rerun);
 # ~45 min on 2 free cores. Needs ../shared/data/partscounter.
 detect: $(VENV)
-	$(PY) benchmarks/detect.py --out experiments/results/detect.md
+	$(PY) benchmarks/detect.py --folds 3 --out experiments/results/detect.md
 
 checkpoints/demo/pickplace.json: | $(VENV)
 	$(PY) -m pickplace.demo $(PYFLAGS)
