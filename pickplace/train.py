@@ -76,15 +76,10 @@ def run(cfg: DictConfig) -> float:
 
 def _detect(cfg: DictConfig, run_dir: Path) -> float:
     """task=detect: heatnet on whole frames (training/detect.py); returns held-out found."""
-    from torch.utils.tensorboard import SummaryWriter
+    from pickplace.training.detect import fit_and_save
 
-    from pickplace.training.detect import save, train_detector
-
-    with SummaryWriter(str(run_dir)) as tb:
-        ck = train_detector(cfg, tb)
-    save(run_dir, ck)
-    m = ck["metrics"]
-    held = m["held_out"]
+    ck = fit_and_save(cfg, run_dir)
+    m, held = ck["metrics"], ck["metrics"]["held_out"]
     got = (f"held-out found {100 * held['found']:.1f} %, whole system "
            f"{100 * held['whole_system']:.1f} %, thresholds " + ", ".join(
                f"{c} {v:.2f}" for c, v in ck["thresholds"].items())) if held else "nothing held out"

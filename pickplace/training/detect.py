@@ -214,10 +214,19 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
 
 
 def save(run_dir: Path, ck: dict) -> None:
-    """model.pt, then metrics.json (last: its presence means finished) into the run folder."""
+    """Each set's held-out frames (holdout.txt, or holdout_<set>.txt in a mix, for predict and
+    evaluate only=), model.pt, then metrics.json (last: its presence means finished)."""
     import json
 
     from pickplace.atomic import write_file
+
+    held: dict[str, list[str]] = defaultdict(list)
+    for n in ck["metrics"]["held_out_names"]:  # "set/name"
+        k, name = n.split("/", 1)
+        held[k].append(name)
+    for k, names in held.items():
+        write_file(run_dir / ("holdout.txt" if k == "data" else f"holdout_{k}.txt"),
+                   "".join(n + "\n" for n in names).encode())
 
     def pt(f):
         torch.save(ck, f)
@@ -226,3 +235,13 @@ def save(run_dir: Path, ck: dict) -> None:
     m = {**ck["metrics"], "classes": ck["classes"], "thresholds": ck["thresholds"],
          "config": ck["config"]}
     write_file(run_dir / "metrics.json", (json.dumps(m, indent=1, default=float) + "\n").encode())
+
+
+def fit_and_save(cfg: DictConfig, run_dir: Path) -> dict:
+    """The train entry point's task=detect: train with TensorBoard into `run_dir`, save there."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    with SummaryWriter(str(run_dir)) as tb:
+        ck = train_detector(cfg, tb)
+    save(run_dir, ck)
+    return ck
