@@ -40,6 +40,11 @@ def run(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     if _finished(run_dir, cfg):
         m = json.loads((run_dir / "metrics.json").read_text())
+        if m.get("task") == "detect":
+            found = (m.get("held_out") or {}).get("found", 0.0)
+            print(f"train: {run_dir} already finished (held-out found {100 * found:.1f} %), "
+                  "skipped")
+            return found
         print(
             f"train: {run_dir} already finished (cv {100 * m['cv_accuracy_mean']:.2f} %), skipped"
         )

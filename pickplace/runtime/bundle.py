@@ -106,6 +106,11 @@ def _detector(root: Path, meta: dict, meta_p: Path, sess) -> Bundle:
     for key in ("input", "thresholds"):
         if not isinstance(meta.get(key), dict):
             raise BundleError(f"{meta_p}: task detect needs an '{key}' entry")
+    ppcm = meta["input"].get("px_per_cm")
+    if not isinstance(ppcm, int | float) or not ppcm > 0:
+        raise BundleError(f"{meta_p}: input.px_per_cm={ppcm!r}: the net's scale, must be > 0")
+    if outs[1].shape[1] != 6:
+        raise BundleError(f"{meta_p}: model.onnx's reg has {outs[1].shape[1]} channels, not 6")
     missing = [c for c in meta["classes"] if c not in meta["thresholds"]]
     if missing:
         raise BundleError(f"{meta_p}: thresholds name no {missing[0]!r}")

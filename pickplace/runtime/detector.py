@@ -22,11 +22,12 @@ MULTIPLE = 16  # the net halves the frame four times
 
 
 def net_input(rgb: np.ndarray) -> np.ndarray:
-    """An RGB uint8 image at the net's scale -> (1, 3, H, W) float32 in [0, 1], padded with
-    zeros (bottom and right) to a multiple of 16; decoded centres are unaffected by the pad."""
+    """An RGB uint8 image at the net's scale -> (1, 3, H, W) float32 in [0, 1], padded (bottom
+    and right) to a multiple of 16 with the grey that training puts off the frame; decoded
+    centres are unaffected by the pad."""
     h, w = rgb.shape[:2]
     ph, pw = -h % MULTIPLE, -w % MULTIPLE
-    x = np.zeros((h + ph, w + pw, 3), np.float32)
+    x = np.full((h + ph, w + pw, 3), 128 / 255.0, np.float32)
     x[:h, :w] = rgb.astype(np.float32) / 255.0
     return np.ascontiguousarray(x.transpose(2, 0, 1)[None])
 
@@ -47,6 +48,8 @@ def records(heat: np.ndarray, reg: np.ndarray, classes: list[str], thresholds: n
     sx, sy = scale
     for d in decode(heat, reg, thresholds, 1.0):
         c = (d["center"][0] / sx, d["center"][1] / sy)
+        if not (0 <= c[0] < shape[1] and 0 <= c[1] < shape[0]):
+            continue  # a peak in the pad: nothing of the frame is there
         size = (d["size"][0] / sx, d["size"][1] / sy)
         box = box_of(c, size, shape[1], shape[0])
         probs = dict(zip(classes, d["probs"].tolist(), strict=True))
@@ -56,10 +59,16 @@ def records(heat: np.ndarray, reg: np.ndarray, classes: list[str], thresholds: n
 
 
 def frame_px_per_cm(ws: WorkspaceSpec, shape: tuple[int, ...]) -> float:
-    """Frame pixels per cm around the frame: the workspace's scale, or for a frame fitted to a
-    workspace size (eq. 1-2) the frame's width over the workspace's cm."""
+    """Frame pixels per cm: with 4 corners, their mean side over the workspace's cm; for a frame
+    fitted to a workspace size (eq. 1-2), the geometric mean of its two axes' scales; else the
+    workspace's px_per_cm."""
+    if ws.corners_px is not None:
+        c = np.asarray(ws.corners_px, np.float64)
+        side = np.hypot(*(c - np.roll(c, -1, axis=0)).T)  # 0-1, 1-2, 2-3, 3-0
+        wc, hc = (float(v) for v in ws.size_cm)
+        return float(((side[0] + side[2]) / (2 * wc) + (side[1] + side[3]) / (2 * hc)) / 2)
     if ws.size_cm is not None:
-        return shape[1] / float(ws.size_cm[0])
+        return float(np.sqrt(shape[1] / float(ws.size_cm[0]) * shape[0] / float(ws.size_cm[1])))
     return ws.px_per_cm
 
 
@@ -99,5 +108,8 @@ class DetectPredictor:
         return dets
 
     def warm(self) -> None:
-        """A first inference allocates: run it before a live frame."""
-        self.frame(np.full((64, 64, 3), 255, np.uint8))
+        """A first inference allocates: run it (and the classifier's) before a live frame."""
+        self.bundle.session.run(
+            ["heat", "reg"], {"frame": net_input(np.full((64, 64, 3), 255, np.uint8))})
+        if self.classifier is not None:
+            self.classifier.warm()

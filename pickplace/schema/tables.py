@@ -127,7 +127,8 @@ OPTIM = Pick("name", {
 TASK = Pick("name", {
     "classify": {"name": choice("classify")},
     "detect": {
-        "name": choice("detect"), "holdout": Float(0, lt=1, null=True), "crop": Int(32),
+        "name": choice("detect"), "holdout": Float(0, lt=1, null=True),
+        "crop": Int(32),  # and a multiple of 16: _detect_crop
         "threshold": Float(gt=0, lt=1), "val_every": COUNT,
         "loss_weights": {k: NONNEG for k in ("heat", "offset", "size", "angle")},
         "augment": {"scale": Float(1, 3), "object_crop_p": SHARE, "white_balance": Float(0, lt=1),
@@ -357,6 +358,12 @@ def _cnn_size(c: Mapping):
     return None
 
 
+def _detect_crop(c: Mapping):
+    if _at(c, "task.name") == "detect" and (_at(c, "task.crop") or 16) % 16:
+        return "task.crop", "expected a multiple of 16 (heatnet halves its input four times)"
+    return None
+
+
 def _one_per_scene(c: Mapping):
     if c.get("n_scenes") and c.get("n_scene_objects", 0) < c["n_scenes"]:
         return "n_scene_objects", f"need at least one per scene (n_scenes={c['n_scenes']})"
@@ -396,7 +403,7 @@ def _mix_classes(c: Mapping):
 _ROBUST_ORDER = [_not_above(f"extractor.min_{k}", f"extractor.max_{k}")
                  for k in ("area_cm2", "side_cm")]
 CROSS: Mapping[str, list[Callable[[Mapping], tuple[str, str] | None]]] = {
-    "train": [_cnn_size, _exhaustive_classes, _mix_classes, *_ROBUST_ORDER],
+    "train": [_cnn_size, _detect_crop, _exhaustive_classes, _mix_classes, *_ROBUST_ORDER],
     "synth": [_one_per_scene],
     "extract": _ROBUST_ORDER,
     "predict": _ROBUST_ORDER,

@@ -99,7 +99,7 @@ def choose_thresholds(frames, outs, classes, start: float, ppcm_net) -> np.ndarr
     """Per class the grid threshold of the best F1 of that class, the others held fixed."""
     thr = np.full(len(classes), start, np.float32)
     for k, c in enumerate(classes):
-        best = (-1.0, start)
+        best = (0.0, start)  # no grid value better than nothing found: keep the start
         for t in GRID:
             thr[k] = t
             p = score(frames, outs, classes, thr, ppcm_net)["per_class"][c]

@@ -133,7 +133,8 @@ def _jitter_colour(rng: np.random.Generator, img: np.ndarray, a: DictConfig) -> 
     if a.noise > 0:  # OpenCV's generator, seeded from ours: 5x numpy's speed, same determinism
         noise = np.empty_like(x)
         cv2.setRNGSeed(int(rng.integers(2**31)))
-        cv2.randn(noise, 0.0, float(rng.uniform(0, a.noise)))
+        sd = float(rng.uniform(0, a.noise))
+        cv2.randn(noise, (0.0,) * 3, (sd,) * 3)  # a scalar would be (sd, 0, 0): red only
         x += noise
     return np.clip(x, 0, 1, out=x)
 
@@ -170,7 +171,8 @@ def sample(rng: np.random.Generator, f: DetectFrame, crop: int, a: DictConfig, n
         x0, y0 = rng.uniform(0, max(0, w - crop)), rng.uniform(0, max(0, h - crop))
     x0, y0 = int(x0), int(y0)
     # Scale and cut in one resampling, only the crop's pixels; off the frame is grey, no part.
-    m = np.array([[s, 0, -x0], [0, s, -y0]], np.float64)
+    # (pixel centres: a box edge at b maps to s * b - x0 when the shift carries 0.5 (s - 1))
+    m = np.array([[s, 0, 0.5 * (s - 1) - x0], [0, s, 0.5 * (s - 1) - y0]], np.float64)
     img = cv2.warpAffine(f.image, m, (crop, crop), flags=cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_CONSTANT, borderValue=(128, 128, 128))
     boxes = boxes - [x0, y0, 0, 0]

@@ -97,6 +97,14 @@ def trained(tray, tmp_path_factory):
     return cfg, ck, work
 
 
+@pytest.fixture(scope="module")
+def exported(trained):
+    """The tiny run exported: (export folder, the export command's result)."""
+    _, _, work = trained
+    r = run_module("pickplace.export", f"run={work / 'run'}", f"out={work / 'exp'}")
+    return work / "exp", r
+
+
 def test_heatnet_learns_the_parts_of_its_frames(trained):
     cfg, ck, _ = trained
     from pickplace.training.detect import make_net
@@ -112,13 +120,27 @@ def test_heatnet_learns_the_parts_of_its_frames(trained):
     assert ck["metrics"]["steps"] == 220 and set(ck["thresholds"]) == {"CAP", "RES"}
 
 
-def test_export_has_parity_and_predict_runs_it_without_torch(trained, tray):
+def test_export_has_parity_and_predict_runs_it_without_torch(trained, exported, tray):
     _, ck, work = trained
-    r = run_module("pickplace.export", f"run={work / 'run'}", f"out={work / 'exp'}")
+    _, r = exported
     assert r.returncode == 0, r.stderr
     meta = json.loads((work / "exp" / "pickplace.json").read_text())
     assert meta["task"] == "detect" and meta["classes"] == ["CAP", "RES"]
     assert meta["parity_max_abs_diff"] < 1e-4 and meta["input"]["px_per_cm"] == 20.0
+    # parity here too, on a frame size the export never traced
+    import onnxruntime as ort
+
+    from pickplace.models.heatnet import HeatNetOutputs
+    from pickplace.training.detect_export import build_heatnet
+
+    x = torch.rand(1, 3, 144, 208, generator=torch.Generator().manual_seed(3))
+    sess = ort.InferenceSession(str(work / "exp" / "model.onnx"))
+    got = sess.run(["heat", "reg"], {"frame": x.numpy()})
+    with torch.no_grad():
+        want = HeatNetOutputs(build_heatnet(ck)).eval()(x)
+    assert got[0].shape == (1, 2, 36, 52) and got[1].shape == (1, 6, 36, 52)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_allclose(g, w.numpy(), atol=1e-4)
     out = work / "p.jsonl"
     code = (
         f"import sys, runpy; sys.argv = ['predict', 'weights={work / 'exp'}', "
@@ -142,7 +164,7 @@ def test_export_has_parity_and_predict_runs_it_without_torch(trained, tray):
     assert ev["fe_accuracy"] >= 0.3, ev["fe_accuracy"]  # scenes it never saw, after 220 steps
 
 
-def test_a_classifier_export_with_detector_learned_is_one_line(tmp_path, trained):
+def test_a_heatnet_export_with_detector_labels_is_one_line(tmp_path, trained, exported):
     _, _, work = trained
     r = run_module("pickplace.predict", f"weights={work / 'exp'}", "source=.", "detector=labels",
                    f"out={tmp_path / 'x.jsonl'}")
@@ -165,10 +187,8 @@ def test_every_config_group_composes_with_task_detect():
     assert Path(compose_cfg("train", ["task=detect"]).data.sets.real.root).name == "partscounter"
 
 
-def test_deploy_sorts_a_tray_scene_with_heatnet_and_never_imports_torch(trained, tray):
+def test_deploy_sorts_a_tray_scene_with_heatnet_and_never_imports_torch(trained, exported, tray):
     _, _, work = trained
-    if not (work / "exp" / "model.onnx").is_file():
-        pytest.skip("needs the export of test_export_has_parity_and_predict_runs_it_without_torch")
     image = tray / "images" / "scenes" / "scene_000.jpg"
     out = work / "deploy"
     code = (
@@ -186,12 +206,11 @@ def test_deploy_sorts_a_tray_scene_with_heatnet_and_never_imports_torch(trained,
     assert sum(j.get("state") == "done" or j.get("event") == "done" for j in journal) >= 3
 
 
-def test_a_detector_export_that_disagrees_with_its_graph_is_one_line(trained, tmp_path):
+def test_a_detector_export_that_disagrees_with_its_graph_is_one_line(trained, exported,
+                                                                      tmp_path):
     import shutil
 
     _, _, work = trained
-    if not (work / "exp" / "model.onnx").is_file():
-        pytest.skip("needs the export of test_export_has_parity_and_predict_runs_it_without_torch")
     bad = tmp_path / "bad"
     shutil.copytree(work / "exp", bad)
     meta = json.loads((bad / "pickplace.json").read_text())
