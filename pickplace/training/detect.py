@@ -52,9 +52,11 @@ def infer(net: HeatNet, frames: list[DetectFrame], dev: torch.device) -> list[tu
 def _records(frames, outs, classes, thr, ppcm_net) -> list[dict]:
     recs = []
     for f, (heat, reg) in zip(frames, outs, strict=True):
-        h, w = round(f.image.shape[0] / f.scale), round(f.image.shape[1] / f.scale)
+        h, w = f.shape
         ws = WorkspaceSpec(px_per_cm=ppcm_net / f.scale)
-        dets = records(heat, reg, classes, thr, (f.scale, f.scale), (h, w, 3), ws)
+        # the actual resize ratios per axis, as deployment divides by them
+        scale = (f.image.shape[1] / w, f.image.shape[0] / h)
+        dets = records(heat, reg, classes, thr, scale, (h, w, 3), ws)
         recs.append({"image": f.name, "width": w, "height": h, "detections": dets})
     return recs
 

@@ -46,6 +46,7 @@ class DetectFrame:
     angles: np.ndarray  # (n,) long-axis degrees, NaN when unknown
     labelled: np.ndarray  # (K,) bool: the classes this frame labels exhaustively
     touching: np.ndarray  # (n,) bool: the synthetic meta's touching flag (False when unknown)
+    shape: tuple[int, int] = (0, 0)  # the frame's own (h, w) in pixels
 
 
 def dataset_configs(cfg: DictConfig) -> dict[str, DictConfig]:
@@ -73,7 +74,7 @@ def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppc
     touch = np.array([bool(o.get("touching")) for o in objs] if objs else [False] * len(boxes))
     lab = np.array([c in labelled for c in classes], bool)
     return DetectFrame(key, path.name, root, split, cv2.cvtColor(img, cv2.COLOR_BGR2RGB), s,
-                       xywh, cls, ang, lab, touch)
+                       xywh, cls, ang, lab, touch, (h, w))
 
 
 def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
