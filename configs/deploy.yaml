@@ -24,7 +24,8 @@ resume: false                # continue the journal's jobs: a pick journalled do
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
 reject:                      # "neither class" -> label OTHER (deploy leaves it on the table)
   enabled: true              #   false: the plain argmax, as the paper does (every blob is CAP or RES)
-  threshold: null            #   one threshold for every class; null: the export's own (pickplace.json)
+  threshold: null            #   one threshold for every class; null: the export's own (pickplace.json);
+                             #   with a heatnet export and no classifier: its one peak threshold
 out: experiments/deploy      # journal.jsonl, bytes.log, sim state files and the summary go here
 scene: auto                  # sim ground truth: auto (meta/<split>.json beside the image), a scene
                              #   JSON ({"objects": [{id, label, center_cm}]}), or null (none); a video

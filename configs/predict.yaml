@@ -18,7 +18,8 @@ save_images: false           # also write annotated copies (boxes, labels, score
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
 reject:                      # "neither class" -> label OTHER (deploy leaves it on the table)
   enabled: true              #   false: the plain argmax, as the paper does (every blob is CAP or RES)
-  threshold: null            #   one threshold for every class; null: the export's own (pickplace.json)
+  threshold: null            #   one threshold for every class; null: the export's own (pickplace.json);
+                             #   with a heatnet export and no classifier: its one peak threshold
 
 hydra:
   output_subdir: null        # no .hydra folder
