@@ -33,6 +33,7 @@ WORKSPACE: Table = {
     "px_per_cm": POSITIVE,
     "size_cm": Seq(POSITIVE, n=2, null=True),  # [w, h]
     "corners_px": Seq(xy(), n=4, null=True),  # TL, TR, BR, BL
+    "calibration": Text(null=True, hint="a calibration file from pickplace.calibrate"),
 }
 
 PAPER: Table = {
@@ -247,6 +248,9 @@ LOOK_TRAY: Table = {
 }
 
 THREADS = Int(0)  # onnxruntime threads; 0: onnxruntime picks
+# The ArUco dictionaries pickplace/vision/calibration.py knows (not imported: it loads OpenCV).
+MARKERS = choice(*(f"aruco_{g}_{n}" for g in ("4x4", "5x5", "6x6", "7x7")
+                   for n in (50, 100, 250, 1000)))
 REJECT = {"enabled": Bool(), "threshold": Float(0, 1, null=True)}
 
 COMMANDS: Mapping[str, Table] = {
@@ -316,6 +320,13 @@ COMMANDS: Mapping[str, Table] = {
         "reject": REJECT,
         "out": OUT,
         "scene": MAYBE,
+    },
+    "calibrate": {
+        "source": Text(null=True, numbers=True, hint="an image path or a camera index"),
+        "markers": MARKERS,
+        "marker_cm": POSITIVE,
+        "workspace": {"size_cm": Seq(POSITIVE, n=2)},
+        "out": OUT,
     },
     "preview": {
         "root": PATH, "out": OUT, "scene": Int(0),
@@ -402,10 +413,19 @@ def _mix_classes(c: Mapping):
 
 _ROBUST_ORDER = [_not_above(f"extractor.min_{k}", f"extractor.max_{k}")
                  for k in ("area_cm2", "side_cm")]
+def _markers_fit(c: Mapping):
+    size, m = _at(c, "workspace.size_cm"), c.get("marker_cm")
+    if isinstance(size, list) and m is not None and 2 * m > min(size):
+        return "marker_cm", (f"four markers must fit in workspace.size_cm={show(size)} "
+                             "(at most half the shorter side)")
+    return None
+
+
 CROSS: Mapping[str, list[Callable[[Mapping], tuple[str, str] | None]]] = {
     "train": [_cnn_size, _detect_crop, _exhaustive_classes, _mix_classes, *_ROBUST_ORDER],
     "synth": [_one_per_scene],
     "extract": _ROBUST_ORDER,
     "predict": _ROBUST_ORDER,
     "deploy": _ROBUST_ORDER,  # arm.speed above arm.speed_cap is valid: the planner caps it
+    "calibrate": [_markers_fit],
 }

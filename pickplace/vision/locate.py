@@ -1,11 +1,14 @@
 """From a camera frame to object boxes in frame pixels and centres in workspace centimetres.
 
-Three ways to tie the frame to the workspace (configs/workspace/):
+Four ways to tie the frame to the workspace (configs/workspace/):
 - `px_per_cm` only: the frame is the workspace at that scale (eq. 12: cm = px / px_per_cm);
 - `size_cm` too: the paper's eq. 1-2 — the frame is first resized to the workspace's size in
   pixels, objects are found there, and boxes are mapped back to the frame as given;
 - `corners_px` (TL, TR, BR, BL of the workspace in the frame): a homography maps frame pixels
-  to cm, so a camera need not look straight down.
+  to cm, so a camera need not look straight down;
+- `calibration` (a file from `python -m pickplace.calibrate`, read into a `Calibration`): the
+  homography fitted to four ArUco markers; it also fixes the scale (`px_per_cm` becomes the
+  frame's at its centre) and holds only for frames of the size it was fitted on.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pickplace.paper import PX_PER_CM_96DPI
+from pickplace.vision.calibration import Calibration
 from pickplace.vision.extractors import Extractor
 from pickplace.vision.geometry import blob_axis_deg
 from pickplace.vision.types import Blob
@@ -39,8 +43,20 @@ class WorkspaceSpec:
     px_per_cm: float = PX_PER_CM_96DPI
     size_cm: tuple[float, float] | None = None
     corners_px: tuple[tuple[float, float], ...] | None = None
+    calibration: Calibration | None = None
 
     def __post_init__(self) -> None:
+        if self.calibration is not None:
+            cal = self.calibration
+            if self.corners_px is not None:
+                raise ValueError("workspace.calibration and workspace.corners_px are two ways to "
+                                 "the same homography: give one")
+            if self.size_cm is not None and tuple(map(float, self.size_cm)) != cal.size_cm:
+                raise ValueError(f"workspace.size_cm={list(self.size_cm)} but the calibration "
+                                 f"is of a {list(cal.size_cm)} cm workspace: leave size_cm null")
+            # The markers measured the scale: size filters (extractor) and the learned
+            # detector's resize must see the camera's, not the configured one.
+            object.__setattr__(self, "px_per_cm", cal.px_per_cm)
         if not self.px_per_cm > 0:
             raise ValueError(f"workspace.px_per_cm={self.px_per_cm}: must be > 0")
         if self.corners_px is not None and self.size_cm is None:
@@ -57,7 +73,18 @@ class WorkspaceSpec:
             "px_per_cm": self.px_per_cm,
             "size_cm": None if self.size_cm is None else list(self.size_cm),
             "corners_px": None if self.corners_px is None else [list(c) for c in self.corners_px],
+            "calibration": None if self.calibration is None else self.calibration.path,
         }
+
+    def homography_workspace(self, frame_shape: tuple[int, ...]) -> Workspace | None:
+        """The Workspace whose homography maps this frame's pixels to cm (calibration or
+        corners), or None for the scaled modes; a calibrated one checks the frame's size."""
+        if self.calibration is not None:
+            self.calibration.check_frame(frame_shape)
+            return Workspace(self.calibration.size_cm, self.px_per_cm, self.calibration.px_to_cm)
+        if self.corners_px is not None:
+            return Workspace.from_corners(self.corners_px, tuple(self.size_cm), self.px_per_cm)
+        return None
 
 
 def _scaled(blob: Blob, sx: float, sy: float) -> Blob:
@@ -68,10 +95,10 @@ def _scaled(blob: Blob, sx: float, sy: float) -> Blob:
 
 
 def frame_to_cm(ws: WorkspaceSpec, frame_shape: tuple[int, ...], point) -> tuple[float, float]:
-    """A point in pixels of the frame as given -> workspace cm, in each of the three modes."""
-    if ws.corners_px is not None:
-        w = Workspace.from_corners(ws.corners_px, tuple(ws.size_cm), ws.px_per_cm)
-        return tuple(w.px_to_cm(point))
+    """A point in pixels of the frame as given -> workspace cm, in each of the four modes."""
+    w = ws.homography_workspace(frame_shape)
+    if w is not None:
+        return tuple(float(v) for v in w.px_to_cm(point))
     x, y = point
     if ws.size_cm is not None:  # eq. 1-2: the frame was resized to the workspace's pixels
         w = Workspace(tuple(ws.size_cm), ws.px_per_cm)
@@ -82,8 +109,8 @@ def frame_to_cm(ws: WorkspaceSpec, frame_shape: tuple[int, ...], point) -> tuple
 
 def locate(bgr: np.ndarray, extractor: Extractor, ws: WorkspaceSpec) -> list[Located]:
     """Find the objects in a frame and say where they are, in frame pixels and workspace cm."""
-    if ws.corners_px is not None:
-        w = Workspace.from_corners(ws.corners_px, tuple(ws.size_cm), ws.px_per_cm)
+    w = ws.homography_workspace(bgr.shape)
+    if w is not None:
         blobs = extractor(bgr)
         return [Located(b, b.center, tuple(w.px_to_cm(b.center)), blob_axis_deg(b)) for b in blobs]
     if ws.size_cm is not None:
