@@ -22,6 +22,9 @@ dry_run: false               # print the plan and the wire commands; open no por
 resume: false                # continue the journal's jobs: a pick journalled done is not repeated
 "yes": false                 # a real port asks for confirmation before the first move; true skips it
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
+workspace:                   # over the export's workspace (or the group chosen above):
+  calibration: null          #   a file from `python -m pickplace.calibrate`: the camera's pixels
+                             #   -> cm by its homography, at its scale; frames of its size only
 reject:                      # "neither class" -> label OTHER (deploy leaves it on the table)
   enabled: true              #   false: the plain argmax, as the paper does (every blob is CAP or RES)
   threshold: null            #   one threshold for every class; null: the export's own (pickplace.json);

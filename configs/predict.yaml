@@ -16,6 +16,9 @@ classifier: null             # with a heatnet export: a classifier export that r
 out: experiments/predict/detections.jsonl   # the JSONL written (atomically, when all is done)
 save_images: false           # also write annotated copies (boxes, labels, scores, cm) to <out stem>_images/
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
+workspace:                   # over the export's workspace (or the group chosen above):
+  calibration: null          #   a file from `python -m pickplace.calibrate`: the camera's pixels
+                             #   -> cm by its homography, at its scale; frames of its size only
 reject:                      # "neither class" -> label OTHER (deploy leaves it on the table)
   enabled: true              #   false: the plain argmax, as the paper does (every blob is CAP or RES)
   threshold: null            #   one threshold for every class; null: the export's own (pickplace.json);

@@ -17,6 +17,7 @@ from pickplace.cli import hydra_main
 from pickplace.data.sources import keep_only, list_source, read_each, read_names
 from pickplace.detections import detection, draw, write_jsonl
 from pickplace.errors import UserError
+from pickplace.vision.calibration import read_calibration
 from pickplace.vision.extractors import make_extractor
 from pickplace.vision.locate import WorkspaceSpec, locate
 
@@ -31,6 +32,9 @@ def workspace_spec(cfg: DictConfig) -> WorkspaceSpec:
             corners_px=None
             if w.get("corners_px") is None
             else tuple(tuple(float(v) for v in c) for c in w["corners_px"]),
+            calibration=None
+            if w.get("calibration") is None
+            else read_calibration(w["calibration"]),
         )
     except (TypeError, ValueError) as e:
         raise UserError(str(e)) from None

@@ -59,9 +59,11 @@ def records(heat: np.ndarray, reg: np.ndarray, classes: list[str], thresholds: n
 
 
 def frame_px_per_cm(ws: WorkspaceSpec, shape: tuple[int, ...]) -> float:
-    """Frame pixels per cm: with 4 corners, their mean side over the workspace's cm; for a frame
-    fitted to a workspace size (eq. 1-2), the geometric mean of its two axes' scales; else the
-    workspace's px_per_cm."""
+    """Frame pixels per cm: a marker calibration's at the frame centre; with 4 corners, their
+    mean side over the workspace's cm; for a frame fitted to a workspace size (eq. 1-2), the
+    geometric mean of its two axes' scales; else the workspace's px_per_cm."""
+    if ws.calibration is not None:
+        return ws.calibration.px_per_cm
     if ws.corners_px is not None:
         c = np.asarray(ws.corners_px, np.float64)
         side = np.hypot(*(c - np.roll(c, -1, axis=0)).T)  # 0-1, 1-2, 2-3, 3-0

@@ -20,6 +20,13 @@ def _plain(cfg: Any, key: str):
     return OmegaConf.to_container(cfg[key], resolve=True) if cfg.get(key) else None
 
 
+def _over(bundle, ws: dict | None) -> dict | None:
+    """The user's workspace over the export's: a whole group (`workspace=NAME`) replaces every
+    key, a lone `workspace.calibration=FILE` (predict's and deploy's only key by default) adds
+    the camera's homography to the export's scale."""
+    return None if not ws else {**bundle.meta["workspace"], **ws}
+
+
 def predictor_from(cfg: Any) -> Predictor | DetectPredictor:
     """`cfg.weights` (an export folder), `cfg.threads`, and optional `extractor` / `workspace` /
     `reject` / `detector` / `classifier` overrides; a missing or inconsistent export, or one that
@@ -42,7 +49,7 @@ def predictor_from(cfg: Any) -> Predictor | DetectPredictor:
             if cfg.get("classifier"):
                 raise UserError("classifier= relabels a learned detector's boxes: weights= must "
                                 "then be a task=detect export")
-            return Predictor(bundle, ex, ws, rej)
+            return Predictor(bundle, ex, _over(bundle, ws), rej)
         if detector not in (None, "learned"):
             raise UserError(f"detector={detector}: weights={cfg.weights} is a learned detector "
                             "(heatnet) export; use detector=learned")
@@ -51,11 +58,11 @@ def predictor_from(cfg: Any) -> Predictor | DetectPredictor:
             cb = load_bundle(cfg.classifier, int(cfg.threads))
             if cb.task != "classify":
                 raise UserError(f"classifier={cfg.classifier}: not a classifier export")
-            clf = Predictor(cb, ex, ws, rej)
+            clf = Predictor(cb, ex, _over(cb, ws), rej)
         # Without a classifier, reject.threshold is the one peak threshold of every class.
         thr = None
         if clf is None and rej and rej.get("threshold") is not None:
             thr = {c: float(rej["threshold"]) for c in bundle.classes}
-        return DetectPredictor(bundle, ws, thr, clf)
+        return DetectPredictor(bundle, _over(bundle, ws), thr, clf)
     except (BundleError, ValueError, TypeError) as e:
         raise UserError(str(e)) from None

@@ -15,6 +15,7 @@ import numpy as np
 
 from pickplace.detections import OTHER, detection
 from pickplace.runtime.bundle import Bundle
+from pickplace.vision.calibration import read_calibration
 from pickplace.vision.extractors import make_extractor
 from pickplace.vision.geometry import box_axis_deg
 from pickplace.vision.locate import WorkspaceSpec, frame_to_cm, locate
@@ -22,12 +23,15 @@ from pickplace.vision.preprocess import preprocess
 
 
 def workspace_from(d: Mapping[str, Any]) -> WorkspaceSpec:
+    """The workspace settings (a config group or an export's) as a spec; a `calibration` file
+    is read here, once, not per frame."""
     return WorkspaceSpec(
         px_per_cm=float(d["px_per_cm"]),
         size_cm=None if d.get("size_cm") is None else tuple(float(v) for v in d["size_cm"]),
         corners_px=None
         if d.get("corners_px") is None
         else tuple(tuple(float(v) for v in c) for c in d["corners_px"]),
+        calibration=None if d.get("calibration") is None else read_calibration(d["calibration"]),
     )
 
 
