@@ -30,6 +30,7 @@ COMMANDS = {
     "deploy": ("pickplace.deploy", "deploy"),
     "preview": ("pickplace.data.preview", "preview"),
     "gap": ("pickplace.data.gap.__main__", "gap"),
+    "calibrate": ("pickplace.calibrate", "calibrate"),
 }
 
 # (command, overrides, the key the one line must name)
@@ -155,6 +156,13 @@ BAD = [
     ("gap", ["classes=[]"], "classes=[]"),
     ("gap", ["synth=null"], "synth=null"),
     ("gap", ["real_exclude=oops"], "real_exclude=oops"),
+    # calibrate
+    ("calibrate", ["markers=aruco_9x9_50"], "markers=aruco_9x9_50: choose one of aruco_4x4_50"),
+    ("calibrate", ["marker_cm=0"], "marker_cm=0: expected a number > 0"),
+    ("calibrate", ["marker_cm=11"], "marker_cm=11: four markers must fit"),
+    ("calibrate", ["workspace.size_cm=[30]"], "workspace.size_cm=[30]"),
+    ("calibrate", ["out=null"], "out=null"),
+    ("extract", ["workspace.calibration=3"], "workspace.calibration=3"),
 ]
 
 
@@ -335,7 +343,8 @@ def test_only_the_entry_points_import_the_cli():
     import ast
 
     entry = {"train.py", "extract.py", "predict.py", "evaluate.py", "export.py", "deploy.py",
-             "data/synth/__main__.py", "data/preview.py", "data/gap/__main__.py", "cli.py"}
+             "data/synth/__main__.py", "data/preview.py", "data/gap/__main__.py", "cli.py",
+             "calibrate.py"}
     pkg = ROOT / "pickplace"
     below = []
     for p in sorted(pkg.rglob("*.py")):
