@@ -110,7 +110,9 @@ class Predictor:
 
     def warm(self) -> None:
         """A first inference allocates: run it before a live frame."""
-        self.frame(np.full((64, 64, 3), 255, np.uint8))
+        cal = self.ws.calibration  # which takes frames of its own size only
+        w, h = cal.image_size if cal is not None else (64, 64)
+        self.frame(np.full((h, w, 3), 255, np.uint8))
         self.classify(np.ones((32, 32), np.float32), [(0, 0, 20, 20)])
 
     def boxes(self, bgr: np.ndarray, boxes: list[tuple[int, int, int, int]]) -> list[dict]:

@@ -3,14 +3,17 @@ settings, over the export's workspace, and the scale the learned detector resize
 
 import json
 
+import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
 from pickplace.errors import UserError
 from pickplace.runtime.detector import frame_px_per_cm
 from pickplace.runtime.load import _over
-from pickplace.runtime.predictor import workspace_from
+from pickplace.runtime.predictor import Predictor, workspace_from
 from pickplace.vision.calibration import detect_markers, fit_calibration
-from tests.vision.test_calibration import FRAME, MARKER_CM, SIZE_CM, tilted_sheet
+from tests.conftest import compose_cfg
+from tests.vision.test_calibration import DOTS_CM, FRAME, MARKER_CM, SIZE_CM, tilted_sheet
 
 EXPORT_WS = {"px_per_cm": 37.8, "size_cm": None, "corners_px": None}  # as export.py writes it
 
@@ -49,3 +52,25 @@ def test_the_learned_detector_resizes_by_the_calibrations_scale(cal_file):
 def test_a_missing_calibration_file_is_one_line(tmp_path):
     with pytest.raises(UserError, match="workspace.calibration=.*nope.json: no such file"):
         workspace_from({**EXPORT_WS, "calibration": str(tmp_path / "nope.json")})
+
+
+class _Classifier:
+    """A stand-in classify export: the paper's extractor, every crop CAP."""
+
+    classes = ["CAP", "RES"]
+    size = 20
+    meta = {"workspace": EXPORT_WS, "preprocess": {"method": "resize", "size": 20},
+            "classes": classes,
+            "extractor": OmegaConf.to_container(compose_cfg("extract").extractor)}
+
+    def probs(self, crops: np.ndarray) -> np.ndarray:
+        return np.tile([0.9, 0.1], (len(crops), 1))
+
+
+def test_the_pipeline_warms_at_the_calibrations_size_and_gives_the_dots_cm(cal_file):
+    cal, path = cal_file
+    pred = Predictor(_Classifier(), workspace=_over(_Classifier, {"calibration": str(path)}))
+    pred.warm()  # a 64 x 64 warm-up frame would be refused: not the calibrated size
+    bgr, _ = tilted_sheet()
+    got = np.array([d["center_cm"] for d in pred.frame(bgr)])
+    assert max(np.linalg.norm(got - d, axis=1).min() for d in DOTS_CM) < 0.2
