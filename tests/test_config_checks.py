@@ -47,6 +47,11 @@ BAD = [
     ("train", ["hidden=2.5"], "hidden=2.5"),
     ("train", ["optim.passes=0"], "optim.passes"),
     ("train", ["optim=adam", "optim.batch_size=0"], "optim.batch_size=0"),
+    ("train", ["task=detect", "task.crop=100"], "task.crop=100"),
+    ("train", ["task=detect", "model.px_per_cm=0"], "model.px_per_cm=0"),
+    ("train", ["task=detect", "task.augment.scale=0.5"], "task.augment.scale=0.5"),
+    ("train", ["task=detect", "optim.steps=0"], "optim.steps=0"),
+    ("predict", ["detector=yolo"], "detector=yolo"),
     ("train", ["optim=lbfgs", "optim.history=0"], "optim.history=0"),
     ("train", ["optim=cg", "optim.iters=-1"], "optim.iters=-1"),
     ("train", ["model=cnn", "model.channels=[16]"], "model.channels"),
@@ -211,7 +216,7 @@ def test_the_messages_say_what_is_expected():
     assert msg("synth", "touch_share=2") == "touch_share=2: expected a number in [0, 1]"
     assert msg("train", "data.holdout=1") == "data.holdout=1: expected a number in [0, 1)"
     assert msg("train", "optim=gd", "optim.name=sgd") == (
-        "optim.name=sgd: choose one of gd, cg, lbfgs, adam"
+        "optim.name=sgd: choose one of gd, cg, lbfgs, adam, adamw"
     )
     assert msg("train", "data.classes=[CAP]").startswith("data.classes=[CAP]: expected a list of")
     assert "two classes" in msg("train", "data.classes=[CAP]")
