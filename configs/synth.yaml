@@ -17,6 +17,10 @@ distractors_per_scene: 3     # transistors/diodes added per scene, class OTHER (
 workspace_cm: [30.0, 20.0]   # scene workspace width, height in cm (eq. 1-2 turn it into pixels)
 train_size_cm: [5.0, 3.75]   # training photo width, height in cm
 gap_cm: 0.15                 # least gap between bodies that are not meant to touch
+markers: false               # scenes: print ArUco markers 0-3 (aruco_4x4_50) at the workspace
+                             #   corners, as `python -m pickplace.calibrate` wants them; look=paper
+                             #   then shows the sheet on a desk with a white border (see look.tilt_deg)
+marker_cm: 3.0               # the markers' side, black border included (calibrate's marker_cm)
 # A scene whose parts, kept gap_cm apart, would need over half the workspace is refused at once
 # (the message gives the areas); one that fits but leaves a part no spot is laid out afresh.
 px_per_cm: 37.79527559055118 # one calibrated scale, 96/2.54 (the paper's 37.875 is a typo)

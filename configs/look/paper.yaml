@@ -11,4 +11,7 @@ look:                        # how parts and photos look
   noise: [1.5, 3.5]          # sensor noise sigma range, grey levels
   blur: [0.35, 0.8]          # Gaussian blur sigma range, px
   jpeg_quality: [80, 95]     # JPEG quality range
+  tilt_deg: 0.0              # scenes: camera tilt, uniform in [0, tilt_deg] towards a random side
+                             #   (a true perspective); above 0 the sheet lies on a desk in a larger
+                             #   frame and meta keeps each frame's cm_to_px, as look=tray's
 

@@ -210,6 +210,7 @@ LOOK_PAPER: Table = {
     "noise": pair(NONNEG),
     "blur": pair(NONNEG),
     "jpeg_quality": pair(Int(1, 100)),
+    "tilt_deg": Float(0, 30),
 }
 
 LOOK_TRAY: Table = {
@@ -284,6 +285,8 @@ COMMANDS: Mapping[str, Table] = {
         "gap_cm": NONNEG,
         "px_per_cm": POSITIVE,
         "look": Pick("name", {"paper": LOOK_PAPER, "tray": LOOK_TRAY}),
+        "markers": Bool(),
+        "marker_cm": POSITIVE,
     },
     "extract": {
         "extractor": EXTRACTOR, "workspace": WORKSPACE,
@@ -421,9 +424,17 @@ def _markers_fit(c: Mapping):
     return None
 
 
+def _synth_markers_fit(c: Mapping):
+    size, m = c.get("workspace_cm"), c.get("marker_cm")
+    if c.get("markers") and isinstance(size, list) and m is not None and 2 * m > min(size):
+        return "marker_cm", (f"four markers must fit in workspace_cm={show(size)} "
+                             "(at most half the shorter side)")
+    return None
+
+
 CROSS: Mapping[str, list[Callable[[Mapping], tuple[str, str] | None]]] = {
     "train": [_cnn_size, _detect_crop, _exhaustive_classes, _mix_classes, *_ROBUST_ORDER],
-    "synth": [_one_per_scene],
+    "synth": [_one_per_scene, _synth_markers_fit],
     "extract": _ROBUST_ORDER,
     "predict": _ROBUST_ORDER,
     "deploy": _ROBUST_ORDER,  # arm.speed above arm.speed_cap is valid: the planner caps it

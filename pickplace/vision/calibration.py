@@ -33,6 +33,7 @@ from pickplace.errors import UserError
 FORMAT = 1
 KIND = "pickplace-calibration"
 IDS = (0, 1, 2, 3)  # TL, TR, BR, BL of the workspace
+DEFAULT_MARKERS = "aruco_4x4_50"  # configs/calibrate.yaml's, and what the generator prints
 CORNER_NAMES = ("top-left", "top-right", "bottom-right", "bottom-left")
 # Our names -> OpenCV's predefined dictionaries (the schema lists the same names).
 DICTIONARIES = {f"aruco_{g}_{n}": f"DICT_{g.upper()}_{n}"
@@ -44,6 +45,14 @@ def dictionary(name: str) -> cv2.aruco.Dictionary:
     if name not in DICTIONARIES:
         raise UserError(f"markers={name}: unknown; choose one of {', '.join(DICTIONARIES)}")
     return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, DICTIONARIES[name]))
+
+
+def marker_cells(name: str, i: int) -> np.ndarray:
+    """Marker `i`'s printed pattern as a (n, n) grid of cells, True where black, its one-cell
+    black border included (n = the dictionary's bits + 2), top row first as printed upright."""
+    d = dictionary(name)
+    n = d.markerSize + 2
+    return cv2.aruco.generateImageMarker(d, i, n) == 0
 
 
 def marker_corners_cm(size_cm: tuple[float, float], marker_cm: float) -> dict[int, np.ndarray]:
@@ -100,7 +109,7 @@ class Calibration:
     px_to_cm: np.ndarray  # 3x3, h33 = 1
     image_size: tuple[int, int]  # (w, h) of the frames it holds for
     size_cm: tuple[float, float]
-    markers: str = "aruco_4x4_50"
+    markers: str = DEFAULT_MARKERS
     marker_cm: float = 0.0
     ids: tuple[int, ...] = IDS
     error_mm: tuple[float, float] = (0.0, 0.0)  # median, max over the marker corners
@@ -141,7 +150,7 @@ class Calibration:
 
 def fit_calibration(found: dict[int, np.ndarray], image_size: tuple[int, int],
                     size_cm: tuple[float, float], marker_cm: float,
-                    markers: str = "aruco_4x4_50") -> Calibration:
+                    markers: str = DEFAULT_MARKERS) -> Calibration:
     """The least-squares homography taking the 16 detected corners of markers 0-3 to their cm.
 
     The error is each corner's distance, once mapped, from where the convention puts it: in mm,

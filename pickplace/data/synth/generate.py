@@ -15,6 +15,8 @@ import cv2
 import numpy as np
 
 from pickplace.atomic import build_dir
+from pickplace.data.synth.camera import apply
+from pickplace.data.synth.markers import QUIET_CM, Markers
 from pickplace.data.synth.parts import Part
 from pickplace.data.synth.scene import (
     CLASS_IDS,
@@ -25,6 +27,7 @@ from pickplace.data.synth.scene import (
     place_single,
     sample_part,
 )
+from pickplace.data.synth.sheet import SheetFrame
 from pickplace.data.synth.tray import TrayLook, tray_frame
 from pickplace.data.yolo import data_yaml_text, format_label
 from pickplace.errors import UserError
@@ -50,11 +53,23 @@ class SynthConfig:
     train_size_cm: tuple[float, float] = (5.0, 3.75)
     gap_cm: float = 0.15
     look: Look | TrayLook = Look(px_per_cm=PX_PER_CM_96DPI)
+    markers: bool = False  # scenes: the four calibration markers at the workspace corners
+    marker_cm: float = 3.0  # their side, black border included
 
     @property
     def tray(self) -> bool:
         """look=tray: phone frames of a tray on a desk instead of the paper's white sheet."""
         return isinstance(self.look, TrayLook)
+
+    @property
+    def framed(self) -> bool:
+        """look=paper scenes seen by a camera on a desk (sheet.py), not the bare workspace."""
+        return not self.tray and (self.markers or self.look.tilt_deg > 0)
+
+    @property
+    def marker_spec(self) -> Markers | None:
+        """The scenes' markers, or None without them."""
+        return Markers(self.workspace_cm, self.marker_cm) if self.markers else None
 
     def validate(self) -> None:
         """Raise ValueError naming the first setting that cannot make a dataset."""
@@ -82,6 +97,13 @@ class SynthConfig:
             raise ValueError(f"size_spread={self.look.size_spread}: must lie in [0, 1)")
         if self.tray:
             self.look.validate()
+        elif not 0 <= self.look.tilt_deg <= 30:
+            raise ValueError(f"look.tilt_deg={self.look.tilt_deg}: must lie in [0, 30]")
+        if self.markers and not (0 < self.marker_cm and 2 * self.marker_cm <= min(
+                self.workspace_cm)):
+            raise ValueError(f"marker_cm={self.marker_cm}: four markers must fit in "
+                             f"workspace_cm={list(self.workspace_cm)} (at most half the "
+                             "shorter side)")
 
 
 def _size_px(size_cm, px_per_cm: float) -> tuple[int, int]:
@@ -90,16 +112,22 @@ def _size_px(size_cm, px_per_cm: float) -> tuple[int, int]:
     return w, h
 
 
-def _record(name: str, img: np.ndarray, parts, boxes, touching, px_per_cm: float, extra=None):
+def _record(name: str, img: np.ndarray, parts, boxes, touching, px_per_cm: float, extra=None,
+            to_frame: np.ndarray | None = None):
+    """The image's truth; `to_frame`: the plane px -> frame px homography of a framed scene."""
     objs = []
     for i, (p, box) in enumerate(zip(parts, boxes, strict=True)):
+        centre = [round(p.cx, 4), round(p.cy, 4)]
+        if to_frame is not None:
+            x, y = apply(to_frame, np.array([p.cx]), np.array([p.cy]))
+            centre = [round(float(x[0]), 4), round(float(y[0]), 4)]
         objs.append(
             {
                 "label": p.label,
                 "class_id": CLASS_IDS[p.label],
                 "kind": p.kind,
                 "bbox": box,
-                "center_px": [round(p.cx, 4), round(p.cy, 4)],
+                "center_px": centre,
                 "center_cm": [round(p.cx / px_per_cm, 5), round(p.cy / px_per_cm, 5)],
                 "angle_deg": round(float(np.degrees(p.angle)) % 180, 3),
                 "touching": bool(touching[i]) if touching else False,
@@ -175,14 +203,22 @@ def scene_layout(cfg: SynthConfig, n: int, seed) -> Layout:
     order = rng.permutation(len(parts))  # distractors mixed into the drawing order
     parts = [parts[k] for k in order]
     gap_px = cfg.gap_cm * look.px_per_cm
-    need, room = keepout_area(parts, gap_px), w * h
+    keep_off = _marker_keepout(cfg)
+    need = keepout_area(parts, gap_px)
+    room = w * h - sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in keep_off)
     if need > FILL_LIMIT * room:
         raise UserError(f"cannot place {_no_room(cfg, parts, need, room)}")
     for k in range(1, LAYOUTS + 1):
-        touching = place_scene(rng, parts, h, w, cfg.touch_share, gap_px)
+        touching = place_scene(rng, parts, h, w, cfg.touch_share, gap_px, keepout=keep_off)
         if touching is not None:
             return Layout(parts, touching, rng, k)
     raise UserError(f"could not place, in {LAYOUTS} layouts, {_no_room(cfg, parts, need, room)}")
+
+
+def _marker_keepout(cfg: SynthConfig) -> list[tuple[float, float, float, float]]:
+    """The markers' squares with their white ring, plane px: where no part may lie."""
+    spec, s = cfg.marker_spec, cfg.look.px_per_cm
+    return [] if spec is None else [tuple(v * s for v in sq) for sq in spec.squares_cm(QUIET_CM)]
 
 
 def _no_room(cfg: SynthConfig, parts: list[Part], need: float, room: float) -> str:
@@ -224,9 +260,16 @@ def draw_scene(cfg: SynthConfig, i: int, layout: Layout, keep: Collection[int] |
         idx = sorted(set(keep))
         parts = [parts[k] for k in idx]
         touching = [touching[k] for k in idx] if touching else touching
+    name = f"scene_{i:03d}"
+    if cfg.framed:
+        frame = SheetFrame(rng, look, (w, h))
+        img, boxes = frame.render(rng, parts, cfg.marker_spec)
+        q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
+        rec = _record(f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm,
+                      frame.record_extra(), frame.m)
+        return name, img, rec, q
     img, boxes = compose(rng, parts, h, w, look)
     q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
-    name = f"scene_{i:03d}"
     return name, img, _record(f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm), q
 
 
@@ -246,9 +289,23 @@ def scene_seeds(cfg: SynthConfig) -> tuple[list[int], list]:
     return counts, s_scenes.spawn(cfg.n_scenes)
 
 
+# Settings added after datasets were pinned: left out of meta while off, so that a dataset made
+# without them keeps its bytes (config_from_dict restores their defaults).
+LATER = ("markers", "marker_cm")  # left out without markers (the size means nothing then)
+LATER_PAPER = {"tilt_deg": 0.0}  # look=paper's, left out at this value
+
+
 def config_dict(cfg: SynthConfig) -> dict:
     """The config as JSON-ready data (meta/<split>.json keeps it, so scenes can be re-rendered)."""
-    return json.loads(json.dumps(asdict(cfg)))
+    d = json.loads(json.dumps(asdict(cfg)))
+    if not cfg.markers:
+        for k in LATER:
+            d.pop(k)
+    if not cfg.tray:
+        for k, v in LATER_PAPER.items():
+            if d["look"][k] == v:
+                d["look"].pop(k)
+    return d
 
 
 def config_from_dict(d: dict) -> SynthConfig:

@@ -6,6 +6,7 @@ is a pure function of its seed and settings (and images can be made in any order
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -37,6 +38,7 @@ class Look:
     noise: tuple[float, float] = (1.5, 3.5)  # sensor noise sigma, grey levels
     blur: tuple[float, float] = (0.35, 0.8)  # Gaussian blur sigma, px
     jpeg_quality: tuple[int, int] = (80, 95)
+    tilt_deg: float = 0.0  # scenes: camera tilt up to this, degrees (sheet.py)
 
 
 def _jitter(rng: np.random.Generator, bgr, amount: float = 18.0) -> np.ndarray:
@@ -128,7 +130,19 @@ def background(rng: np.random.Generator, height: int, width: int) -> np.ndarray:
 
 def compose(rng: np.random.Generator, parts: list[Part], height: int, width: int, look: Look):
     """Draw `parts` (already placed) on a sheet; return (uint8 BGR image, body boxes)."""
+    img, boxes = draw(rng, parts, height, width, look)
+    return degrade(rng, img, look), boxes
+
+
+def draw(rng: np.random.Generator, parts: list[Part], height: int, width: int, look: Look,
+         paint: Callable[[np.ndarray], None] | None = None) -> tuple[np.ndarray, list[list[int]]]:
+    """The sheet with `parts` on it before the camera's degradations -> (float32 BGR, boxes).
+
+    `paint` prints on the bare sheet, under the parts and their shadows (the markers).
+    """
     img = background(rng, height, width)
+    if paint is not None:
+        paint(img)
     shadow = np.zeros((height, width), np.float32)
     drawn = []
     for p in parts:
@@ -156,10 +170,10 @@ def compose(rng: np.random.Generator, parts: list[Part], height: int, width: int
         ys, xs = np.nonzero(a_body >= 0.5)
         x0, y0 = win[1].start + xs.min(), win[0].start + ys.min()
         boxes.append([int(x0), int(y0), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)])
-    return _degrade(rng, img, look), boxes
+    return img, boxes
 
 
-def _degrade(rng: np.random.Generator, img: np.ndarray, look: Look) -> np.ndarray:
+def degrade(rng: np.random.Generator, img: np.ndarray, look: Look) -> np.ndarray:
     """Lighting gradient, slight blur, sensor noise, JPEG-ready uint8."""
     h, w = img.shape[:2]
     ang = rng.uniform(0, 2 * np.pi)
@@ -198,13 +212,15 @@ def place_scene(
     gap_px: float,
     tries: int = 400,
     touch_range: tuple[float, float] = (0.8, 1.0),
+    keepout: Sequence[tuple[float, float, float, float]] = (),
 ) -> list[bool] | None:
     """Scatter parts so bodies stay apart, except a `touch_share` placed against a neighbour.
 
     Returns, per part, whether it touches or overlaps another body. A part meant to touch that
     finds no spot against any neighbour in `tries` draws (beside a touching pair there is often
     none) lies free instead; `None` when a part finds no free spot either, and the caller draws a
-    fresh layout. Leads may cross anything, as they do on a real bench.
+    fresh layout. Leads may cross anything, as they do on a real bench, except the `keepout`
+    rectangles (x0, y0, x1, y1): nothing of a part, leads included, lies in them (the markers).
     """
     touching = [False] * len(parts)
     # Centres and radii of the parts placed so far, so one draw is checked against all at once.
@@ -229,6 +245,8 @@ def place_scene(
                 p.cx, p.cy = rng.uniform(r + 1, width - r - 1), rng.uniform(r + 1, height - r - 1)
             if not (r + 1 <= p.cx <= width - r - 1 and r + 1 <= p.cy <= height - r - 1):
                 continue
+            if keepout and _in_keepout(p, r + p.lead_len, keepout):
+                continue
             clear = np.hypot(p.cx - xs[:i], p.cy - ys[:i]) > r + rs[:i] + gap_px
             if partner is not None:
                 clear[partner] = True
@@ -241,3 +259,12 @@ def place_scene(
         xs[i], ys[i], rs[i] = p.cx, p.cy, r
         placed.append(i)
     return touching
+
+
+def _in_keepout(p: Part, reach: float, keepout) -> bool:
+    """Whether the disc of radius `reach` around the part's centre meets a keep-out rectangle."""
+    for x0, y0, x1, y1 in keepout:
+        dx, dy = max(x0 - p.cx, 0.0, p.cx - x1), max(y0 - p.cy, 0.0, p.cy - y1)
+        if dx * dx + dy * dy < reach * reach:
+            return True
+    return False

@@ -29,6 +29,7 @@ def config_from(cfg: DictConfig) -> SynthConfig:
             noise=tuple(cfg.look.noise),
             blur=tuple(cfg.look.blur),
             jpeg_quality=tuple(int(q) for q in cfg.look.jpeg_quality),
+            tilt_deg=float(cfg.look.tilt_deg),
         )
         s = SynthConfig(
             seed=int(cfg.seed),
@@ -42,6 +43,8 @@ def config_from(cfg: DictConfig) -> SynthConfig:
             train_size_cm=tuple(float(v) for v in cfg.train_size_cm),
             gap_cm=float(cfg.gap_cm),
             look=look,
+            markers=bool(cfg.markers),
+            marker_cm=float(cfg.marker_cm),
         )
         s.validate()
     except (TypeError, ValueError) as e:
