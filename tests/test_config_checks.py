@@ -99,6 +99,10 @@ BAD = [
     ("synth", ["look.jpeg_quality=[95,80]"], "look.jpeg_quality=[95,80]"),
     ("synth", ["look.noise=[-1,2]"], "look.noise"),
     ("synth", ["n_scenes=4", "n_scene_objects=2"], "n_scene_objects=2"),
+    ("synth", ["markers=maybe"], "markers=maybe"),
+    ("synth", ["look.tilt_deg=45"], "look.tilt_deg=45"),
+    ("synth", ["marker_cm=0"], "marker_cm=0: expected a number > 0"),
+    ("synth", ["markers=true", "marker_cm=11"], "marker_cm=11: four markers must fit"),
     # extract
     ("extract", ["workspace.px_per_cm=0"], "workspace.px_per_cm=0"),
     ("extract", ["workspace.size_cm=[30,0]"], "workspace.size_cm"),
