@@ -134,7 +134,7 @@ def test_each_box_is_its_body_seen_from_every_pixel_and_as_warped(tilted):
             seen = cv2.warpPerspective(flat, warp, f.size)
             diffs.append(np.subtract(_box(seen >= 0.5), o["bbox"]))
     # OpenCV samples at 1/32 px with fixed-point weights: a thin body's tip may cross the 0.5
-    # line a pixel either way (136 of 160 sides match, 1 is 2 px off): never more than 2 px.
+    # line a pixel either way (136 of the 160 box numbers match, one is 2 px off): never more.
     diffs = np.abs(np.array(diffs))
     assert diffs.max() <= 2 and np.mean(diffs == 0) > 0.8, np.bincount(diffs.ravel())
 
