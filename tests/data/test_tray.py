@@ -331,3 +331,20 @@ def test_tray_frames_give_crops_of_both_classes_and_negatives(tilted, tmp_path):
     assert neg.sum() >= objs.count("OTHER") > 0 and np.array_equal(neg, y == -1)
     assert not np.isnan(t).any()  # exhaustive: every (frame, class) pair is known
     assert 0 <= float(d.x.min()) and float(d.x.max()) <= 1 and float(d.x.std()) > 0.05
+
+
+@pytest.mark.parametrize("length", [2.0, 5.5, 9.0])
+def test_a_motion_smear_does_not_move_the_frame(length):
+    """The smear's kernel is centred on filter2D's anchor: a dot keeps its place, so boxes and
+    centres hold in the motion-blurred frames (they were off by up to 3 px)."""
+    from pickplace.data.synth.camera import motion_kernel
+
+    dot = np.zeros((41, 41), np.float32)
+    dot[20, 20] = 1
+    yy, xx = np.mgrid[0:41, 0:41]
+    for angle in np.linspace(0, np.pi, 7):
+        out = cv2.filter2D(dot, -1, motion_kernel(length, angle))
+        shift = ((out * xx).sum() / out.sum() - 20, (out * yy).sum() / out.sum() - 20)
+        assert np.abs(shift).max() < 1e-4, (angle, shift)
+        ys, xs = np.nonzero(out > 1e-6)
+        assert np.hypot(xs - 20, ys - 20).max() >= length / 2 - 1  # and it still smears

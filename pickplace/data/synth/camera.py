@@ -72,8 +72,13 @@ def motion_kernel(length: float, angle: float) -> np.ndarray:
     k = np.zeros((n, n), np.float32)
     c = n // 2
     d = np.array([np.cos(angle), np.sin(angle)]) * length / 2
-    cv2.line(k, (int(round(c - d[0] * 16)), int(round(c - d[1] * 16))),
-             (int(round(c + d[0] * 16)), int(round(c + d[1] * 16))), 1.0, 1, cv2.LINE_AA, shift=4)
+    # Centred on the kernel's middle (filter2D's anchor), and made point-symmetric about it (an
+    # anti-aliased line is not, to a third of a pixel): the smear must not move the image, or
+    # every box and centre of the frame would be off by pixels.
+    cv2.line(k, (int(round((c - d[0]) * 16)), int(round((c - d[1]) * 16))),
+             (int(round((c + d[0]) * 16)), int(round((c + d[1]) * 16))), 1.0, 1, cv2.LINE_AA,
+             shift=4)
+    k += k[::-1, ::-1].copy()
     return k / k.sum()
 
 
