@@ -19,7 +19,8 @@ train_size_cm: [5.0, 3.75]   # training photo width, height in cm
 gap_cm: 0.15                 # least gap between bodies that are not meant to touch
 markers: false               # scenes: print ArUco markers 0-3 (aruco_4x4_50) at the workspace
                              #   corners, as `python -m pickplace.calibrate` wants them; look=paper
-                             #   then shows the sheet on a desk with a white border (see look.tilt_deg)
+                             #   then shows the sheet on a desk with a white border (see look.tilt_deg);
+                             #   look=tray puts them on white labels, the workspace centred in view
 marker_cm: 3.0               # the markers' side, black border included (calibrate's marker_cm)
 # A scene whose parts, kept gap_cm apart, would need over half the workspace is refused at once
 # (the message gives the areas); one that fits but leaves a part no spot is laid out afresh.

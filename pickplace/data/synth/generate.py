@@ -28,7 +28,7 @@ from pickplace.data.synth.scene import (
     sample_part,
 )
 from pickplace.data.synth.sheet import SheetFrame
-from pickplace.data.synth.tray import TrayLook, tray_frame
+from pickplace.data.synth.tray import TrayLook, markers_misfit, tray_frame
 from pickplace.data.yolo import data_yaml_text, format_label
 from pickplace.errors import UserError
 from pickplace.paper import PX_PER_CM_96DPI
@@ -95,15 +95,18 @@ class SynthConfig:
             raise ValueError(f"lead_len_cm={[lo, hi]}: needs 0 <= min <= max")
         if not 0 <= self.look.size_spread < 1:
             raise ValueError(f"size_spread={self.look.size_spread}: must lie in [0, 1)")
-        if self.tray:
-            self.look.validate()
-        elif not 0 <= self.look.tilt_deg <= 30:
-            raise ValueError(f"look.tilt_deg={self.look.tilt_deg}: must lie in [0, 30]")
         if self.markers and not (0 < self.marker_cm and 2 * self.marker_cm <= min(
                 self.workspace_cm)):
             raise ValueError(f"marker_cm={self.marker_cm}: four markers must fit in "
                              f"workspace_cm={list(self.workspace_cm)} (at most half the "
                              "shorter side)")
+        if self.tray:
+            self.look.validate()
+            why = markers_misfit(self.look, self.marker_spec) if self.markers else None
+            if why:
+                raise ValueError(why)
+        elif not 0 <= self.look.tilt_deg <= 30:
+            raise ValueError(f"look.tilt_deg={self.look.tilt_deg}: must lie in [0, 30]")
 
 
 def _size_px(size_cm, px_per_cm: float) -> tuple[int, int]:
@@ -247,7 +250,7 @@ def render_scene(cfg: SynthConfig, i: int, n: int, seed, keep: Collection[int] |
     the parts drawn.
     """
     if cfg.tray:
-        return _tray_frame(cfg, seed, n, cfg.distractors_per_scene, f"scene_{i:03d}", keep)
+        return _tray_frame(cfg, seed, n, cfg.distractors_per_scene, f"scene_{i:03d}", keep, True)
     return draw_scene(cfg, i, scene_layout(cfg, n, seed), keep)
 
 
@@ -345,9 +348,13 @@ def build(cfg: SynthConfig) -> dict[str, list]:
     }
 
 
-def _tray_frame(cfg: SynthConfig, seed, n_parts: int | None, n_other: int, stem: str, keep=None):
-    """One look=tray frame (raw image) with the generator's placement settings."""
-    return tray_frame(cfg.look, seed, n_parts, n_other, stem, cfg.touch_share, cfg.gap_cm, keep)
+def _tray_frame(cfg: SynthConfig, seed, n_parts: int | None, n_other: int, stem: str, keep=None,
+                scene: bool = False):
+    """One look=tray frame (raw image) with the generator's placement settings; a `scene` has
+    the markers when markers=true."""
+    spec = cfg.marker_spec if scene else None
+    return tray_frame(cfg.look, seed, n_parts, n_other, stem, cfg.touch_share, cfg.gap_cm, keep,
+                      spec)
 
 
 def _encoded(job: tuple) -> tuple[str, bytes, dict, int]:
@@ -370,7 +377,7 @@ def _build_tray(cfg: SynthConfig) -> dict[str, list]:
                   enumerate(s_train.spawn(cfg.n_train))]
         + [(cfg, ss, 0, max(d, 1) * 3, f"train_other_{i:04d}") for i, ss in
            enumerate(s_other.spawn(cfg.n_train_other))],
-        "scenes": [(cfg, ss, n, d, f"scene_{i:03d}") for i, (n, ss) in
+        "scenes": [(cfg, ss, n, d, f"scene_{i:03d}", None, True) for i, (n, ss) in
                    enumerate(zip(counts, seeds, strict=True))],
     }
     flat = [j for js in jobs.values() for j in js]

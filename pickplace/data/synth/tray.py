@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from pickplace.data.synth import camera, desk
+from pickplace.data.synth import camera, desk, markers
+from pickplace.data.synth.markers import QUIET_CM, Markers
 from pickplace.data.synth.parts import LEAD_BGR, Part, lead_ends, render_local
 from pickplace.data.synth.scene import Look, body_radius, place_scene, sample_part
 
@@ -168,6 +169,39 @@ def _leads_alpha(lines: list[np.ndarray], width: float, size) -> tuple[tuple, np
     return (slice(y0, y1), slice(x0, x1)), mask.astype(np.float32) / 255
 
 
+def workspace_to_plane(size: tuple[int, int], scale: float, spec: Markers) -> np.ndarray:
+    """Workspace cm -> plane px with markers=true: the marked workspace is centred in the
+    untilted view (the tilted camera still sees the plane's centre at the frame's)."""
+    w, h = size
+    ww, wh = spec.size_cm
+    return np.array([[scale, 0, (w - ww * scale) / 2], [0, scale, (h - wh * scale) / 2],
+                     [0, 0, 1.0]])
+
+
+def _label_corners(spec: Markers) -> tuple[np.ndarray, np.ndarray]:
+    """x, y (cm) of the 4 corners of each marker's white label, 16 points."""
+    sq = np.array(spec.squares_cm(QUIET_CM))
+    return sq[:, [0, 2, 2, 0]].ravel(), sq[:, [1, 1, 3, 3]].ravel()
+
+
+def markers_misfit(look: TrayLook, spec: Markers) -> str | None:
+    """Why the markers' labels could leave the frame (at the largest scale, at any tilt up to
+    look.tilt_deg), or None when every frame shows them whole."""
+    size = tuple(int(v) for v in look.image_px)
+    s = float(max(look.scale_px_per_cm))
+    xs, ys = _label_corners(spec)
+    to_plane = workspace_to_plane(size, s, spec)
+    for t in (0.0, look.tilt_deg / 2, look.tilt_deg):
+        for a in np.linspace(0, 2 * np.pi, 24, endpoint=False):
+            u, v = camera.apply(camera.tilt_homography(size, t, a) @ to_plane, xs, ys)
+            if u.min() < 0 or v.min() < 0 or u.max() > size[0] or v.max() > size[1]:
+                return (f"markers=true: the markers at workspace_cm={list(spec.size_cm)}'s "
+                        f"corners leave the {size[0]}x{size[1]} frame at {s:g} px/cm (the top of "
+                        f"look.scale_px_per_cm) tilted {t:g} degrees: use a smaller workspace_cm "
+                        "or lower look.scale_px_per_cm")
+    return None
+
+
 BG_RES = 0.5  # resolution of the desk-and-tray image against the plane's (see TrayFrame)
 
 
@@ -175,8 +209,8 @@ class TrayFrame:
     """One frame's geometry, drawn from its stream before anything is rendered."""
 
     def __init__(self, rng: np.random.Generator, look: TrayLook, labels: list[str],
-                 touch_share: float, gap_cm: float):
-        self.rng, self.look = rng, look
+                 touch_share: float, gap_cm: float, spec: Markers | None = None):
+        self.rng, self.look, self.spec = rng, look, spec
         self.size = tuple(int(v) for v in look.image_px)
         w, h = self.size
         self.scale = float(rng.uniform(*look.scale_px_per_cm))
@@ -204,10 +238,17 @@ class TrayFrame:
         parts = [sample_tray_part(rng, lab, look, self.scale) for lab in labels]
         self.parts = [parts[k] for k in rng.permutation(len(parts))]
         rx0, ry0, rx1, ry1 = self.region
+        # markers=true: the marked workspace's cm; parts keep off its markers' labels.
+        self.ws_to_plane, keep_off = None, []
+        if spec is not None:
+            self.ws_to_plane = workspace_to_plane(self.size, self.scale, spec)
+            (s, _, ox), (_, _, oy) = self.ws_to_plane[:2]
+            keep_off = [(x0 * s + ox - rx0, y0 * s + oy - ry0, x1 * s + ox - rx0,
+                         y1 * s + oy - ry0) for x0, y0, x1, y1 in spec.squares_cm(QUIET_CM)]
         self.touching = None
         for _ in range(50):
             t = place_scene(rng, self.parts, int(ry1 - ry0), int(rx1 - rx0), touch_share,
-                            gap_cm * self.scale, touch_range=look.pile_depth)
+                            gap_cm * self.scale, touch_range=look.pile_depth, keepout=keep_off)
             if t is not None:
                 self.touching = t
                 break
@@ -228,6 +269,8 @@ class TrayFrame:
         img = cv2.warpPerspective(self.plane, self.m @ np.linalg.inv(self.to_plane_img), (w, h),
                                   flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
         img = np.ascontiguousarray(img, np.float32)
+        if self.spec is not None:  # printed labels lying on the desk and tray, under the parts
+            markers.paint(img, self.m @ self.ws_to_plane, self.spec, label=True)
         idx = list(range(len(self.parts))) if keep is None else sorted(set(keep))
         # Lead brightness: tinned wire reads grey against the light floor, some shinier.
         lead_w = [float(rng.uniform(0.7, 1.0)) for _ in self.parts]
@@ -265,6 +308,12 @@ class TrayFrame:
                                                    win[0].stop - win[0].start]
                  for p in self.parts
                  if (win := camera.image_window(self.m, p.cx, p.cy, body_radius(p), self.size))]
+        if self.spec is not None:  # nor do they cover a marker
+            u, v = camera.apply(self.m @ self.ws_to_plane, *_label_corners(self.spec))
+            for k in range(0, 16, 4):
+                x0, y0 = int(u[k:k + 4].min()), int(v[k:k + 4].min())
+                clear.append([x0, y0, int(u[k:k + 4].max()) + 1 - x0,
+                              int(v[k:k + 4].max()) + 1 - y0])
         desk.draw_fingers(rng, img, desk.fingers(rng, self.size, look, self.scale, clear))
         return camera.photo(rng, img, look), idx, boxes
 
@@ -272,6 +321,10 @@ class TrayFrame:
         """The frame's truth: per object its body box, image centre and plane centre in cm."""
         s, objs = self.scale, []
         cm_to_px = self.m @ np.diag([s, s, 1.0])
+        ox = oy = 0.0  # the cm origin: the untilted view's top-left, or the marked workspace's
+        if self.ws_to_plane is not None:
+            cm_to_px = self.m @ self.ws_to_plane
+            ox, oy = self.ws_to_plane[0, 2], self.ws_to_plane[1, 2]
         for i, box in zip(idx, boxes, strict=True):
             p = self.parts[i]
             x, y = camera.apply(self.m, np.array([p.cx]), np.array([p.cy]))
@@ -279,7 +332,7 @@ class TrayFrame:
                 "label": p.label, "class_id": {"CAP": 0, "RES": 1, "OTHER": 2}[p.label],
                 "kind": p.kind, "bbox": box,
                 "center_px": [round(float(x[0]), 4), round(float(y[0]), 4)],
-                "center_cm": [round(p.cx / s, 5), round(p.cy / s, 5)],
+                "center_cm": [round((p.cx - ox) / s, 5), round((p.cy - oy) / s, 5)],
                 "angle_deg": round(float(np.degrees(p.angle)) % 180, 3),
                 "touching": bool(self.touching[i]),
             })
@@ -290,15 +343,16 @@ class TrayFrame:
 
 
 def tray_frame(look: TrayLook, seed, n_parts: int | None, n_other: int, stem: str,
-               touch_share: float, gap_cm: float, keep=None) -> tuple[str, np.ndarray, dict, int]:
+               touch_share: float, gap_cm: float, keep=None,
+               spec: Markers | None = None) -> tuple[str, np.ndarray, dict, int]:
     """Frame `stem` from its seed: `n_parts` CAP/RES (mixed, as a scene; None: drawn from
-    `look.train_objects`) and `n_other` OTHER."""
+    `look.train_objects`) and `n_other` OTHER; `spec`: the markers printed (scenes only)."""
     rng = np.random.default_rng(seed)
     if n_parts is None:
         n_parts = int(rng.integers(look.train_objects[0], look.train_objects[1] + 1))
     cap_share = rng.uniform(0.2, 0.8)
     labels = ["CAP" if rng.random() < cap_share else "RES" for _ in range(n_parts)]
-    frame = TrayFrame(rng, look, labels + ["OTHER"] * n_other, touch_share, gap_cm)
+    frame = TrayFrame(rng, look, labels + ["OTHER"] * n_other, touch_share, gap_cm, spec)
     img, idx, boxes = frame.render(keep)
     q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
     return stem, img, frame.record(f"{stem}.jpg", idx, boxes), q
