@@ -17,7 +17,13 @@ import pytest
 
 from pickplace.data.synth import build, write
 from pickplace.data.synth.camera import apply
-from pickplace.data.synth.generate import _size_px, render_scene, scene_layout, scene_seeds
+from pickplace.data.synth.generate import (
+    _size_px,
+    config_from_dict,
+    render_scene,
+    scene_layout,
+    scene_seeds,
+)
 from pickplace.data.synth.parts import local_grid, render_local, window
 from pickplace.data.synth.settings import config_from
 from pickplace.data.synth.sheet import SheetFrame
@@ -166,6 +172,7 @@ def test_the_simulated_camera_rerenders_a_framed_scene(tilted):
     cfg, scenes, root = tilted
     meta = json.loads((root / "meta" / "scenes.json").read_text())
     assert meta["config"]["markers"] is True and meta["config"]["look"]["tilt_deg"] == 12
+    assert config_from_dict(meta["config"]) == cfg  # what the sim camera re-renders from
     counts, seeds = scene_seeds(cfg)
     stem, img, rec, q = scenes[1]
     again = render_scene(cfg, 1, counts[1], seeds[1])
