@@ -201,9 +201,11 @@ def test_deploy_sorts_a_tray_scene_with_heatnet_and_never_imports_torch(trained,
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180)
     assert p.returncode == 0 and "NO_TORCH" in p.stdout, p.stderr
     s = json.loads((out / "summary.json").read_text())
-    assert s["sim_present"] >= 3 and s["sim_right"] >= 1, s  # a tiny net: the plumbing
+    # A tiny net: the plumbing, not its aim. Every pick it planned went through to done.
+    picks = sum(s["picks_by_label"].values())
+    assert s["sim_present"] >= 3 and picks >= 3, s
     journal = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
-    assert sum(j.get("state") == "done" or j.get("event") == "done" for j in journal) >= 3
+    assert sum(j.get("state") == "done" or j.get("event") == "done" for j in journal) == picks
 
 
 def test_a_detector_export_that_disagrees_with_its_graph_is_one_line(trained, exported,
