@@ -39,8 +39,9 @@ def transform_from(t: dict) -> Transform:
 def limits_from(arm: dict) -> Limits:
     lim = arm["limits"]
     reach = tuple(lim["reach"]) if lim.get("reach") is not None else None
+    a = tuple(float(v) for v in lim["a"]) if lim.get("a") is not None else None
     return Limits(tuple(lim["x"]), tuple(lim["y"]), tuple(lim["z"]), reach,
-                  float(arm["speed_cap"]))
+                  float(arm["speed_cap"]), a)
 
 
 def arm_from(cfg: DictConfig) -> dict[str, Any]:
@@ -70,6 +71,10 @@ def run(cfg: DictConfig) -> None:
         check_point(limits, "arm.home", arm["home"])
         for lab, b in arm["bins"].items():
             check_point(limits, f"arm.bins.{lab}", b)
+        home_yaw = float(arm.get("home_yaw", 0.0))
+        if limits.a is not None and not (limits.a[0] <= home_yaw <= limits.a[1]):
+            # every place turns the wrist back to it: out of range, no job could run
+            raise LimitError(f"arm.home_yaw={home_yaw} outside arm.limits.a={list(limits.a)}")
     except LimitError as e:
         raise UserError(str(e)) from None
     predictor = None

@@ -252,3 +252,61 @@ def test_the_sim_config_is_grbl_with_the_acl_settings_and_a_sim():
     assert sim["settings"].pop("acl") == arm["acl"]["settings"]["acl"]
     del arm["grbl"]["port"]
     assert sim == arm["grbl"]
+
+
+def _with_angles(scene, path: Path) -> Path:
+    """The scene's truth JSONL with each object's true `angle_deg` (as extract now writes it)."""
+    meta = json.loads((scene["root"] / "meta" / "scenes.json").read_text())
+    angles = [o["angle_deg"] for o in meta["images"][0]["objects"]]
+    rec = json.loads(scene["jsonl"].read_text())
+    for d, a in zip(rec["detections"], angles, strict=True):
+        d["angle_deg"] = a
+    path.write_text(json.dumps(rec) + "\n")
+    return path
+
+
+def _tx(out: Path) -> list[str]:
+    """What was sent, without the timestamps."""
+    return [ln.split(" TX ", 1)[1] for ln in (out / "bytes.log").read_text().splitlines()
+            if " TX " in ln]
+
+
+@pytest.mark.parametrize("protocol", ["grbl", "acl"])
+def test_oriented_picks_sort_the_scene(scene, tmp_path, protocol):
+    from pickplace.arm.planner import grasp_yaw
+
+    src = _with_angles(scene, tmp_path / "angles.jsonl")
+    r = deploy(f"source={src}", f"out={tmp_path}/o", f"arm.protocol={protocol}")
+    assert r.returncode == 0, r.stderr
+    assert summary(tmp_path / "o")["sim_right_share"] >= 0.98
+    a = OmegaConf.to_container(compose_cfg("deploy", []).arm, resolve=True)
+    assert a["orient"] is True and a["limits"]["a"] == [-90.0, 90.0]  # the default
+    tr = transform_from(a["transform"])
+    dets = json.loads(src.read_text())["detections"]
+    state = json.loads(next((tmp_path / "o" / "sim").glob("*.state.json")).read_text())
+    got = {o["id"]: o.get("yaw") for o in state["objects"] if o["where"].startswith("bin:")}
+    assert len(got) == 8
+    for oid, yaw in got.items():  # each part was gripped across its own body
+        d = dets[int(oid.rsplit("#", 1)[1])]
+        assert yaw == pytest.approx(grasp_yaw(d["angle_deg"], tr, (-90.0, 90.0)), abs=0.05)
+    word = " A" if protocol == "grbl" else "SETPVC P1 R"
+    assert any(word in t for t in _tx(tmp_path / "o"))
+
+
+def test_orient_false_sends_exactly_the_unoriented_bytes(scene, tmp_path):
+    src = _with_angles(scene, tmp_path / "angles.jsonl")
+    r = deploy(f"source={src}", f"out={tmp_path}/off", "arm.orient=false")
+    assert r.returncode == 0, r.stderr
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}/old")  # no angle_deg at all
+    assert r.returncode == 0, r.stderr
+    off, old = _tx(tmp_path / "off"), _tx(tmp_path / "old")
+    assert off == old and not any(" A" in t for t in off)
+    assert summary(tmp_path / "off")["sim_right_share"] >= 0.98
+
+
+def test_a_yaw_outside_the_wrist_is_refused_before_any_move(scene, tmp_path):
+    src = _with_angles(scene, tmp_path / "angles.jsonl")
+    r = deploy(f"source={src}", f"out={tmp_path}", "arm.limits.a=[5.0,6.0]",
+               "arm.home_yaw=5.0")
+    assert r.returncode == 2 and "outside [5.0, 6.0]" in r.stderr, r.stderr
+    assert not any(t.startswith("47 31") for t in _tx(tmp_path))  # no "G1" ever left

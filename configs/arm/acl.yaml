@@ -17,6 +17,7 @@ limits:                     # every target of a job is checked before anything i
   y: [60.0, 400.0]
   z: [-5.0, 200.0]
   reach: [60.0, 420.0]      # min/max horizontal radius from the base axis; null for a gantry
+  a: [-90.0, 90.0]          # wrist yaw (roll R), degrees; null: no wrist (picks keep one yaw)
 transform:                  # workspace cm -> arm mm: arm = scale * R(rotation) * mirror * ws + offset
   offset: [-150.0, 120.0]   # arm xy of the workspace origin (top-left image corner)
   rotation_deg: 0.0         # workspace x axis direction in the arm frame
@@ -35,3 +36,5 @@ heights:
 speed: 3000.0               # requested feed, mm/min (descents and lifts use slow_share of it)
 speed_cap: 3000.0           # never exceeded; a planned move above it is rejected
 slow_share: 0.5             # share of `speed` used near the table and the bins
+orient: true                # grip across the body (a detection's angle_deg); false: today's fixed yaw
+home_yaw: 0.0               # wrist yaw at home, kept for every place; inside limits.a

@@ -24,6 +24,7 @@ limits:                     # every target of a job is checked before anything i
   y: [-300.0, 300.0]
   z: [-10.0, 160.0]
   reach: [110.0, 370.0]     # min/max horizontal radius from the base axis
+  a: null                   # wrist yaw range, degrees; null: no wrist (the yaw is not sent)
 transform:                  # workspace cm -> arm mm: arm = scale * R(rotation) * mirror * ws + offset
   offset: [130.0, -150.0]   # arm xy of the workspace origin (top-left image corner)
   rotation_deg: 90.0        # with mirror: workspace y (image down) -> arm x (forward)
@@ -42,3 +43,5 @@ heights:
 speed: 3000.0               # requested feed, mm/min (descents and lifts use slow_share of it)
 speed_cap: 5000.0           # never exceeded; a planned move above it is rejected
 slow_share: 0.5             # share of `speed` used near the table and the bins
+orient: true                # grip across the body (a detection's angle_deg); false: today's fixed yaw
+home_yaw: 0.0               # wrist yaw at home, kept for every place; inside limits.a

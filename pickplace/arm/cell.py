@@ -197,7 +197,9 @@ class Cell:
         """Plan, check and run one frame's picks on the open session; the picks done."""
         a = self.arm
         picks, skipped = plan(dets, self.transform, a["bins"], self.heights, a["speed"],
-                              a["speed_cap"], a["slow_share"], self.o.min_score)
+                              a["speed_cap"], a["slow_share"], self.o.min_score,
+                              bool(a.get("orient", True)), self.limits.a,
+                              float(a.get("home_yaw", 0.0)))
         try:
             check(picks, self.limits, a["home"])
         except LimitError as e:
@@ -261,7 +263,8 @@ def print_plan(picks: list[Pick], protocol: Protocol, home) -> None:
     n = 0
     for p in picks:
         print(f"  {p.id} {p.label} at {p.source_cm[0]:.2f},{p.source_cm[1]:.2f} cm -> "
-              f"pick {p.target[0]:.1f},{p.target[1]:.1f},{p.target[2]:.1f} -> bin "
+              f"pick {p.target[0]:.1f},{p.target[1]:.1f},{p.target[2]:.1f}"
+              + (f" yaw {p.yaw:.1f}" if p.yaw is not None else "") + " -> bin "
               f"{','.join(f'{v:.0f}' for v in p.bin)}")
         for m in p.moves:
             for s in protocol.steps(m, pos):

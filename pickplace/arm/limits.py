@@ -20,6 +20,7 @@ class Limits:
     z: tuple[float, float]
     reach: tuple[float, float] | None = None  # (min, max) horizontal radius from the base axis
     speed_cap: float = math.inf
+    a: tuple[float, float] | None = None  # wrist yaw range, degrees; None: the arm has no wrist
 
     def problem(self, m: Move, at: tuple[float, float, float] | None) -> str | None:
         """Why a move (reached from `at`, for partial moves) is not allowed, or None."""
@@ -27,6 +28,12 @@ class Limits:
             return None
         if m.speed is not None and not (0 < m.speed <= self.speed_cap):
             return f"speed {m.speed} outside (0, {self.speed_cap}]"
+        if m.a is not None:
+            # a yaw for an arm without a wrist is refused, not dropped: the grasp would differ
+            if self.a is None:
+                return f"a={m.a:.2f}: the arm has no wrist axis (limits.a is null)"
+            if not (self.a[0] <= m.a <= self.a[1]):  # NaN fails too
+                return f"a={m.a:.2f} outside [{self.a[0]}, {self.a[1]}]"
         pos = [m.x, m.y, m.z]
         for i, (name, (lo, hi)) in enumerate(zip("xyz", (self.x, self.y, self.z), strict=True)):
             v = pos[i]

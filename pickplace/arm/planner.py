@@ -94,17 +94,57 @@ class Heights:
     lift_z: float  # lifted to after gripping and after releasing
 
 
-def pick_moves(target, bin_xyz, h: Heights, speed: float, slow: float) -> tuple[Move, ...]:
+def body_yaw_arm(angle_deg: float, transform: Transform) -> float:
+    """The body's long axis (image degrees, +x towards +y) as an arm-frame angle in degrees.
+
+    The workspace's axes are the image's (x right, y down: eq. 12 and the resized frame), so the
+    image direction is a workspace direction; it goes through the transform's linear part as a
+    vector, because a mirror reverses the sense of angles and no offset may touch a direction.
+    """
+    t = math.radians(float(angle_deg))
+    v = transform.matrix() @ np.array([math.cos(t), math.sin(t)])
+    return math.degrees(math.atan2(float(v[1]), float(v[0])))
+
+
+def grasp_yaw(angle_deg: float, transform: Transform, wrist: Sequence[float],
+              home_yaw: float = 0.0) -> float:
+    """The wrist yaw that closes the jaws across the body, in the wrist's range if it can be.
+
+    A parallel gripper is symmetric, so yaw and yaw + 180 are the same grasp: of the candidates
+    the one inside `wrist` nearest `home_yaw` is taken (a tie goes to the larger, so that
+    (home - 90, home + 90] is the range an unlimited wrist sees). When none fits, the nearest
+    is returned anyway, so that the limits check refuses the job rather than the grasp changing.
+    """
+    y = body_yaw_arm(angle_deg, transform) + 90.0
+    y = home_yaw + 90.0 - (home_yaw + 90.0 - y) % 180.0  # into (home - 90, home + 90]
+    cands = [y - 180.0, y, y + 180.0, y + 360.0, y - 360.0]
+    lo, hi = float(wrist[0]), float(wrist[1])
+    inside = [c for c in cands if lo <= c <= hi]
+    pool = inside or cands
+    best = min(pool, key=lambda c: (round(abs(c - home_yaw), 9), -c))
+    return round(best, 3) + 0.0  # no -0.0 on the wire
+
+
+def pick_moves(target, bin_xyz, h: Heights, speed: float, slow: float,
+               yaw: float | None = None, home_yaw: float = 0.0) -> tuple[Move, ...]:
+    """The steps of one pick; with a yaw the wrist turns above the part and back for the carry.
+
+    The yaw rides on every motion line near the part (approach, descend, lift), so each of
+    them says the grasp it belongs to; the carry turns the wrist back to `home_yaw`, so that the
+    place and the next pick start from the yaw an unoriented pick has. Without one no move
+    names the wrist and the wire is today's, byte for byte.
+    """
     tx, ty, _ = target
     bx, by, bz = bin_xyz
+    back = None if yaw is None else home_yaw
     return (
         Move("rise", "move", z=h.travel_z, speed=speed),
-        Move("approach", "move", tx, ty, h.approach_z, speed),
+        Move("approach", "move", tx, ty, h.approach_z, speed, a=yaw),
         Move("open", "grip", close=False),
-        Move("descend", "move", tx, ty, h.pick_z, slow),
+        Move("descend", "move", tx, ty, h.pick_z, slow, a=yaw),
         Move("grip", "grip", close=True),
-        Move("lift", "move", tx, ty, h.lift_z, slow),
-        Move("carry", "move", bx, by, max(h.lift_z, bz), speed),
+        Move("lift", "move", tx, ty, h.lift_z, slow, a=yaw),
+        Move("carry", "move", bx, by, max(h.lift_z, bz), speed, a=back),
         Move("lower", "move", bx, by, bz, slow),
         Move("release", "grip", close=False),
         Move("clear", "move", bx, by, max(h.lift_z, bz), slow),
@@ -121,8 +161,15 @@ def plan(
     speed_cap: float,
     slow_share: float = 0.5,
     min_score: float = 0.0,
+    orient: bool = True,
+    wrist: Sequence[float] | None = None,
+    home_yaw: float = 0.0,
 ) -> tuple[list[Pick], list[str]]:
     """Picks for the detections with a bin, in a stable order; and why any were skipped.
+
+    With `orient` and a wrist (`wrist`: its yaw range in degrees, the arm's `limits.a`) a
+    detection with an `angle_deg` is gripped across its body (`grasp_yaw`); one without (an
+    old JSONL), `orient=False` or an arm without a wrist gets today's fixed yaw.
 
     A detection labelled OTHER (rejected as neither class) has no bin unless `bins` gives it one,
     so it stays on the table. Picks go highest score first (the surest parts before a nudge can
@@ -141,16 +188,18 @@ def plan(
             skipped.append(f"detection {j}: score {d['score']:.2f} < min_score {min_score}")
             continue
         score = 1.0 if d.get("score") is None else float(d["score"])
-        todo.append((tuple(float(v) for v in d["center_cm"]), lab, round(score, 6)))
+        ang = d.get("angle_deg")
+        yaw = (grasp_yaw(float(ang), transform, wrist, home_yaw)
+               if orient and wrist is not None and ang is not None else None)
+        todo.append((tuple(float(v) for v in d["center_cm"]), lab, round(score, 6), yaw))
     todo.sort(key=lambda t: (-t[2], round(t[0][0], 3), round(t[0][1], 3), t[1]))
     picks = []
-    for k, (c, lab, _) in enumerate(todo):
+    for k, (c, lab, _, yaw) in enumerate(todo):
         tx, ty = transform.apply(c)
         target = (tx, ty, heights.pick_z)
         b = tuple(float(v) for v in bins[lab])
-        picks.append(
-            Pick(f"p{k:03d}", lab, c, target, b, pick_moves(target, b, heights, speed, slow))
-        )
+        moves = pick_moves(target, b, heights, speed, slow, yaw, home_yaw)
+        picks.append(Pick(f"p{k:03d}", lab, c, target, b, moves, yaw))
     return picks, skipped
 
 

@@ -20,6 +20,9 @@ class Move:
     z: float | None = None
     speed: float | None = None  # arm units per minute
     close: bool | None = None  # for "grip"
+    # Wrist yaw in degrees (arm frame, from +x towards +y: the direction the jaws close along);
+    # None keeps the wrist where it is, which is all a pick without an orientation ever sends.
+    a: float | None = None
 
 
 @dataclass(frozen=True)
@@ -30,7 +33,12 @@ class Pick:
     target: tuple[float, float, float]
     bin: tuple[float, float, float]
     moves: tuple[Move, ...] = field(default_factory=tuple)
+    yaw: float | None = None  # the grasp's wrist yaw (degrees), None: today's fixed yaw
 
     def summary(self) -> dict:
-        return {"id": self.id, "label": self.label, "source_cm": list(self.source_cm),
-                "target": list(self.target), "bin": list(self.bin)}
+        s = {"id": self.id, "label": self.label, "source_cm": list(self.source_cm),
+             "target": list(self.target), "bin": list(self.bin)}
+        # only when oriented: an unoriented plan keeps today's job id, so a journal resumes
+        if self.yaw is not None:
+            s["yaw"] = self.yaw
+        return s

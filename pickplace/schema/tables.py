@@ -167,7 +167,8 @@ ARM: Table = {
     "query_retries": Int(0),
     "settings": ByKey(PROTOCOL_SETTINGS),
     "home": xy(3),
-    "limits": {"x": pair(), "y": pair(), "z": pair(), "reach": pair(NONNEG, null=True)},
+    "limits": {"x": pair(), "y": pair(), "z": pair(), "reach": pair(NONNEG, null=True),
+               "a": pair(null=True)},  # wrist yaw, degrees; null: no wrist
     "transform": {
         "offset": xy(),
         "rotation_deg": Float(),
@@ -181,6 +182,8 @@ ARM: Table = {
     "speed": POSITIVE,
     "speed_cap": POSITIVE,
     "slow_share": Float(gt=0, hi=1),
+    "orient": Bool(),  # grip across the body (angle_deg); false: today's fixed yaw
+    "home_yaw": Float(),  # the wrist's yaw at home and for every place, degrees
     "sim": {
         "transport": choice("pty", "socket"),
         "time_scale": NONNEG,

@@ -4,6 +4,9 @@ A move sets the coordinates of one point variable (SETPVC, tenths of a millimetr
 `MOVED`, which returns only when the move has ended. The prompt and the completion text were not
 confirmed by any source, so both are regexes in the settings; so is an error. The ER-4U's USB
 controller does not speak this (see the README: it needs a bridge on its PC that accepts it).
+An oriented pick sets the point's roll too (`SETPVC P1 R <tenths of a degree>`, the wrist roll
+of an ACL Cartesian position X Y Z P R); a move without a yaw leaves R as the point last had it.
+The R coordinate's name and unit are ACL's as documented for Controller-B, unconfirmed here.
 """
 
 from __future__ import annotations
@@ -92,6 +95,10 @@ class Acl(Protocol):
                     dist += (v - pos[i]) ** 2
                 tenths = round(v * 10) if math.isfinite(v) else 0
                 out.append(Step(f"SETPVC {self.point} {axis} {tenths}", ("prompt",), "setup",
+                                self.reply_s, move=m))
+            if m.a is not None:
+                tenths = round(m.a * 10) if math.isfinite(m.a) else 0
+                out.append(Step(f"SETPVC {self.point} R {tenths}", ("prompt",), "setup",
                                 self.reply_s, move=m))
             speed = (self.speed_pct or 100) * self.max_speed / 100.0
             t = math.sqrt(dist) / speed * 60.0

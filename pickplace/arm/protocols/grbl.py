@@ -2,7 +2,8 @@
 
 `G0/G1` answer `ok` when queued, not when done, so a pick ends with `G4 P0`, whose `ok` comes only
 after the motion has ended. The gripper is whatever M-code the machine maps to it (spindle or
-coolant pins, or a servo command), so both codes are settings.
+coolant pins, or a servo command), so both codes are settings. The wrist yaw of an oriented pick
+is the `A` axis word (degrees, as the machine's `$103`/`$113` settings must make it), after Z.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ class Grbl(Protocol):
         self.reply_s, self.home_s, self.startup_s = reply_s, home_s, startup_s
         self.motion_margin = motion_margin
         self.queued_s = 0.0  # motion queued since the last wait, for the G4 P0 timeout
+        self.a_at: float | None = None  # the last A sent (None: unknown, e.g. after homing)
 
     def parse(self, line: bytes) -> Reply:
         try:
@@ -90,7 +92,7 @@ class Grbl(Protocol):
         return [Step(s, ("ok",), "setup", self.reply_s) for s in self.setup_lines]
 
     def home(self) -> list[Step]:
-        self.queued_s = 0.0
+        self.queued_s, self.a_at = 0.0, None
         return [Step(self.home_command, ("ok",), "home", self.home_s)]
 
     def status(self) -> Step:
@@ -105,6 +107,12 @@ class Grbl(Protocol):
                     words.append(f"{axis}{_fmt(v)}")
                     if pos[i] is not None:
                         dist += (v - pos[i]) ** 2
+            if m.a is not None:
+                words.append(f"A{_fmt(m.a)}")
+                # GRBL's feed covers the A travel too (degrees as units): in the motion estimate
+                if self.a_at is not None:
+                    dist += (m.a - self.a_at) ** 2
+                self.a_at = m.a
             if m.speed:
                 words.append(f"F{_fmt(m.speed)}")
                 self.queued_s += math.sqrt(dist) / m.speed * 60.0

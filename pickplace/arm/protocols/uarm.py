@@ -3,6 +3,8 @@
 Replies are matched by n, so a late answer to an earlier query can never acknowledge a move. The
 arm has absolute encoders and no homing cycle: "homing" is a move to the configured home pose.
 The moving-check command and the abort were not confirmed by a source: both are settings.
+The wrist yaw is not sent: the configs give the uArm no wrist (`limits.a: null`), so the planner
+never orients its picks and the limits refuse any move that names a yaw before a byte goes out.
 """
 
 from __future__ import annotations

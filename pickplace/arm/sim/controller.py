@@ -188,7 +188,8 @@ class GrblSim(Controller):
         g, m = words.get("G"), words.get("M")
         if g in ("0", "1", "00", "01"):
             xyz = [float(words[a]) if a in words else None for a in "XYZ"]
-            bad = w.move(*xyz, float(words["F"]) if "F" in words else None)
+            a = float(words["A"]) if "A" in words else None  # the wrist yaw, degrees
+            bad = w.move(*xyz, float(words["F"]) if "F" in words else None, a)
             if bad:
                 w.alarm, w.homed = f"soft limit: {bad}", False
                 reply(["ALARM:2"], f"alarm: soft limit {bad}")
@@ -252,21 +253,23 @@ class AclSim(Controller):
         if w.alarm and cmd in ("MOVED", "MOVE", "OPEN", "CLOSE"):
             return reply(["*** CONTROL DISABLED", ">"], "error (alarm)")
         if cmd == "DEFP" and len(parts) == 2:
-            self.points[parts[1]] = [None, None, None]
+            self.points[parts[1]] = [None, None, None, None]  # X Y Z and the roll R
             return reply([">"], "ok")
         if cmd == "SPEED" and len(parts) == 2 and parts[1].isdigit():
             self.speed = max(1, min(100, int(parts[1])))
             return reply([">"], "ok")
-        if cmd == "SETPVC" and len(parts) == 4 and parts[1] in self.points and parts[2] in "XYZ":
+        if (cmd == "SETPVC" and len(parts) == 4 and parts[1] in self.points
+                and parts[2] in ("X", "Y", "Z", "R")):
             try:
-                self.points[parts[1]]["XYZ".index(parts[2])] = int(parts[3]) / 10.0
+                self.points[parts[1]]["XYZR".index(parts[2])] = int(parts[3]) / 10.0
             except ValueError:
                 return reply(["*** BAD VALUE", ">"], "error (bad value)")
             return reply([">"], "ok")
         if cmd in ("MOVED", "MOVE") and len(parts) == 2 and parts[1] in self.points:
             if not w.homed:
                 return reply(["*** HOMING NOT DONE", ">"], "error (not homed)")
-            bad = w.move(*self.points[parts[1]], w.max_feed * self.speed / 100.0)
+            x, y, z, r = self.points[parts[1]]
+            bad = w.move(x, y, z, w.max_feed * self.speed / 100.0, r)
             if bad:
                 return reply([f"*** POSITION OUT OF RANGE ({bad})", ">"], f"error ({bad})")
             if cmd == "MOVE":
@@ -301,6 +304,7 @@ def parse_args(argv=None):
     ap.add_argument("--scene", help="objects and bins (or a previous --state file to continue)")
     ap.add_argument("--limits", default="-400,400,-400,400,-50,400", help="x0,x1,y0,y1,z0,z1")
     ap.add_argument("--reach", help="rmin,rmax horizontal reach from the base")
+    ap.add_argument("--wrist", help="amin,amax wrist yaw range, degrees (default: any)")
     ap.add_argument("--home", default="0,150,150", help="x,y,z after homing")
     ap.add_argument("--time-scale", type=float, default=0.0, help="seconds simulated per second")
     ap.add_argument("--homing-s", type=float, default=2.0)
@@ -314,6 +318,7 @@ def parse_args(argv=None):
 def main(argv=None) -> None:
     a = parse_args(argv)
     w = World(limits=_floats(a.limits, 6), reach=_floats(a.reach, 2), home=_floats(a.home, 3),
+              a_limits=_floats(a.wrist, 2),
               time_scale=a.time_scale, homing_s=a.homing_s, max_feed=a.max_feed)
     w.pos = list(w.home)
     if a.scene:

@@ -50,6 +50,8 @@ class SimProcess:
                 "--home=" + ",".join(str(v) for v in arm["home"])]
         if lim.get("reach") is not None:
             args += ["--reach=" + ",".join(str(v) for v in lim["reach"])]
+        if lim.get("a") is not None:
+            args += ["--wrist=" + ",".join(str(v) for v in lim["a"])]
         if protocol == "acl":
             args += ["--max-feed", str(arm["settings"].get("acl", {}).get("max_speed", 6000.0))]
         if scene is not None:

@@ -4,6 +4,9 @@ Objects lie at their true positions in arm coordinates; closing the gripper low 
 `grip_radius` of an object's centre takes the nearest such object; opening drops what is held,
 into a bin when within `bin_radius` of one. Motion is modelled by its duration only: a move's
 target becomes the position at once and `busy_until` says when the motion would have ended.
+The wrist yaw (grbl `A`, acl `R`) is kept and checked against `a_limits`; this point world's
+grasp ignores it, but every grip event and the object gripped record it (`yaw`), so a test can
+see the yaw each pick was made with.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ class World:
     homing_s: float = 2.0
     max_feed: float = 6000.0
     pos: list[float] = field(default_factory=lambda: [0.0, 150.0, 150.0])
+    a_limits: tuple[float, float] | None = None  # wrist yaw range; None: any yaw is taken
+    yaw: float = 0.0  # the wrist's yaw, degrees (homing leaves it at 0)
     closed: bool = False
     homed: bool = False
     alarm: str | None = None
@@ -49,12 +54,17 @@ class World:
                 return f"r={r:.2f} outside {list(self.reach)}"
         return None
 
-    def move(self, x, y, z, feed: float | None) -> str | None:
+    def move(self, x, y, z, feed: float | None, a: float | None = None) -> str | None:
         """Queue a move (None keeps an axis); an error text if it would leave the limits."""
         tgt = [self.pos[i] if v is None else float(v) for i, v in enumerate((x, y, z))]
         bad = self.outside(*tgt)
         if bad:
             return bad
+        if a is not None:
+            lo, hi = self.a_limits if self.a_limits is not None else (-math.inf, math.inf)
+            if not (lo <= float(a) <= hi):
+                return f"a={float(a):.2f} outside [{lo}, {hi}]"
+            self.yaw = float(a)
         feed = min(float(feed or self.max_feed), self.max_feed)
         dist = math.dist(self.pos, tgt)
         now = time.monotonic()
@@ -76,7 +86,8 @@ class World:
             if near:
                 o = self.objects[min(near)[1]]
                 o["where"] = "gripper"
-                self.events.append({"t": time.time(), "grip": o["id"]})
+                o["yaw"] = self.yaw
+                self.events.append({"t": time.time(), "grip": o["id"], "yaw": self.yaw})
         if not close and self.closed:
             for o in self.objects:
                 if o["where"] != "gripper":
@@ -91,6 +102,7 @@ class World:
 
     def do_home(self) -> None:
         self.pos = list(self.home)
+        self.yaw = 0.0
         self.homed, self.alarm = True, None
 
     def state(self) -> dict:
@@ -98,7 +110,7 @@ class World:
         for o in self.objects:
             bins[o["where"]] = bins.get(o["where"], 0) + 1
         return {
-            "position": self.pos, "gripper": "closed" if self.closed else "open",
+            "position": self.pos, "yaw": self.yaw, "gripper": "closed" if self.closed else "open",
             "homed": self.homed, "alarm": self.alarm, "counts": bins,
             "objects": self.objects, "bins": self.bins, "commands": self.commands,
             "events": self.events,
@@ -110,7 +122,7 @@ def load_scene(path: str | Path, world: World) -> None:
     d = json.loads(Path(path).read_text())
     world.objects = [
         {"id": str(o["id"]), "label": o.get("label"), "xyz": [float(v) for v in o["xyz"]],
-         "where": o.get("where", "table")}
+         "where": o.get("where", "table"), **({"yaw": o["yaw"]} if "yaw" in o else {})}
         for o in d.get("objects", [])
     ]
     world.bins = {k: [float(v) for v in b] for k, b in d.get("bins", {}).items()}
@@ -119,6 +131,7 @@ def load_scene(path: str | Path, world: World) -> None:
             setattr(world, k, float(d[k]))
     if "position" in d:  # a previous state file: the world persists, the controller restarts
         world.pos = [float(v) for v in d["position"]]
+        world.yaw = float(d.get("yaw", 0.0))
         world.closed = d.get("gripper") == "closed"
         world.commands = list(d.get("commands", []))
         world.events = list(d.get("events", []))
