@@ -36,6 +36,21 @@ def run_module(module: str, *args: str, cwd: Path | None = None, timeout: float 
     )
 
 
+def run_without_torch(module: str, *args: str, timeout: float = 180):
+    """Run `python -m module args...` in a fresh interpreter that fails unless the command
+    exits 0 without torch ever imported (the deployed path's promise); returns the
+    CompletedProcess, whose stdout ends with NO_TORCH."""
+    argv = [module.rsplit(".", 1)[-1], *args]
+    code = (
+        f"import sys, runpy; sys.argv = {argv!r}\n"
+        f"try:\n    runpy.run_module({module!r}, run_name='__main__')\n"
+        "except SystemExit as e:\n    assert not e.code, e.code\n"
+        "assert 'torch' not in sys.modules, 'torch was imported'\nprint('NO_TORCH')"
+    )
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout)
+
+
 def tiny_export(root: Path, work: Path) -> Path:
     """A small MLP trained on `root`'s label boxes and exported: `work`/exp, for arm tests.
     Two classes only (no negatives): 300 steps are too few to learn a reject, and these tests

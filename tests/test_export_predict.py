@@ -12,7 +12,7 @@ from pickplace.data.synth import SynthConfig, build, write
 from pickplace.detections import read_jsonl
 from pickplace.export import build_model, load_checkpoint
 from pickplace.runtime.bundle import BundleError, load_bundle
-from tests.conftest import run_module
+from tests.conftest import run_module, run_without_torch
 
 
 @pytest.fixture(scope="module")
@@ -85,17 +85,8 @@ def test_metadata_carries_the_training_settings(trained):
 def test_predict_classifies_and_never_imports_torch(trained, tmp_path):
     _, exp = trained["mlp"]
     out = tmp_path / "p.jsonl"
-    code = (
-        f"import sys, runpy; sys.argv = ['predict', 'weights={exp}', "
-        f"'source={trained['root']}', 'out={out}']\n"
-        "try:\n    runpy.run_module('pickplace.predict', run_name='__main__')\n"
-        "except SystemExit as e:\n    assert not e.code, e.code\n"
-        "assert 'torch' not in sys.modules, 'torch was imported'\nprint('NO_TORCH')"
-    )
-    import subprocess
-    import sys
-
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    r = run_without_torch("pickplace.predict", f"weights={exp}", f"source={trained['root']}",
+                          f"out={out}", timeout=120)
     assert r.returncode == 0 and "NO_TORCH" in r.stdout, r.stderr
     recs = read_jsonl(out)
     assert len(recs) == 2

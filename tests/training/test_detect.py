@@ -5,8 +5,6 @@ deploy without torch."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
@@ -19,7 +17,7 @@ from pickplace.data.synth.settings import config_from
 from pickplace.training.detect import infer, score, train_detector
 from pickplace.training.detect_data import _flip_turn, load_frames, sample
 from pickplace.vision.geometry import long_axis_deg
-from tests.conftest import PARTSCOUNTER, compose_cfg, run_module
+from tests.conftest import PARTSCOUNTER, compose_cfg, run_module, run_without_torch
 
 SMALL = ["look=tray", "look.image_px=[320,240]", "look.scale_px_per_cm=[30,34]",
          "look.tray_cm=[14,16]", "n_train=6", "n_scenes=2", "n_scene_objects=12",
@@ -142,14 +140,8 @@ def test_export_has_parity_and_predict_runs_it_without_torch(trained, exported, 
     for g, w in zip(got, want, strict=True):
         np.testing.assert_allclose(g, w.numpy(), atol=1e-4)
     out = work / "p.jsonl"
-    code = (
-        f"import sys, runpy; sys.argv = ['predict', 'weights={work / 'exp'}', "
-        f"'source={tray}', 'split=scenes', 'detector=learned', 'out={out}']\n"
-        "try:\n    runpy.run_module('pickplace.predict', run_name='__main__')\n"
-        "except SystemExit as e:\n    assert not e.code, e.code\n"
-        "assert 'torch' not in sys.modules, 'torch was imported'\nprint('NO_TORCH')"
-    )
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    p = run_without_torch("pickplace.predict", f"weights={work / 'exp'}", f"source={tray}",
+                          "split=scenes", "detector=learned", f"out={out}", timeout=120)
     assert p.returncode == 0 and "NO_TORCH" in p.stdout, p.stderr
     recs = [json.loads(line) for line in out.read_text().splitlines()]
     dets = [d for rec in recs for d in rec["detections"]]
@@ -191,14 +183,8 @@ def test_deploy_sorts_a_tray_scene_with_heatnet_and_never_imports_torch(trained,
     _, _, work = trained
     image = tray / "images" / "scenes" / "scene_000.jpg"
     out = work / "deploy"
-    code = (
-        f"import sys, runpy; sys.argv = ['deploy', 'weights={work / 'exp'}', "
-        f"'source={image}', 'out={out}', 'passes=1']\n"
-        "try:\n    runpy.run_module('pickplace.deploy', run_name='__main__')\n"
-        "except SystemExit as e:\n    assert not e.code, e.code\n"
-        "assert 'torch' not in sys.modules, 'torch was imported'\nprint('NO_TORCH')"
-    )
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180)
+    p = run_without_torch("pickplace.deploy", f"weights={work / 'exp'}", f"source={image}",
+                          f"out={out}", "passes=1")
     assert p.returncode == 0 and "NO_TORCH" in p.stdout, p.stderr
     s = json.loads((out / "summary.json").read_text())
     # A tiny net: the plumbing, not its aim. Every pick it planned went through to done.
