@@ -33,7 +33,7 @@ def net_input(rgb: np.ndarray) -> np.ndarray:
 
 
 def scaled(bgr: np.ndarray, scale: float) -> np.ndarray:
-    """The frame at the net's scale, as RGB (training resizes its frames the same way)."""
+    """The frame at the net's scale, as RGB: the one resize of training and deployment alike."""
     h, w = bgr.shape[:2]
     img = cv2.resize(bgr, (max(1, round(w * scale)), max(1, round(h * scale))),
                      interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR)

@@ -27,6 +27,7 @@ from pickplace.data.sources import resolve_root
 from pickplace.data.yolo import read_data_yaml, read_labels, split_images
 from pickplace.errors import UserError
 from pickplace.evaluation.load import read_meta
+from pickplace.runtime.detector import scaled
 from pickplace.training.data import holdout_images
 from pickplace.vision.heatmap import Targets, build_targets
 
@@ -61,8 +62,7 @@ def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppc
     h, w = bgr.shape[:2]
     m = (meta or {}).get(path.name)
     s = ppcm_net / float(m.get("px_per_cm", ppcm) if m else ppcm)
-    img = cv2.resize(bgr, (max(1, round(w * s)), max(1, round(h * s))),
-                     interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
+    img = scaled(bgr, s)  # RGB, exactly as deployment scales a frame
     sx, sy = img.shape[1] / w, img.shape[0] / h
     boxes = read_labels(root, split, path, w, h)
     objs = m["objects"] if m and len(m.get("objects", [])) == len(boxes) else None
@@ -73,7 +73,7 @@ def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppc
                     for o in objs] if objs else [np.nan] * len(boxes), np.float64)
     touch = np.array([bool(o.get("touching")) for o in objs] if objs else [False] * len(boxes))
     lab = np.array([c in labelled for c in classes], bool)
-    return DetectFrame(key, path.name, root, split, cv2.cvtColor(img, cv2.COLOR_BGR2RGB), s,
+    return DetectFrame(key, path.name, root, split, img, s,
                        xywh, cls, ang, lab, touch, (h, w))
 
 
