@@ -54,7 +54,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from sim2real import compose_train, git_state  # noqa: E402  (the same config snapshot and commit line)
+from sim2real import compose_train, git_state, publish  # noqa: E402  (same snapshot, commit line, output)
 
 from pickplace.atomic import write_file  # noqa: E402
 from pickplace.data.folds import capture_runs  # noqa: E402
@@ -276,11 +276,7 @@ def main(argv: list[str] | None = None) -> int:
            + (f", the process pinned to core {args.core} (`taskset`)" if pin else ", unpinned")
            + "; frames are 1280x720. Train s: metrics.json train_seconds (row 3 = row 1 + row 2).",
            "", "## Commands", "", *(f"{k}. `{c}`" for k, c in enumerate(SHOWN, 1))]
-    text = "\n".join(md) + "\n"
-    print(text, end="")
-    if out is not None:
-        write_file(out, text.encode())
-        log(f"wrote {out}")
+    publish(md, out, log)
     return 0
 
 

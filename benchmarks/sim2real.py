@@ -191,6 +191,15 @@ def log(msg: str) -> None:
     print(f"sim2real: {msg}", file=sys.stderr, flush=True)
 
 
+def publish(md: list[str], out: Path | None, say=log) -> None:
+    """A benchmark's markdown lines: printed, and written (atomically) to `out` when given."""
+    text = "\n".join(md) + "\n"
+    print(text, end="")
+    if out is not None:
+        write_file(out, text.encode())
+        say(f"wrote {out}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", default="mlp,cnn", help="comma list of mlp, cnn")
@@ -301,11 +310,7 @@ def main(argv: list[str] | None = None) -> int:
     if not same_look(tray_yaml.parent, "tray"):
         md.append(f"Note: {tray_yaml.parent} was made with other look=tray settings than "
                   "configs/look/tray.yaml holds now (it is made only when missing).")
-    text = "\n".join(md) + "\n"
-    print(text, end="")
-    if out is not None:
-        write_file(out, text.encode())
-        log(f"wrote {out}")
+    publish(md, out, log)
     return 0
 
 
