@@ -23,7 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pickplace.errors import UserError
 from pickplace.evaluation.load import evaluate_split
-from pickplace.evaluation.score import summarize
+from pickplace.evaluation.score import Evaluation, per_class, ratio
 from pickplace.models.heatnet import HeatNet, focal_loss, reg_loss
 from pickplace.runtime.detector import net_input, records
 from pickplace.training.detect_data import DetectFrame, batch, load_frames
@@ -63,37 +63,25 @@ def _records(frames, outs, classes, thr, ppcm_net) -> list[dict]:
 
 def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, Any]:
     """metrics of the held-out frames at per-class thresholds `thr`, as `evaluate` computes them,
-    summed over datasets: found, whole system and per class precision / recall."""
+    over all their datasets: found, whole system and per class precision / recall."""
     groups = defaultdict(list)
     for i, f in enumerate(frames):
         groups[(f.root, f.split)].append(i)
-    tot = defaultdict(float)
-    per = {c: defaultdict(float) for c in classes}
+    scenes = []
     for (root, split), idx in groups.items():
         recs = _records([frames[i] for i in idx], [outs[i] for i in idx], classes, thr, ppcm_net)
         # Each frame scores the classes it labels exhaustively, as the training masks them.
         lab = {frames[i].name: [c for c, k in zip(classes, frames[i].labelled, strict=True) if k]
                for i in idx}
-        ev = evaluate_split(recs, root, split, classes, "prefix", lab, only=set(lab))
-        s = summarize(ev)
-        for k in ("objects", "found", "tp", "tn", "detections"):
-            tot[k] += s[k]
-        for c in classes:
-            for k in ("objects", "correct", "detections"):
-                per[c][k] += s["per_class"][c][k]
-            per[c]["hits"] += s["per_class"][c]["precision"] * s["per_class"][c]["detections"] \
-                if s["per_class"][c]["detections"] else 0.0
-
-    def r(a, b):
-        return a / b if b else float("nan")
-
+        scenes += evaluate_split(recs, root, split, classes, "prefix", lab, only=set(lab)).scenes
+    objects = sum(x.objects for x in scenes)
+    pc = per_class(Evaluation(scenes, list(classes), "prefix"))
     return {
-        "objects": int(tot["objects"]), "found": r(tot["found"], tot["objects"]),
-        "whole_system": r(tot["tp"] + tot["tn"], tot["objects"]),
-        "detections_per_frame": r(tot["detections"], len(frames)),
-        "per_class": {c: {"precision": r(p["hits"], p["detections"]),
-                          "recall": r(p["correct"], p["objects"]), "objects": int(p["objects"])}
-                      for c, p in per.items()},
+        "objects": objects, "found": ratio(sum(x.found for x in scenes), objects),
+        "whole_system": ratio(sum(x.tp + x.tn for x in scenes), objects),
+        "detections_per_frame": ratio(sum(x.detections for x in scenes), len(frames)),
+        "per_class": {c: {k: p[k] for k in ("precision", "recall", "objects")}
+                      for c, p in pc.items()},
     }
 
 
