@@ -20,6 +20,9 @@ passes: 3                    # arm=sim on a synthetic scene: after a job the sim
 min_score: 0.0               # detections scoring below this are left on the table
 dry_run: false               # print the plan and the wire commands; open no port, send nothing
 resume: false                # continue the journal's jobs: a pick journalled done is not repeated
+record: false                # true: record.png (each look's frame annotated: boxes, labels, numbered
+                             #   picks, planned targets, done or not; the bins last) and record.mp4
+                             #   (a look a second) in `out`; a dry run records nothing
 "yes": false                 # a real port asks for confirmation before the first move; true skips it
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
 workspace:                   # over the export's workspace (or the group chosen above):

@@ -1,10 +1,12 @@
 """`python -m pickplace.deploy weights=DIR source=IMAGE|FOLDER|CAMERA_INDEX|VIDEO|DETECTIONS.jsonl
-arm=sim|grbl|acl|uarm [arm.port=...] [dry_run=true] [resume=true] [yes=true]`
+arm=sim|grbl|acl|uarm [arm.port=...] [dry_run=true] [resume=true] [yes=true] [record=true]`
 
 Frame -> detections (the torch-free Predictor) -> plan (transform, bins, heights, speed cap) ->
 limits check of every target -> the arm through pyserial. `arm=sim` starts the simulated
 controller behind a pty and drives it through the same serial code as a real port; at the end
 it says how many objects went to which bin and checks that against the simulator's final state.
+`record=true` also writes record.png and record.mp4 into `out`: every look's frame annotated
+and the bins at the end (`pickplace/arm/record.py`); a dry run records nothing.
 This file turns the config into objects; the cell (`pickplace/arm/cell.py`) does the rest.
 """
 
@@ -84,9 +86,10 @@ def run(cfg: DictConfig) -> None:
         predictor = predictor_from(cfg)
         # a first inference is slow (allocations): not on a live frame
         predictor.warm()
-    todo = jobs(cfg.source, predictor, int(cfg.frames), cfg.split)
+    record = bool(cfg.record) and not cfg.dry_run  # frames are kept only to be drawn
+    todo = jobs(cfg.source, predictor, int(cfg.frames), cfg.split, keep_frames=record)
     opts = Options(Path(cfg.out), passes, float(cfg.min_score), bool(cfg.dry_run),
-                   bool(cfg.resume), bool(cfg["yes"]), cfg.scene)
+                   bool(cfg.resume), bool(cfg["yes"]), cfg.scene, record)
     try:
         Cell(arm, transform, limits, heights, opts, predictor).run(todo, is_stream(cfg.source))
     except Faulted:  # the cell has said what stopped and how to resume

@@ -44,6 +44,7 @@ class Options:
     resume: bool = False  # continue the journal: a pick journalled done is not repeated
     yes: bool = False  # a real port moves without asking first
     scene: str | None = "auto"  # the sim's ground truth: auto (the scene's meta), a file, or None
+    record: bool = False  # record.png / record.mp4 of every look and the bins (arm/record.py)
 
 
 class Faulted(ArmFault):
@@ -113,6 +114,11 @@ class Cell:
         self.last_left: Counter = Counter()
         self.latencies: list[float] = []
         self.sims: list[dict] = []
+        self.rec = None  # a dry run records nothing, as it writes nothing
+        if opts.record and not opts.dry_run:
+            from pickplace.arm.record import Recorder
+
+            self.rec = Recorder(opts.out, arm["bins"])
 
     @property
     def journal_path(self) -> Path:
@@ -139,6 +145,10 @@ class Cell:
                 fin = self.hang_up()
                 if self.is_sim:
                     self.sims.append(report_sim("stream", fin, self.arm["bins"]))
+        except Faulted as e:
+            if self.rec is not None:  # a run that stopped is the one most worth watching
+                self.rec.finish({"fault": str(e)}, self.sims)
+            raise
         finally:
             self.hang_up()  # after an error: closed, not reported
             if self.journal:
@@ -148,6 +158,8 @@ class Cell:
         s = summarize(self.totals, self.latencies, self.sims, self.left)
         write_file(self.o.out / "summary.json", json.dumps(s, indent=1).encode())
         print(s["line"])
+        if self.rec is not None:
+            self.rec.finish(s, self.sims)
         return s
 
     def look(self, name: str, get, stream: bool) -> bool:
@@ -174,7 +186,8 @@ class Cell:
             if again is None:
                 break
             self.connect(state, state)  # the world goes on
-            done = self.job(f"{name}#pass{k}", time.perf_counter(), self.predictor.frame(again))
+            done = self.job(f"{name}#pass{k}", time.perf_counter(),
+                            self.predictor.frame(again), again)
             fin = self.hang_up()
         self.left.update(self.last_left)  # what the last look left behind
         self.sims.append(report_sim(name, fin, self.arm["bins"]))
@@ -193,8 +206,9 @@ class Cell:
         s, self.session = self.session, None
         return s.close() if s is not None else None
 
-    def job(self, name: str, t_frame: float, dets: list[dict]) -> list[Pick]:
-        """Plan, check and run one frame's picks on the open session; the picks done."""
+    def job(self, name: str, t_frame: float, dets: list[dict], frame=None) -> list[Pick]:
+        """Plan, check and run one frame's picks on the open session; the picks done. `frame`
+        (the image, only when recording or looking again) goes to the record."""
         a = self.arm
         picks, skipped = plan(dets, self.transform, a["bins"], self.heights, a["speed"],
                               a["speed_cap"], a["slow_share"], self.o.min_score,
@@ -220,7 +234,10 @@ class Cell:
             done = runner.run_job(job, picks, skip)
         except ArmFault as e:
             fin = self.hang_up()
-            n_done = len(jr.done_picks(jr.read(self.journal_path), job))
+            ids = jr.done_picks(jr.read(self.journal_path), job)
+            n_done = len(ids)
+            if self.rec is not None:  # the look that faulted: what was planned, what got done
+                self.rec.look(name, frame, dets, picks, ids)
             print(f"deploy: fault: {e}; {n_done} of {len(picks)} picks of {name} done "
                   f"(journal {self.journal_path}); fix the cause, then resume=true",
                   file=sys.stderr)
@@ -236,6 +253,8 @@ class Cell:
               if skip else "") + lat + ": " + (", ".join(
                   f"{k} {v}" for k, v in sorted(Counter(p.label for p in done).items()))
                   or "nothing to move"))
+        if self.rec is not None:  # a pick done before a resume is in its bin too
+            self.rec.look(name, frame, dets, picks, {p.id for p in done} | set(skip))
         return done
 
     def world(self, name: str, state: Path) -> Path | None:

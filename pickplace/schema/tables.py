@@ -321,7 +321,7 @@ COMMANDS: Mapping[str, Table] = {
         "frames": COUNT,
         "passes": COUNT,
         "min_score": SHARE,
-        "dry_run": Bool(), "resume": Bool(), "yes": Bool(),
+        "dry_run": Bool(), "resume": Bool(), "yes": Bool(), "record": Bool(),
         "threads": THREADS,
         "reject": REJECT,
         "out": OUT,
