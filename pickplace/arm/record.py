@@ -143,8 +143,9 @@ def bins_lines(moved: Mapping[str, int], summary: Mapping, sims: Sequence[Mappin
         r, n = summary["sim_right"], summary["sim_present"]
         wrong = sum(s.get("wrong", 0) for s in sims)
         others = sum(s.get("others_in_bins", 0) for s in sims)
-        lines.append(f"sim: {r}/{n} in the right bin ({100 * r / n:.1f} %), {wrong} wrong"
-                     + (f" ({others} not of a sorted class)" if others else ""))
+        lines.append(f"sim: {r}/{n} in the right bin ({100 * r / n:.1f} %)")
+        lines.append(f"sim: {wrong} in a wrong bin" + (f" ({others} of them OTHER)" if others
+                                                         else ""))
     elif summary.get("sim_without_truth"):
         lines.append("sim: no ground truth, not scored")
     if summary.get("first_command_ms_median") is not None:
@@ -217,7 +218,8 @@ class Recorder:
         th, tw = self.tiles[0].shape[:2]
         last = text_block(bins_lines(self.moved, summary, sims, self.bins), tw, th, scale=0.5)
         tiles = [*self.tiles, last]
-        _, png = cv2.imencode(".png", sheet(tiles, self.cols))
+        # level 6: ~25 % smaller than OpenCV's default 1 for a few ms more; 9 takes ~7x longer
+        _, png = cv2.imencode(".png", sheet(tiles, self.cols), [cv2.IMWRITE_PNG_COMPRESSION, 6])
         written = [write_file(self.out / "record.png", png.tobytes())]
         if write_video(self.out / "record.mp4", tiles):
             written.append(self.out / "record.mp4")

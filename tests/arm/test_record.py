@@ -103,7 +103,7 @@ def test_the_recorder_writes_a_sheet_and_a_video_of_its_looks(tmp_path, monkeypa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["record.mp4", "record.png"]  # no temp
     lines = rec.bins_lines(r.moved, summary, [{"counts": {}}], {"CAP": (-250, 80, 40)})
     assert "CAP: 4 picked -> bin CAP at -250,80,40" in lines  # the looks' own tally
-    assert "sim: 4/5 in the right bin (80.0 %), 0 wrong" in lines
+    assert "sim: 4/5 in the right bin (80.0 %)" in lines and "sim: 0 in a wrong bin" in lines
 
     class Shut:  # an OpenCV built without an mp4v encoder
         def __init__(self, *a):
