@@ -244,11 +244,13 @@ def test_a_bad_passes_value_is_one_line_and_nothing_moves(scene, tmp_path, bad):
 
 
 def test_the_sim_config_is_grbl_with_the_acl_settings_and_a_sim():
-    """arm=sim repeats no protocol setting: grbl.yaml's cell, both protocols' settings, `sim`."""
+    """arm=sim repeats no protocol setting: grbl.yaml's cell, both protocols' settings, `sim`
+    and the simulated world (`world`, the point world unless asked)."""
     arm = {a: OmegaConf.to_container(compose_cfg("deploy", [f"arm={a}"]).arm, resolve=True)
            for a in ("sim", "grbl", "acl")}
     sim = arm["sim"]
-    assert sim.pop("port") == "sim" and set(sim.pop("sim")) >= {"time_scale", "faults"}
+    assert sim.pop("port") == "sim" and set(sim.pop("sim")) >= {"time_scale", "faults", "physics"}
+    assert sim.pop("world") == "point"
     assert sim["settings"].pop("acl") == arm["acl"]["settings"]["acl"]
     del arm["grbl"]["port"]
     assert sim == arm["grbl"]

@@ -9,6 +9,7 @@ defaults:
   - _self_
 
 port: sim                   # sim: start the simulated controller; a device path or URL drives a real one
+world: point                # point: a grip near a centre takes the part; physics: a pybullet cell (sim.physics)
 sim:                        # only for port=sim
   transport: pty            # pty | socket (a TCP socket on 127.0.0.1)
   time_scale: 0.0           # simulated seconds per real second (0: instant; 1: real time)
@@ -16,6 +17,25 @@ sim:                        # only for port=sim
   grip_radius: 6.0          # mm: an object whose centre is this close to the jaws is gripped
   bin_radius: 30.0          # mm: a drop this close to a bin lands in it
   echo: false               # acl only: echo each command, as a Controller-A terminal does
+  physics:                  # only for world=physics (pickplace/arm/sim/physics.py); units mm, N, s
+    hz: 480.0               #   physics steps per simulated second (small parts need short steps)
+    clear_z: 25.0           #   above this nothing can be touched: an empty gripper jumps there
+    table_friction: 0.4     #   a part on the table (and on another part)
+    rolling: 0.2            #   mm: rolling and spinning resistance (leads and flats stop a roll)
+    wrist_deg_s: 180.0      #   how fast the wrist turns
+    arm_base: [0.0, -140.0] #   where the xArm 6's base axis stands in the arm frame (its IK)
+    tool_mm: 120.0          #   flange to tool point, mm
+    moved_mm: 1.0           #   a part that moved more than this untouched was disturbed
+    ik_samples: 4           #   points inside each move checked by inverse kinematics too
+    jaws:                   #   the parallel gripper
+      opening: 11.0         #     mm between the pads when open (the widest can is 8 mm)
+      pad_w: 4.0            #     mm, pad width across the closing direction
+      pad_t: 3.0            #     mm, pad thickness along it
+      pad_h: 20.0           #     mm the pads reach down
+      tip: 1.5              #     the tool point's height above the pads' lower ends, mm
+      squeeze: 0.5          #     N, each pad's closing force
+      close_speed: 40.0     #     mm/s
+      friction: 0.8         #     pad rubber on a part
   faults:                   # fault injection (tests): the N+1-th command gets the fault; null: none
     fail_after: null        #   an error reply
     alarm_after: null       #   an unprompted alarm after command N

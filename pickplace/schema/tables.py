@@ -184,6 +184,7 @@ ARM: Table = {
     "slow_share": Float(gt=0, hi=1),
     "orient": Bool(),  # grip across the body (angle_deg); false: today's fixed yaw
     "home_yaw": Float(),  # the wrist's yaw at home and for every place, degrees
+    "world": choice("point", "physics"),  # the simulated controller's world (arm=sim)
     "sim": {
         "transport": choice("pty", "socket"),
         "time_scale": NONNEG,
@@ -191,6 +192,14 @@ ARM: Table = {
         "grip_radius": POSITIVE,
         "bin_radius": POSITIVE,
         "echo": Bool(),
+        "physics": {
+            "hz": Float(gt=0), "clear_z": Float(), "table_friction": NONNEG, "rolling": NONNEG,
+            "wrist_deg_s": POSITIVE, "arm_base": xy(), "tool_mm": POSITIVE,
+            "moved_mm": POSITIVE, "ik_samples": Int(0),
+            "jaws": {"opening": POSITIVE, "pad_w": POSITIVE, "pad_t": POSITIVE,
+                     "pad_h": POSITIVE, "tip": NONNEG, "squeeze": POSITIVE,
+                     "close_speed": POSITIVE, "friction": NONNEG},
+        },
         "faults": {k: FAULT for k in ("fail_after", "alarm_after", "garbage_after",
                                        "silent_after", "disconnect_after")},
     },

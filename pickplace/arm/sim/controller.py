@@ -11,6 +11,7 @@ command N+1), --alarm-after N, --garbage-after N, --silent-after N, --disconnect
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import select
@@ -63,7 +64,7 @@ class Controller:
 
     def pump(self) -> None:
         now = time.monotonic()
-        if self.blocked and now >= self.blocked[0]:
+        if self.blocked and now >= self.blocked[0] and self.w.caught_up():
             fn, self.blocked = self.blocked[1], None
             fn()
         while self.blocked is None and self.lines and not self.disconnect:
@@ -156,6 +157,7 @@ class GrblSim(Controller):
                     self.w.homed, self.w.alarm = False, "reset while in motion"
                     self.emit("ALARM:3")
                 self.w.busy_until = time.monotonic()
+                self.w.abort()
                 self.lines.clear()
                 self.buf, self.blocked = b"", None
                 self.reset_banner()
@@ -241,6 +243,7 @@ class AclSim(Controller):
             return reply([">"], "prompt")
         if cmd == "A":
             w.busy_until = time.monotonic()
+            w.abort()
             return reply([">"], "abort")
         if cmd in ("CLRBUF",):
             return reply([">"], "ok")
@@ -310,6 +313,9 @@ def parse_args(argv=None):
     ap.add_argument("--homing-s", type=float, default=2.0)
     ap.add_argument("--max-feed", type=float, default=6000.0, help="per minute (ACL: SPEED 100)")
     ap.add_argument("--echo", action="store_true", help="echo each command (acl)")
+    ap.add_argument("--world", choices=("point", "physics"), default="point",
+                    help="point: a grip within grip_radius takes the part; physics: pybullet")
+    ap.add_argument("--physics", default="{}", help="physics settings as JSON (physics.py)")
     for k in ("fail", "alarm", "garbage", "silent", "disconnect"):
         ap.add_argument(f"--{k}-after", type=int, metavar="N")
     return ap.parse_args(argv)
@@ -317,12 +323,22 @@ def parse_args(argv=None):
 
 def main(argv=None) -> None:
     a = parse_args(argv)
-    w = World(limits=_floats(a.limits, 6), reach=_floats(a.reach, 2), home=_floats(a.home, 3),
+    kw = dict(limits=_floats(a.limits, 6), reach=_floats(a.reach, 2), home=_floats(a.home, 3),
               a_limits=_floats(a.wrist, 2),
               time_scale=a.time_scale, homing_s=a.homing_s, max_feed=a.max_feed)
+    if a.world == "physics":  # imported only here: the point world never loads pybullet
+        from pickplace.arm.sim.physics import PhysicsWorld, physics_settings
+
+        try:
+            w = PhysicsWorld(**kw, physics=physics_settings(json.loads(a.physics)))
+        except (ValueError, json.JSONDecodeError) as e:
+            raise SystemExit(f"sim: --physics: {e}") from None
+    else:
+        w = World(**kw)
     w.pos = list(w.home)
     if a.scene:
         load_scene(a.scene, w)
+    w.start()
     faults = {f"{k}_after": getattr(a, f"{k}_after")
               for k in ("fail", "alarm", "garbage", "silent", "disconnect")}
     stop = []
@@ -352,6 +368,7 @@ def main(argv=None) -> None:
             conn.close()
         if ctrl.disconnect or a.socket is None and gone:
             break
+    w.finish()  # motion already acknowledged is carried out before the last state is written
     save_state(a.state, w)
     if a.socket is None:
         os.close(master)  # the other side now reads EOF/EIO: a disconnect
@@ -370,8 +387,11 @@ def serve(fd: int, ctrl: Controller, state: str, stop: list) -> bool:
             except OSError:
                 return True
             ctrl.out.clear()
+        ctrl.w.advance()  # the physics world's queued motion, a slice between reads
         now = time.monotonic()
         wait = 0.2 if ctrl.blocked is None else max(0.0, min(0.2, ctrl.blocked[0] - now))
+        if not ctrl.w.caught_up():
+            wait = 0.0
         try:
             r, _, _ = select.select([fd], [], [], wait)
         except InterruptedError:

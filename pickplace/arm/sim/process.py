@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import time
@@ -10,20 +11,35 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from pickplace.arm.planner import Transform
+from pickplace.arm.planner import Transform, body_yaw_arm
+from pickplace.arm.sim.world import PHYSICS_KEYS
 
 
 def scene_objects(truth: Sequence[Mapping], transform: Transform, z: float, prefix: str):
-    """Ground-truth objects (label, center_cm) placed in the arm frame, as the sim wants them."""
-    return [
-        {"id": f"{prefix}#{k}", "label": o.get("label"),
-         "xyz": [*transform.apply(o["center_cm"]), float(z)]}
-        for k, o in enumerate(truth)
-    ]
+    """Ground-truth objects (label, center_cm) placed in the arm frame, as the sim wants them.
+
+    A truth that knows the part (`shape` in cm, `angle_deg` in the image) also gives the
+    physics world its size in mm and its body's yaw in the arm frame.
+    """
+    out = []
+    for k, o in enumerate(truth):
+        ob = {"id": f"{prefix}#{k}", "label": o.get("label"),
+              "xyz": [*transform.apply(o["center_cm"]), float(z)]}
+        if o.get("shape"):
+            mm = 10.0  # a part is as large as it is: its cm are real ones, whatever the transform
+            ob["shape"] = {k2: (v * mm if k2 != "kind" else v) for k2, v in o["shape"].items()}
+        if o.get("angle_deg") is not None:
+            ob["body_yaw"] = round(body_yaw_arm(float(o["angle_deg"]), transform), 3)
+        out.append(ob)
+    return out
 
 
 def truth_for(image: str | Path) -> list[dict] | None:
-    """The objects of a synthetic scene image from `<root>/meta/<split>.json`, if there is one."""
+    """The objects of a synthetic scene image from `<root>/meta/<split>.json`, if there is one.
+
+    For a scene the generator can lay out again (`config` in its meta, the paper's look) each
+    object also gets its part's size (`shape`, cm) and the body's angle in the image.
+    """
     p = Path(image)
     meta = p.parent.parent.parent / "meta" / f"{p.parent.name}.json"
     if not meta.is_file():
@@ -32,10 +48,36 @@ def truth_for(image: str | Path) -> list[dict] | None:
         d = json.loads(meta.read_text())
     except (json.JSONDecodeError, OSError):
         return None
-    for im in d.get("images", []):
+    for i, im in enumerate(d.get("images", [])):
         if im.get("file") == p.name:
-            return [{"label": o["label"], "center_cm": o["center_cm"]} for o in im["objects"]]
+            truth = [{"label": o["label"], "center_cm": o["center_cm"]} for o in im["objects"]]
+            for t, s in zip(truth, _shapes(d, i, im["objects"]) or [], strict=False):
+                t.update(s)
+            return truth
     return None
+
+
+def _shapes(meta: Mapping, i: int, objects: Sequence[Mapping]) -> list[dict] | None:
+    """Each part's kind, size (cm) and image angle, from the scene's layout laid out again."""
+    from pickplace.data.synth.generate import config_from_dict, scene_layout, scene_seeds
+
+    if "config" not in meta or meta.get("split") != "scenes":
+        return None
+    cfg = config_from_dict(meta["config"])
+    if cfg.tray:  # tray frames are laid out by their own code and scale: nominal parts there
+        return None
+    counts, seeds = scene_seeds(cfg)
+    if i >= len(counts):
+        return None
+    parts = scene_layout(cfg, counts[i], seeds[i]).parts
+    s = cfg.look.px_per_cm
+    if len(parts) != len(objects) or any(
+            p.kind != o.get("kind") or math.dist((p.cx / s, p.cy / s), o["center_cm"]) > 1e-3
+            for p, o in zip(parts, objects, strict=False)):
+        return None  # not the layout this image was drawn from
+    return [{"shape": {"kind": p.kind, "length": p.length / s, "width": p.width / s,
+                       "lead": p.lead_len / s, "lead_w": p.lead_w / s},
+             "angle_deg": math.degrees(p.angle)} for p in parts]
 
 
 class SimProcess:
@@ -62,6 +104,8 @@ class SimProcess:
             args += ["--pty"]
         if sim.get("echo"):
             args += ["--echo"]
+        if arm.get("world", "point") == "physics":
+            args += ["--world", "physics", "--physics", json.dumps(sim.get("physics") or {})]
         for k, v in (sim.get("faults") or {}).items():
             if v is not None:
                 args += [f"--{k.replace('_', '-')}", str(int(v))]
@@ -91,8 +135,11 @@ class SimProcess:
 
 
 def write_scene(path: Path, objects: list[dict], bins: Mapping, arm: Mapping) -> Path:
+    """The sim's starting scene; the point world's objects carry only id, label and xyz."""
     path.parent.mkdir(parents=True, exist_ok=True)
     sim = arm["sim"]
+    if arm.get("world", "point") != "physics":
+        objects = [{k: v for k, v in o.items() if k not in PHYSICS_KEYS} for o in objects]
     path.write_text(json.dumps({
         "objects": objects, "bins": {k: list(v) for k, v in bins.items()},
         "grip_radius": sim["grip_radius"], "bin_radius": sim["bin_radius"],

@@ -19,6 +19,9 @@ from pathlib import Path
 
 from pickplace.atomic import write_file
 
+# What the physics world keeps per object (the point world's scenes never carry them).
+PHYSICS_KEYS = ("shape", "quat", "body_yaw", "rest", "disturbed", "kind")
+
 
 @dataclass
 class World:
@@ -54,23 +57,50 @@ class World:
                 return f"r={r:.2f} outside {list(self.reach)}"
         return None
 
-    def move(self, x, y, z, feed: float | None, a: float | None = None) -> str | None:
-        """Queue a move (None keeps an axis); an error text if it would leave the limits."""
+    def start(self) -> None:
+        """Called once the scene is loaded; this world has nothing to build."""
+
+    def target(self, x, y, z, a=None) -> tuple[list[float], float, str | None]:
+        """(target xyz, yaw, None), or an error text when it would leave the limits."""
         tgt = [self.pos[i] if v is None else float(v) for i, v in enumerate((x, y, z))]
         bad = self.outside(*tgt)
         if bad:
-            return bad
+            return tgt, self.yaw, bad
         if a is not None:
             lo, hi = self.a_limits if self.a_limits is not None else (-math.inf, math.inf)
             if not (lo <= float(a) <= hi):
-                return f"a={float(a):.2f} outside [{lo}, {hi}]"
-            self.yaw = float(a)
+                return tgt, self.yaw, f"a={float(a):.2f} outside [{lo}, {hi}]"
+            return tgt, float(a), None
+        return tgt, self.yaw, None
+
+    def timed(self, tgt: list[float], feed: float | None) -> float:
+        """Book the motion's duration (`busy_until`); the simulated seconds it takes."""
         feed = min(float(feed or self.max_feed), self.max_feed)
-        dist = math.dist(self.pos, tgt)
-        now = time.monotonic()
-        self.busy_until = max(now, self.busy_until) + dist / max(feed, 1e-9) * 60 * self.time_scale
-        self.pos = tgt
+        dur = math.dist(self.pos, tgt) / max(feed, 1e-9) * 60
+        self.busy_until = max(time.monotonic(), self.busy_until) + dur * self.time_scale
+        return dur
+
+    def move(self, x, y, z, feed: float | None, a: float | None = None) -> str | None:
+        """Queue a move (None keeps an axis); an error text if it would leave the limits."""
+        tgt, yaw, bad = self.target(x, y, z, a)
+        if bad:
+            return bad
+        self.timed(tgt, feed)
+        self.pos, self.yaw = tgt, yaw
         return None
+
+    def advance(self, budget_s: float = 0.02) -> None:
+        """Carry out queued motion (this world's moves take effect at once)."""
+
+    def caught_up(self) -> bool:
+        """No queued motion left: a grip, a dwell or homing may go ahead."""
+        return True
+
+    def finish(self) -> None:
+        """Carry out all queued motion."""
+
+    def abort(self) -> None:
+        """Drop queued motion (a reset or an abort stops the arm where it is)."""
 
     def idle_at(self) -> float:
         return max(self.busy_until, time.monotonic())
@@ -122,7 +152,8 @@ def load_scene(path: str | Path, world: World) -> None:
     d = json.loads(Path(path).read_text())
     world.objects = [
         {"id": str(o["id"]), "label": o.get("label"), "xyz": [float(v) for v in o["xyz"]],
-         "where": o.get("where", "table"), **({"yaw": o["yaw"]} if "yaw" in o else {})}
+         "where": o.get("where", "table"), **({"yaw": o["yaw"]} if "yaw" in o else {}),
+         **{k: o[k] for k in PHYSICS_KEYS if k in o}}
         for o in d.get("objects", [])
     ]
     world.bins = {k: [float(v) for v in b] for k, b in d.get("bins", {}).items()}

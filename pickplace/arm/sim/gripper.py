@@ -1,0 +1,105 @@
+"""The physics cell's parallel gripper: two pads on a carriage that follows the arm's tool point.
+
+The carriage is one multibody fixed to the world by three slides and a turn (x, y, z, yaw), so
+the tool point goes exactly where the arm's inverse kinematics put the flange and a held part
+rides on real contacts: the pads squeeze with a limited force and the part stays only as long as
+friction holds it. The pads close along the yaw direction (yaw 0: along +x), which is what the
+planner means by a yaw across the body. The tool point is `tip_mm` above the pads' lower ends.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+X, Y, Z, YAW, PAD_A, PAD_B = range(6)
+
+
+@dataclass(frozen=True)
+class Jaws:
+    """Sizes (mm) and forces (N) of the gripper."""
+
+    opening: float = 11.0  # between the pads when open
+    pad_w: float = 4.0  # across the closing direction
+    pad_t: float = 3.0  # along it
+    pad_h: float = 20.0  # how far the pads reach down
+    tip: float = 1.5  # the tool point's height above the pads' lower ends
+    squeeze: float = 0.5  # each pad's closing force
+    close_speed: float = 40.0  # mm/s
+    friction: float = 0.8  # pad rubber on a part
+
+
+class Gripper:
+    """Create the carriage at `xyz`, yaw; move it (`drive`, `place`) and close or open it."""
+
+    def __init__(self, p, jaws: Jaws, xyz, yaw_deg: float):
+        self.p, self.j = p, jaws
+        g = jaws.opening / 2 + jaws.pad_t / 2
+        zc = jaws.pad_h / 2 - jaws.tip
+        pad = [jaws.pad_t / 2, jaws.pad_w / 2, jaws.pad_h / 2]
+        pad_a, pad_b = (p.createCollisionShape(p.GEOM_BOX, halfExtents=pad,
+                                               collisionFramePosition=[sg * g, 0, zc])
+                        for sg in (-1, 1))
+        palm = p.createCollisionShape(p.GEOM_BOX, halfExtents=[g + jaws.pad_t, jaws.pad_w, 4.0],
+                                      collisionFramePosition=[0, 0, jaws.pad_h - jaws.tip + 4.0])
+        self.id = p.createMultiBody(
+            baseMass=0.0, basePosition=[0, 0, 0],
+            linkMasses=[0.05, 0.05, 0.05, 0.05, 0.002, 0.002],
+            linkCollisionShapeIndices=[-1, -1, -1, palm, pad_a, pad_b],
+            linkVisualShapeIndices=[-1] * 6,
+            linkPositions=[[0, 0, 0]] * 6, linkOrientations=[[0, 0, 0, 1]] * 6,
+            linkInertialFramePositions=[[0, 0, 0]] * 6,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 6,
+            linkParentIndices=[0, 1, 2, 3, 4, 4],
+            linkJointTypes=[p.JOINT_PRISMATIC] * 3 + [p.JOINT_REVOLUTE] + [p.JOINT_PRISMATIC] * 2,
+            linkJointAxis=[[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 1], [1, 0, 0], [-1, 0, 0]],
+        )
+        for link in (PAD_A, PAD_B):
+            p.changeDynamics(self.id, link, lateralFriction=jaws.friction)
+        p.setCollisionFilterPair(self.id, self.id, PAD_A, PAD_B, 0)
+        self.closing = False
+        self.place(xyz, yaw_deg)
+        self.hold_pads(0.0)
+
+    def place(self, xyz, yaw_deg: float) -> None:
+        """Put the carriage there at once (a free move high above the parts)."""
+        for jt, v in zip((X, Y, Z, YAW), (*xyz, math.radians(yaw_deg)), strict=True):
+            self.p.resetJointState(self.id, jt, float(v), 0.0)
+        self.drive(xyz, yaw_deg)
+
+    def drive(self, xyz, yaw_deg: float) -> None:
+        """Servo the carriage towards this point for the next step (stiff, force-limited)."""
+        self.p.setJointMotorControlArray(
+            self.id, [X, Y, Z, YAW], self.p.POSITION_CONTROL,
+            targetPositions=[*map(float, xyz), math.radians(yaw_deg)],
+            forces=[2e5, 2e5, 2e4, 2e6], positionGains=[0.4] * 4)
+
+    def hold_pads(self, travel: float) -> None:
+        """Open (0) or close: each pad pushes towards the centre with the squeeze force."""
+        self.closing = travel > 0
+        limit = self.j.squeeze * 1000.0  # N -> kg mm / s^2, the cell's unit of force
+        for pad in (PAD_A, PAD_B):
+            self.p.setJointMotorControl2(self.id, pad, self.p.POSITION_CONTROL,
+                                         targetPosition=travel, force=limit,
+                                         maxVelocity=self.j.close_speed)
+
+    def close(self) -> None:
+        self.hold_pads(self.j.opening / 2)
+
+    def open(self) -> None:
+        self.hold_pads(0.0)
+
+    def gap(self) -> float:
+        """Distance between the pads now, mm."""
+        a = self.p.getJointState(self.id, PAD_A)[0]
+        b = self.p.getJointState(self.id, PAD_B)[0]
+        return self.j.opening - a - b
+
+    def tool(self) -> tuple[float, float, float]:
+        return tuple(self.p.getJointState(self.id, jt)[0] for jt in (X, Y, Z))
+
+    def between(self) -> set[int]:
+        """Bodies touched by both pads: what the jaws hold."""
+        a = {c[2] for c in self.p.getContactPoints(bodyA=self.id, linkIndexA=PAD_A)}
+        b = {c[2] for c in self.p.getContactPoints(bodyA=self.id, linkIndexA=PAD_B)}
+        return a & b - {self.id}
