@@ -185,8 +185,7 @@ def test_record_false_writes_neither_file_and_says_the_same(scene, tmp_path):
     assert not (tmp_path / "off" / "record.png").exists()
     assert not (tmp_path / "off" / "record.mp4").exists()
     assert [ln for ln in on if not ln.startswith("deploy: record:")] == off
-    assert (tmp_path / "off" / "bytes.log").read_text().count(" TX ") == (
-        tmp_path / "on" / "bytes.log").read_text().count(" TX ")
+    assert test_deploy._tx(tmp_path / "off") == test_deploy._tx(tmp_path / "on")  # same bytes
 
 
 def test_a_dry_run_records_nothing(scene, tmp_path):
