@@ -23,10 +23,12 @@ sim:                        # only for port=sim
     table_friction: 0.4     #   a part on the table (and on another part)
     rolling: 0.2            #   mm: rolling and spinning resistance (leads and flats stop a roll)
     wrist_deg_s: 180.0      #   how fast the wrist turns
+    accel: 2000.0           #   mm/s^2: the motion controller's acceleration (a part feels it)
     arm_base: [0.0, -140.0] #   where the xArm 6's base axis stands in the arm frame (its IK)
     tool_mm: 120.0          #   flange to tool point, mm
     moved_mm: 1.0           #   a part that moved more than this untouched was disturbed
     ik_samples: 4           #   points inside each move checked by inverse kinematics too
+    iters: 50               #   solver iterations a step (20 lets thin parts squeeze through the pads)
     jaws:                   #   the parallel gripper
       opening: 11.0         #     mm between the pads when open (the widest can is 8 mm)
       pad_w: 4.0            #     mm, pad width across the closing direction
@@ -36,6 +38,8 @@ sim:                        # only for port=sim
       squeeze: 0.5          #     N, each pad's closing force
       close_speed: 40.0     #     mm/s
       friction: 0.8         #     pad rubber on a part
+      press: 1.5            #     N the tool pushes down with on what it lands on (a sprung tool)
+      torsion: 1.0          #     mm: the pads' contact patch resists a part turning about the grip
   faults:                   # fault injection (tests): the N+1-th command gets the fault; null: none
     fail_after: null        #   an error reply
     alarm_after: null       #   an unprompted alarm after command N

@@ -26,11 +26,18 @@ def camera_for(name: str, scene: Path | None):
 
 def next_look(name: str, k: int, fin: dict | None, cam, done: list) -> np.ndarray | None:
     """The scene as the sim camera sees it before look `k`, or None when there is no need."""
-    from pickplace.arm.sim.camera import still_in_place
+    from pickplace.arm.sim.camera import poses_in_image, still_in_place
 
     if not done or fin is None:
         return None  # the last look moved nothing: another would see the same
     camera, start = cam
+    if fin.get("world") == "physics":  # parts lie where the physics left them: draw them there
+        poses = poses_in_image(fin, start, Path(name).stem, camera.centers)
+        img = camera.capture_at(poses) if poses else None
+        if img is not None:
+            print(f"deploy: {name}: pass {k}: looking again at the {len(poses)} part(s) left, "
+                  "drawn where they lie now")
+            return img
     keep, moved = still_in_place(fin, start, Path(name).stem)
     if moved:
         print(f"deploy: {name}: {len(moved)} part(s) dropped off their place and not in a bin "

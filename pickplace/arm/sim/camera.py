@@ -3,11 +3,14 @@
 A real cell looks again after sorting; a part that two touching neighbours hid stands alone then.
 For a synthetic scene the sim can do the same: `meta/<split>.json` records every generator
 setting, so the scene is rendered again from its seed with only the parts still on the table,
-lit, shadowed, degraded and JPEG-compressed exactly as the original frame.
+lit, shadowed, degraded and JPEG-compressed exactly as the original frame. In the physics world
+parts move (pushed, rolled, dropped beside a bin): `capture_at` draws each where it now lies,
+its centre and its body's yaw brought back from the arm frame into the image.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Mapping
@@ -16,7 +19,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pickplace.data.synth.generate import config_from_dict, render_scene, scene_seeds
+from pickplace.data.synth.generate import (
+    config_from_dict,
+    draw_scene,
+    render_scene,
+    scene_layout,
+    scene_seeds,
+)
+from pickplace.data.synth.parts import window
 
 
 class Camera:
@@ -27,6 +37,7 @@ class Camera:
         self.cfg = config_from_dict(meta["config"])
         self.counts, self.seeds = scene_seeds(self.cfg)
         self.n_objects = len(meta["images"][index]["objects"])
+        self.centers = [o["center_cm"] for o in meta["images"][index]["objects"]]
 
     @classmethod
     def for_image(cls, image: str | Path) -> Camera | None:
@@ -48,6 +59,25 @@ class Camera:
         """The scene with only the parts `keep` (indices into its objects), as a decoded JPEG."""
         i = self.index
         _, img, _, q = render_scene(self.cfg, i, self.counts[i], self.seeds[i], keep)
+        return self._jpeg(img, q)
+
+    def capture_at(self, poses: Mapping[int, tuple[float, float, float]]) -> np.ndarray | None:
+        """The scene with only the parts in `poses` ({index: (x_cm, y_cm, angle_deg)}), each
+        drawn there; None for a look the generator lays out by other code (look=tray)."""
+        if self.cfg.tray:
+            return None
+        i, s = self.index, self.cfg.look.px_per_cm
+        lay = scene_layout(self.cfg, self.counts[i], self.seeds[i])
+        parts = list(lay.parts)
+        for k, (x, y, ang) in poses.items():
+            parts[k] = dataclasses.replace(parts[k], cx=x * s, cy=y * s, angle=math.radians(ang))
+        w, h = (round(v * s) for v in self.cfg.workspace_cm)
+        # a part pushed off the workspace is out of the picture (it stays on the table)
+        seen = sorted(k for k in poses if window(parts[k], h, w) is not None)
+        _, img, _, q = draw_scene(self.cfg, i, lay._replace(parts=parts), seen)
+        return self._jpeg(img, q)
+
+    def _jpeg(self, img: np.ndarray, q: int) -> np.ndarray:
         ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, q])
         if not ok:
             raise RuntimeError(f"JPEG encoding failed for {self.image}")
@@ -72,3 +102,30 @@ def still_in_place(state: Mapping, scene: Mapping, prefix: str) -> tuple[list[in
             keep.append(int(oid.rsplit("#", 1)[1]))
     return sorted(keep), moved
 
+
+
+def poses_in_image(state: Mapping, scene: Mapping, prefix: str,
+                   centers: list) -> dict[int, tuple[float, float, float]]:
+    """{index: (x_cm, y_cm, angle_deg)} of the scene's parts still on the table (physics world).
+
+    The arm-frame poses go back into the workspace through the inverse of the transform that
+    placed them, fitted from the starting scene's arm xy against the parts' true centres (the
+    same affine map for every part, so the fit is exact to rounding).
+    """
+    start = {o["id"]: o["xyz"][:2] for o in scene.get("objects", [])}
+    ids = [f"{prefix}#{k}" for k in range(len(centers)) if f"{prefix}#{k}" in start]
+    src = np.array([[*centers[int(i.rsplit("#", 1)[1])], 1.0] for i in ids])
+    dst = np.array([start[i] for i in ids])
+    m = np.linalg.lstsq(src, dst, rcond=None)[0].T  # arm = m[:, :2] @ ws + m[:, 2]
+    lin_inv = np.linalg.inv(m[:, :2])
+    out = {}
+    for o in state.get("objects", []):
+        oid = str(o.get("id", ""))
+        if o.get("where") != "table" or not oid.startswith(f"{prefix}#"):
+            continue
+        ws = lin_inv @ (np.asarray(o["xyz"][:2], float) - m[:, 2])
+        t = math.radians(float(o.get("body_yaw", 0.0)))
+        d = lin_inv @ np.array([math.cos(t), math.sin(t)])
+        out[int(oid.rsplit("#", 1)[1])] = (float(ws[0]), float(ws[1]),
+                                            math.degrees(math.atan2(d[1], d[0])))
+    return out

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 X, Y, Z, YAW, PAD_A, PAD_B = range(6)
+GEAR = -1.0  # pybullet's gear ratio that makes both pads travel alike (their axes are opposed)
 
 
 @dataclass(frozen=True)
@@ -27,6 +28,8 @@ class Jaws:
     squeeze: float = 0.5  # each pad's closing force
     close_speed: float = 40.0  # mm/s
     friction: float = 0.8  # pad rubber on a part
+    press: float = 1.5  # how hard the tool pushes down on what it lands on (a sprung tool)
+    torsion: float = 1.0  # mm: the pads' contact patch resists a part turning about the grip
 
 
 class Gripper:
@@ -44,7 +47,7 @@ class Gripper:
                                       collisionFramePosition=[0, 0, jaws.pad_h - jaws.tip + 4.0])
         self.id = p.createMultiBody(
             baseMass=0.0, basePosition=[0, 0, 0],
-            linkMasses=[0.05, 0.05, 0.05, 0.05, 0.002, 0.002],
+            linkMasses=[0.01, 0.01, 0.01, 0.01, 0.002, 0.002],
             linkCollisionShapeIndices=[-1, -1, -1, palm, pad_a, pad_b],
             linkVisualShapeIndices=[-1] * 6,
             linkPositions=[[0, 0, 0]] * 6, linkOrientations=[[0, 0, 0, 1]] * 6,
@@ -55,8 +58,15 @@ class Gripper:
             linkJointAxis=[[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 1], [1, 0, 0], [-1, 0, 0]],
         )
         for link in (PAD_A, PAD_B):
-            p.changeDynamics(self.id, link, lateralFriction=jaws.friction)
+            p.changeDynamics(self.id, link, lateralFriction=jaws.friction,
+                             spinningFriction=jaws.torsion, jointLowerLimit=0.0,
+                             jointUpperLimit=jaws.opening / 2)  # a pad cannot open further
         p.setCollisionFilterPair(self.id, self.id, PAD_A, PAD_B, 0)
+        # the jaws are geared together, as a parallel gripper's rack and pinion are: a part
+        # squeezed between two free force-limited pads would drift with them along the grip
+        gear = p.createConstraint(self.id, PAD_A, self.id, PAD_B, p.JOINT_GEAR, [1, 0, 0],
+                                  [0, 0, 0], [0, 0, 0])
+        p.changeConstraint(gear, gearRatio=GEAR, maxForce=1e4, erp=0.2)
         self.closing = False
         self.place(xyz, yaw_deg)
         self.hold_pads(0.0)
@@ -72,7 +82,7 @@ class Gripper:
         self.p.setJointMotorControlArray(
             self.id, [X, Y, Z, YAW], self.p.POSITION_CONTROL,
             targetPositions=[*map(float, xyz), math.radians(yaw_deg)],
-            forces=[2e5, 2e5, 2e4, 2e6], positionGains=[0.4] * 4)
+            forces=[2e5, 2e5, self.j.press * 1000.0, 2e6], positionGains=[0.4] * 4)
 
     def hold_pads(self, travel: float) -> None:
         """Open (0) or close: each pad pushes towards the centre with the squeeze force."""
@@ -99,7 +109,14 @@ class Gripper:
         return tuple(self.p.getJointState(self.id, jt)[0] for jt in (X, Y, Z))
 
     def between(self) -> set[int]:
-        """Bodies touched by both pads: what the jaws hold."""
-        a = {c[2] for c in self.p.getContactPoints(bodyA=self.id, linkIndexA=PAD_A)}
-        b = {c[2] for c in self.p.getContactPoints(bodyA=self.id, linkIndexA=PAD_B)}
-        return a & b - {self.id}
+        """Bodies both pads squeeze (pushing along the closing direction): what the jaws hold.
+
+        A pad that sits on top of a part touches it too, but pushes down, not across.
+        """
+        yaw = self.p.getJointState(self.id, YAW)[0]
+        ax = (math.cos(yaw), math.sin(yaw))
+
+        def squeezed(pad: int) -> set[int]:
+            return {c[2] for c in self.p.getContactPoints(bodyA=self.id, linkIndexA=pad)
+                    if abs(c[7][0] * ax[0] + c[7][1] * ax[1]) > 0.5}
+        return squeezed(PAD_A) & squeezed(PAD_B) - {self.id}

@@ -37,6 +37,7 @@ DEFAULTS = {
     "table_friction": 0.4,  # a part on the table
     "rolling": 0.2,  # mm: rolling and spinning resistance (leads and flats stop a roll)
     "wrist_deg_s": 180.0,  # how fast the wrist turns
+    "accel": 2000.0,  # mm/s^2: the motion controller's acceleration (a small arm's)
     "arm_base": [0.0, -140.0],  # where the xArm 6 stands in the arm frame, mm
     "tool_mm": 120.0,  # flange to tool point
     "moved_mm": 1.0,  # a part that moved more than this, untouched, was disturbed
@@ -141,17 +142,41 @@ class PhysicsWorld(World):
         return None
 
     def _motion(self, start, tgt, y0: float, yaw: float, dur: float):
-        """One move, a slice of steps at a time (a generator: `advance` runs it)."""
+        """One move, a slice of steps at a time (a generator: `advance` runs it).
+
+        The carriage follows a trapezoidal speed profile (`accel`), as a motion controller
+        plans it: a part held by friction feels the acceleration, not an instant jump to speed.
+        """
         if not self.held and min(start[2], tgt[2]) >= self.cfg["clear_z"]:
             self.gripper.place(tgt, yaw)  # nothing held, nothing below reach: a free jump
             return
-        n = max(1, math.ceil(dur * self.cfg["hz"]))
+        d = math.dist(start, tgt)
+        v = d / dur if dur > 0 else 1.0  # the commanded feed (or what the wrist turn allows)
+        t_acc = v / self.cfg["accel"]
+        if d < v * t_acc:  # too short to reach full speed: accelerate, then brake at once
+            t_acc = math.sqrt(d / self.cfg["accel"]) if d > 0 else 0.0
+            total = 2 * t_acc
+        else:
+            total = t_acc + d / v
+        total = max(total, dur if d == 0 else 0.0, 1.0 / self.cfg["hz"])
+
+        def share(t: float) -> float:  # share of the way done at time t of the profile
+            if d == 0 or t_acc == 0:
+                return min(1.0, t / total)
+            a, vm = self.cfg["accel"], min(v, self.cfg["accel"] * t_acc)
+            if t < t_acc:
+                return 0.5 * a * t * t / d
+            if t > total - t_acc:
+                return 1.0 - 0.5 * a * (total - t) ** 2 / d
+            return (0.5 * a * t_acc**2 + vm * (t - t_acc)) / d
+
+        n = max(1, math.ceil(total * self.cfg["hz"]))
         for k0 in range(0, n, SLICE):
             m = min(SLICE, n - k0)
 
             def path(t, k0=k0, m=m):
-                f = (k0 + t * m) / n
-                xyz = [u + (v - u) * f for u, v in zip(start, tgt, strict=True)]
+                f = min(1.0, max(0.0, share((k0 + t * m) / n * total)))
+                xyz = [u + (w - u) * f for u, w in zip(start, tgt, strict=True)]
                 return xyz, y0 + (yaw - y0) * f
             self.step(m / self.cfg["hz"], path)
             yield

@@ -166,6 +166,9 @@ def load_scene(path: str | Path, world: World) -> None:
         world.closed = d.get("gripper") == "closed"
         world.commands = list(d.get("commands", []))
         world.events = list(d.get("events", []))
+        for k, v in (d.get("physics") or {}).items():  # the physics world's running totals
+            if k in ("sim_s", "steps") and hasattr(world, k):
+                setattr(world, k, v)
 
 
 def save_state(path: str | Path, world: World) -> None:
