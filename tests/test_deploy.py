@@ -312,3 +312,27 @@ def test_a_yaw_outside_the_wrist_is_refused_before_any_move(scene, tmp_path):
                "arm.home_yaw=5.0")
     assert r.returncode == 2 and "outside [5.0, 6.0]" in r.stderr, r.stderr
     assert not any(t.startswith("47 31") for t in _tx(tmp_path))  # no "G1" ever left
+
+
+@pytest.mark.parametrize("protocol", ["grbl", "acl"])
+def test_the_physics_world_speaks_the_same_wire_and_sorts_the_scene(scene, tmp_path, protocol):
+    """arm.world=physics: exactly the bytes the point world gets, a pybullet cell behind them,
+    the parts (of their real sizes) gripped across their bodies and carried to their bins."""
+    src = _with_angles(scene, tmp_path / "angles.jsonl")
+    outs = {}
+    for w in ("point", "physics"):
+        outs[w] = tmp_path / w
+        r = deploy(f"source={src}", f"out={outs[w]}", f"arm.world={w}",
+                   f"arm.protocol={protocol}", timeout=240)
+        assert r.returncode == 0, r.stderr
+    assert _tx(outs["physics"]) == _tx(outs["point"])
+    s = summary(outs["physics"])
+    assert s["sim_present"] == scene["n"] and s["sim_right_share"] >= 0.85, s["line"]
+    state = json.loads(next((outs["physics"] / "sim").glob("*.state.json")).read_text())
+    assert state["world"] == "physics" and state["physics"]["sim_s"] > 20
+    kinds = {o["shape"]["kind"] for o in state["objects"]}
+    assert kinds & {"resistor", "electrolytic_lying", "electrolytic_standing", "ceramic"}
+    grips = [e for e in state["events"] if "grip" in e]
+    assert sum(bool(e["held"]) for e in grips) >= 0.85 * scene["n"]
+    point = json.loads(next((outs["point"] / "sim").glob("*.state.json")).read_text())
+    assert "world" not in point and all("shape" not in o for o in point["objects"])

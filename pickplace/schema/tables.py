@@ -194,7 +194,8 @@ ARM: Table = {
         "echo": Bool(),
         "physics": {
             "hz": Float(gt=0), "clear_z": Float(), "table_friction": NONNEG, "rolling": NONNEG,
-            "wrist_deg_s": POSITIVE, "accel": POSITIVE, "iters": Int(1), "arm_base": xy(), "tool_mm": POSITIVE,
+            "wrist_deg_s": POSITIVE, "accel": POSITIVE, "iters": Int(1), "arm_base": xy(),
+            "tool_mm": POSITIVE,
             "moved_mm": POSITIVE, "ik_samples": Int(0),
             "jaws": {"opening": POSITIVE, "pad_w": POSITIVE, "pad_t": POSITIVE,
                      "pad_h": POSITIVE, "tip": NONNEG, "squeeze": POSITIVE,

@@ -26,10 +26,10 @@ def controller_lines(state):
     return [c["line"] for c in state["commands"] if "n" in c]
 
 
-def run_until_fault(tmp_path, protocol, fault, n):
+def run_until_fault(tmp_path, protocol, fault, n, world="point"):
     dets = detections(6)
     picks = picks_for(dets)
-    sim = Sim(tmp_path, protocol, dets, None, f"--{fault}-after", str(n),
+    sim = Sim(tmp_path, protocol, dets, None, f"--{fault}-after", str(n), "--world", world,
               *(["--echo"] if protocol == "acl" else []))
     r, link = runner_for(sim, protocol, tmp_path / "j.jsonl")
     with pytest.raises(ArmFault) as e:
@@ -40,10 +40,12 @@ def run_until_fault(tmp_path, protocol, fault, n):
     return picks, sim, sim.stop(), str(e.value)
 
 
+@pytest.mark.parametrize("world", ["point", "physics"])
 @pytest.mark.parametrize("protocol", ["grbl", "acl"])
 @pytest.mark.parametrize("fault", FAULTS)
-def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault):
-    picks, sim, state, reason = run_until_fault(tmp_path, protocol, fault, 40)
+def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault, world):
+    """In both worlds: the point one, and pybullet's (where the grasps are real contacts)."""
+    picks, sim, state, reason = run_until_fault(tmp_path, protocol, fault, 40, world)
     assert "\n" not in reason
     recs = jr.read(tmp_path / "j.jsonl")
     sent, got = sent_lines(recs), controller_lines(state)
@@ -66,7 +68,7 @@ def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault):
     assert 0 < len(done_before) < len(picks)
 
     # resume: the world persists (the last state), the controller restarts without faults
-    sim2 = Sim(tmp_path, protocol, scene=sim.state)
+    sim2 = Sim(tmp_path, protocol, None, sim.state, "--world", world)
     r2, link2 = runner_for(sim2, protocol, tmp_path / "j.jsonl")
     r2.connect()
     done = r2.run_job("job", picks, jr.done_picks(jr.read(tmp_path / "j.jsonl"), "job"))

@@ -93,8 +93,16 @@ class Gripper:
                                          targetPosition=travel, force=limit,
                                          maxVelocity=self.j.close_speed)
 
-    def close(self) -> None:
+    def close(self, at: float | None = None) -> None:
+        """Close; `at` puts the pads at that travel first (jaws that were closed already)."""
+        if at is not None:
+            for pad in (PAD_A, PAD_B):
+                self.p.resetJointState(self.id, pad, float(at), 0.0)
         self.hold_pads(self.j.opening / 2)
+
+    def travel(self) -> float:
+        """How far each pad has moved in from open, mm."""
+        return round(self.p.getJointState(self.id, PAD_A)[0], 4)
 
     def open(self) -> None:
         self.hold_pads(0.0)

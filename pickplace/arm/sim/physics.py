@@ -51,6 +51,7 @@ class PhysicsWorld(World):
     physics: dict = field(default_factory=dict)  # DEFAULTS overridden; jaws: Jaws' fields
     sim_s: float = 0.0
     steps: int = 0
+    pads: float | None = None  # the pads' travel when the state was written (jaws closed)
 
     def start(self) -> None:
         with quiet():  # pybullet's C code prints banners on stdout: the PTY line must come first
@@ -71,8 +72,8 @@ class PhysicsWorld(World):
             bodies.make_bin(p, b[:2], self.bin_radius)
         self.arm = Arm(tuple(self.cfg["arm_base"]), self.cfg["tool_mm"])
         self.gripper = Gripper(p, self.jaws, self.pos, self.yaw)
-        if self.closed:
-            self.gripper.close()
+        if self.closed:  # a restarted controller: the jaws still hold what they held
+            self.gripper.close(self.pads)
         self.ids: dict[int, dict] = {}
         self.held: set[int] = set()
         self.pending: deque = deque()
@@ -80,6 +81,9 @@ class PhysicsWorld(World):
         for o in self.objects:
             if not o["where"].startswith("bin:"):  # banked parts stay out of the simulation
                 self.ids[self._spawn(o)] = o
+        if self.closed:  # the pads take hold again of what lay between them
+            self.step(0.05)
+            self.held = self.gripper.between()
         if fresh:  # a new scene: let piles and touching parts find their rest, then start
             self.step(1.0)
             self.sync()
@@ -269,8 +273,15 @@ class PhysicsWorld(World):
 
     def do_home(self) -> None:
         self.finish()
+        start, y0 = list(self.pos), self.yaw
         super().do_home()
-        self.gripper.place(self.pos, self.yaw)
+        if self.held or self.gripper.between():  # homing carries what the jaws hold along
+            self.held |= self.gripper.between()
+            self.pending.append(self._motion(start, self.pos, y0, self.yaw,
+                                             math.dist(start, self.pos) / self.max_feed * 60))
+            self.finish()
+        else:
+            self.gripper.place(self.pos, self.yaw)
 
     def state(self) -> dict:
         if hasattr(self, "p"):
@@ -278,6 +289,7 @@ class PhysicsWorld(World):
         s = super().state()
         s["world"] = "physics"
         s["physics"] = {"sim_s": round(self.sim_s, 3), "steps": self.steps,
+                        "pads": self.gripper.travel() if hasattr(self, "gripper") else None,
                         "arm_q": [round(v, 5) for v in getattr(self, "arm", None).q]
                         if hasattr(self, "arm") else None}
         return s

@@ -167,7 +167,7 @@ def load_scene(path: str | Path, world: World) -> None:
         world.commands = list(d.get("commands", []))
         world.events = list(d.get("events", []))
         for k, v in (d.get("physics") or {}).items():  # the physics world's running totals
-            if k in ("sim_s", "steps") and hasattr(world, k):
+            if k in ("sim_s", "steps", "pads") and hasattr(world, k):
                 setattr(world, k, v)
 
 

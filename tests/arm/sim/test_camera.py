@@ -8,9 +8,11 @@ import cv2
 import numpy as np
 import pytest
 
-from pickplace.arm.sim.camera import Camera, still_in_place
+from pickplace.arm.planner import Transform, body_yaw_arm
+from pickplace.arm.sim.camera import Camera, poses_in_image, still_in_place
+from pickplace.arm.sim.process import scene_objects
 from pickplace.data.synth import SynthConfig, build, write
-from pickplace.data.synth.generate import config_dict, config_from_dict
+from pickplace.data.synth.generate import config_dict, config_from_dict, scene_layout
 from tests.conftest import run_module, tiny_export
 
 
@@ -85,3 +87,51 @@ def test_deploy_looks_again_and_sorts_what_the_first_look_missed(ds, tmp_path):
     lines = (tmp_path / "p3" / "journal.jsonl").read_text().splitlines()
     jobs = {e["job"] for e in map(json.loads, lines) if e["event"] == "pick"}
     assert len(jobs) >= 2  # each look is its own journalled job
+
+
+def test_capture_at_draws_a_moved_part_where_it_lies_now(ds):
+    """The physics world's look: every part at its own pose gives the stored frame (to
+    rounding); part 0 moved 3 cm right and turned shows there, its old place bare."""
+    image = ds / "images" / "scenes" / "scene_001.jpg"
+    cam = Camera.for_image(image)
+    objs = json.loads((ds / "meta" / "scenes.json").read_text())["images"][1]["objects"]
+    lay = scene_layout(cam.cfg, cam.counts[1], cam.seeds[1])
+    s = cam.cfg.look.px_per_cm
+    poses = {k: (p.cx / s, p.cy / s, float(np.degrees(p.angle))) for k, p in enumerate(lay.parts)}
+    stored = cv2.imread(str(image)).astype(int)
+    same = cam.capture_at(poses).astype(int)
+    assert np.abs(same - stored).max() <= 8 and (same == stored).mean() > 0.95
+    x, y, w, h = objs[0]["bbox"]
+    free = next(dx for dx in (3.0, -3.0, 0.0) if all(
+        abs(poses[0][0] + dx - c[0]) > 1.2 or abs(poses[0][1] - c[1]) > 1.2
+        for c in (poses[k][:2] for k in range(1, len(objs)))))
+    moved = dict(poses)
+    moved[0] = (poses[0][0] + free, poses[0][1], poses[0][2] + 90.0)
+    img = cam.capture_at(moved).astype(int)
+    nx = x + int(round(free * s))
+    assert img[y:y + h, x:x + w].mean() > stored[y:y + h, x:x + w].mean() + 10  # bare now
+    assert img[y:y + h, nx:nx + w].mean() < stored[y:y + h, nx:nx + w].mean() - 10  # it's here
+    off = dict(poses)
+    off[0] = (-10.0, -10.0, 0.0)  # pushed off the workspace: out of the picture, no error
+    assert cam.capture_at(off).shape == stored.shape
+
+
+def test_poses_in_image_inverts_the_transform_that_placed_the_parts():
+    tr = Transform((-150.0, 120.0), 30.0, 10.0, True)
+    centers = [[5.0, 4.0], [12.0, 9.0], [20.0, 15.0]]
+    truth = [{"label": "RES", "center_cm": c, "angle_deg": 10.0 * k}
+             for k, c in enumerate(centers)]
+    scene = {"objects": scene_objects(truth, tr, 2.0, "s")}
+    moved = [*tr.apply([6.0, 4.5])]
+    state = {"objects": [
+        {"id": "s#0", "where": "table", "xyz": [*moved, 1.2],
+         "body_yaw": body_yaw_arm(40.0, tr)},
+        {"id": "s#1", "where": "bin:RES", "xyz": [250.0, 80.0, 1.0], "body_yaw": 0.0},
+        {"id": "s#2", "where": "table", "xyz": scene["objects"][2]["xyz"],
+         "body_yaw": scene["objects"][2]["body_yaw"]}]}
+    got = poses_in_image(state, scene, "s", centers)
+    assert set(got) == {0, 2}  # the one in a bin is not drawn
+    assert got[0][:2] == pytest.approx((6.0, 4.5), abs=1e-6)
+    assert got[0][2] % 180 == pytest.approx(40.0, abs=1e-6)
+    assert got[2][:2] == pytest.approx(tuple(centers[2]), abs=1e-6)
+    assert got[2][2] % 180 == pytest.approx(20.0, abs=1e-6)
