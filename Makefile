@@ -3,7 +3,7 @@ PY      := .venv/bin/python
 VENV    := .venv/.installed
 PYFLAGS ?=
 
-.PHONY: install demo test lint data train table1 cnn real extract bench sim2real detect tb clean
+.PHONY: install demo test lint data train table1 cnn real extract bench sim2real detect cell tb clean
 
 install: $(VENV)
 
@@ -118,6 +118,13 @@ sim2real: $(VENV)
 # ~45 min on 2 free cores. Needs ../shared/data/partscounter.
 detect: $(VENV)
 	$(PY) benchmarks/detect.py --folds 3 --out experiments/results/detect.md
+
+# The physical cell (issue 14): the 32 synthetic scenes sorted in the pybullet world (oriented
+# and fixed-yaw grips) and the point world, with the demo export (passes=3) and with true
+# detections; grasps per part kind, disturbed parts, wall and simulated time per scene, and the
+# tilted-camera calibration table. ~45 min on 2 free cores. Needs `make data` and `make demo`.
+cell: $(VENV) checkpoints/demo/pickplace.json
+	$(PY) benchmarks/cell.py --out experiments/results/cell.md
 
 checkpoints/demo/pickplace.json: | $(VENV)
 	$(PY) -m pickplace.demo $(PYFLAGS)

@@ -134,8 +134,8 @@ def table(rows: dict[str, dict]) -> list[str]:
 
 
 def per_kind(rows: dict[str, dict]) -> list[str]:
-    kinds = sorted({k for r in rows.values() for k in r["kinds"]})
     names = [n for n in rows if n.startswith("physics")]
+    kinds = sorted({k for n in names for k in rows[n]["kinds"]})
     lines = ["| part kind | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     for k in kinds:
         cells = []
@@ -169,10 +169,15 @@ def main() -> None:
     cal = subprocess.run([sys.executable, "benchmarks/calibrate.py", "--tilt", "10"], cwd=ROOT,
                          capture_output=True, text=True).stdout.strip().splitlines()
     head = seen["physics, oriented"]["summary"]["sim_right_share"]
+    fixed = seen["physics, fixed yaw"]["summary"]["sim_right_share"]
+    gt_o, gt_f = (truth[f"physics, {k}, ground truth"]["summary"]["sim_right_share"]
+                  for k in ("oriented", "fixed yaw"))
     md = [f"### The physical cell: {a.scenes} synthetic scenes, {a.weights.name} export, "
           "passes=3", "", *table(seen), "",
           f"Target: physics world, oriented, >= {100 * TARGET:.0f} % in the right bin after up "
-          f"to three looks: {'met' if head >= TARGET else 'MISSED'} ({100 * head:.1f} %).", "",
+          f"to three looks: {'met' if head >= TARGET else 'MISSED'} ({100 * head:.1f} %). "
+          f"What orientation buys: {100 * (head - fixed):+.1f} points with this export's "
+          f"detections, {100 * (gt_o - gt_f):+.1f} points with the true ones.", "",
           "### The arm side alone: ground-truth detections (centres and body angles), one look",
           "", *table(truth), "", "### Grasps per part kind (held until let go over a bin / "
           "gripped)", "", *per_kind({**seen, **truth}), "",

@@ -24,6 +24,8 @@ record: false                # true: record.png (each look's frame annotated: bo
                              #   picks, planned targets, done or not; the bins last) and record.mp4
                              #   (a look a second) in `out`; a dry run records nothing
 "yes": false                 # a real port asks for confirmation before the first move; true skips it
+planner:                     # the issue's names for the planner's settings (aliases of arm.*)
+  orient: null               #   true/false overrides arm.orient (grip across the body); null: arm's
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)
 workspace:                   # over the export's workspace (or the group chosen above):
   calibration: null          #   a file from `python -m pickplace.calibrate`: the camera's pixels

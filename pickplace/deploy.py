@@ -49,6 +49,9 @@ def limits_from(arm: dict) -> Limits:
 def arm_from(cfg: DictConfig) -> dict[str, Any]:
     """`arm` as a plain dict, its protocol and home and bins checked before anything opens."""
     arm: dict[str, Any] = OmegaConf.to_container(cfg.arm, resolve=True)
+    planner = cfg.get("planner") or {}
+    if planner.get("orient") is not None:  # planner.orient=false: the issue's name for it
+        arm["orient"] = bool(planner["orient"])
     if arm["protocol"] not in NAMES:
         raise UserError(f"arm.protocol={arm['protocol']!r}: choose one of {', '.join(NAMES)}")
     if arm["port"] == "sim" and arm["protocol"] not in ("grbl", "acl"):

@@ -336,3 +336,15 @@ def test_the_physics_world_speaks_the_same_wire_and_sorts_the_scene(scene, tmp_p
     assert sum(bool(e["held"]) for e in grips) >= 0.85 * scene["n"]
     point = json.loads(next((outs["point"] / "sim").glob("*.state.json")).read_text())
     assert "world" not in point and all("shape" not in o for o in point["objects"])
+
+
+def test_planner_orient_is_the_issue_s_name_for_arm_orient(scene, tmp_path):
+    src = _with_angles(scene, tmp_path / "angles.jsonl")
+    for name, flag in (("alias", "planner.orient=false"), ("arm", "arm.orient=false"),
+                       ("on", "planner.orient=true")):
+        r = deploy(f"source={src}", f"out={tmp_path}/{name}", flag, "arm.orient=true"
+                   if name != "arm" else "planner.orient=null")
+        assert r.returncode == 0, r.stderr
+    alias, arm, on = (_tx(tmp_path / n) for n in ("alias", "arm", "on"))
+    assert alias == arm and not any(" A" in t for t in alias)
+    assert any(" A" in t for t in on)

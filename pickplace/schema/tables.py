@@ -333,6 +333,7 @@ COMMANDS: Mapping[str, Table] = {
         "passes": COUNT,
         "min_score": SHARE,
         "dry_run": Bool(), "resume": Bool(), "yes": Bool(), "record": Bool(),
+        "planner": {"orient": Bool(null=True)},  # an alias of arm.orient
         "threads": THREADS,
         "reject": REJECT,
         "out": OUT,
