@@ -11,9 +11,10 @@ first with the export's detections and `passes=3` (after each job the sim camera
 table again, in the physics world from the parts' poses), then with the ground-truth detections
 (meta's centres and body angles; one look, since a JSONL cannot look again): the arm side alone.
 It prints the share of the objects in the right bin, what the grasps did per part kind (held to
-a bin / gripped), the parts a neighbour's pick disturbed, and each scene's wall time (from the
-sim's scene file to its last state file: the vision, every pass and every physics step) with
-the seconds pybullet simulated. Last, benchmarks/calibrate.py's tilted-camera table.
+a bin / aimed at it: a grip that closed on air counts against the part nearest the jaws), the
+parts a neighbour's pick disturbed, and each scene's wall time (from the sim's scene file to its
+last state file: every look's controller start, vision and physics steps) with the seconds
+pybullet simulated. Last, benchmarks/calibrate.py's tilted-camera table.
 """
 
 from __future__ import annotations
@@ -76,20 +77,19 @@ def deploy(source: str, out: Path, extra: list[str]) -> dict:
 
 
 def grasps(state: dict) -> list[tuple[str, bool]]:
-    """(part kind, held until it was let go over a bin) for every grip that closed on a part."""
+    """(part kind, held until it was let go over a bin) for every grip aimed at a part: a
+    grip that closed on air counts against the part nearest the jaws (`near`, physics)."""
     kind = {o["id"]: (o.get("shape") or {}).get("kind", o.get("label")) for o in state["objects"]}
     out, open_grip = [], None
     for e in state.get("events", []):
-        if e.get("grip") is not None and "grip" in e:
-            if open_grip is not None:
+        if "grip" in e:
+            if open_grip is not None:  # closed again without letting go: it was lost
                 out.append((kind[open_grip], False))
             open_grip = e["grip"]
+            if open_grip is None and e.get("near") in kind:
+                out.append((kind[e["near"]], False))
         elif "drop" in e and e["drop"] == open_grip:
             out.append((kind[open_grip], str(e.get("where")).startswith("bin:")))
-            open_grip = None
-        elif "grip" in e:  # closed on nothing
-            if open_grip is not None:
-                out.append((kind[open_grip], False))
             open_grip = None
     if open_grip is not None:
         out.append((kind[open_grip], False))
@@ -104,7 +104,8 @@ def run(name: str, source: str, extra: list[str], tmp: Path) -> dict:
     walls, sims, kinds, disturbed, objects = [], [], defaultdict(Counter), 0, 0
     for st in sorted((out / "sim").glob("*.state.json")):
         sc = st.with_name(st.name.replace(".state", ".scene"))
-        walls.append(st.stat().st_mtime - sc.stat().st_mtime)
+        if sc.is_file():  # written when the scene's first session starts
+            walls.append(st.stat().st_mtime - sc.stat().st_mtime)
         d = json.loads(st.read_text())
         sims.append((d.get("physics") or {}).get("sim_s", 0.0))
         for k, held in grasps(d):
@@ -118,7 +119,7 @@ def run(name: str, source: str, extra: list[str], tmp: Path) -> dict:
 
 def table(rows: dict[str, dict]) -> list[str]:
     lines = ["| world, grip | in the right bin | not right | detections left | grasps held "
-             "| disturbed | wall per scene, median / max | simulated per scene |",
+             "| disturbed | wall per scene, median / max (all looks) | simulated per scene |",
              "|---|---|---|---|---|---|---|---|"]
     for name, r in rows.items():
         s, k = r["summary"], r["kinds"]

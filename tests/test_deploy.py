@@ -330,8 +330,11 @@ def test_the_physics_world_speaks_the_same_wire_and_sorts_the_scene(scene, tmp_p
     assert s["sim_present"] == scene["n"] and s["sim_right_share"] >= 0.85, s["line"]
     state = json.loads(next((outs["physics"] / "sim").glob("*.state.json")).read_text())
     assert state["world"] == "physics" and state["physics"]["sim_s"] > 20
-    kinds = {o["shape"]["kind"] for o in state["objects"]}
-    assert kinds & {"resistor", "electrolytic_lying", "electrolytic_standing", "ceramic"}
+    from pickplace.arm.sim.bodies import NOMINAL
+
+    sizes = {round(o["shape"]["length"], 3) for o in state["objects"]}
+    nominal = {round(v["length"], 3) for v in NOMINAL.values()}
+    assert len(sizes - nominal) >= scene["n"]  # each part its own size, from the scene's layout
     grips = [e for e in state["events"] if "grip" in e]
     assert sum(bool(e["held"]) for e in grips) >= 0.85 * scene["n"]
     point = json.loads(next((outs["point"] / "sim").glob("*.state.json")).read_text())
@@ -340,10 +343,10 @@ def test_the_physics_world_speaks_the_same_wire_and_sorts_the_scene(scene, tmp_p
 
 def test_planner_orient_is_the_issue_s_name_for_arm_orient(scene, tmp_path):
     src = _with_angles(scene, tmp_path / "angles.jsonl")
-    for name, flag in (("alias", "planner.orient=false"), ("arm", "arm.orient=false"),
-                       ("on", "planner.orient=true")):
-        r = deploy(f"source={src}", f"out={tmp_path}/{name}", flag, "arm.orient=true"
-                   if name != "arm" else "planner.orient=null")
+    for name, flag, arm in (("alias", "planner.orient=false", "arm.orient=true"),
+                            ("arm", "planner.orient=null", "arm.orient=false"),
+                            ("on", "planner.orient=true", "arm.orient=false")):
+        r = deploy(f"source={src}", f"out={tmp_path}/{name}", flag, arm)
         assert r.returncode == 0, r.stderr
     alias, arm, on = (_tx(tmp_path / n) for n in ("alias", "arm", "on"))
     assert alias == arm and not any(" A" in t for t in alias)

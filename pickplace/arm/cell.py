@@ -262,8 +262,8 @@ class Cell:
         if self.o.resume and state.is_file():
             return state
         truth, scene = None, self.o.scene
-        if scene == "auto":
-            truth = truth_for(name)
+        if scene == "auto":  # the physics world also wants each part's size and angle
+            truth = truth_for(name, shapes=self.arm.get("world") == "physics")
         elif scene:
             p = Path(scene)
             if not p.is_file():

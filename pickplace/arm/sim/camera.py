@@ -84,6 +84,11 @@ class Camera:
         return cv2.imdecode(buf, cv2.IMREAD_COLOR)
 
 
+def index(oid: str) -> int:
+    """The scene's object index in a sim id "<prefix>#<k>"."""
+    return int(oid.rsplit("#", 1)[1])
+
+
 def still_in_place(state: Mapping, scene: Mapping, prefix: str) -> tuple[list[int], list[str]]:
     """(indices of the scene's objects still where they started, ids moved elsewhere on the table).
 
@@ -99,9 +104,8 @@ def still_in_place(state: Mapping, scene: Mapping, prefix: str) -> tuple[list[in
         if oid in start and math.dist(o["xyz"][:2], start[oid][:2]) > 1e-6:
             moved.append(oid)
         else:
-            keep.append(int(oid.rsplit("#", 1)[1]))
+            keep.append(index(oid))
     return sorted(keep), moved
-
 
 
 def poses_in_image(state: Mapping, scene: Mapping, prefix: str,
@@ -114,8 +118,10 @@ def poses_in_image(state: Mapping, scene: Mapping, prefix: str,
     """
     start = {o["id"]: o["xyz"][:2] for o in scene.get("objects", [])}
     ids = [f"{prefix}#{k}" for k in range(len(centers)) if f"{prefix}#{k}" in start]
-    src = np.array([[*centers[int(i.rsplit("#", 1)[1])], 1.0] for i in ids])
-    dst = np.array([start[i] for i in ids])
+    src = np.array([[*centers[index(i)], 1.0] for i in ids]).reshape(-1, 3)
+    dst = np.array([start[i] for i in ids]).reshape(-1, 2)
+    if len(ids) < 3 or np.linalg.matrix_rank(src) < 3:
+        return {}  # too few parts (or all in a line) to recover the map: no drawing from poses
     m = np.linalg.lstsq(src, dst, rcond=None)[0].T  # arm = m[:, :2] @ ws + m[:, 2]
     lin_inv = np.linalg.inv(m[:, :2])
     out = {}
@@ -126,6 +132,6 @@ def poses_in_image(state: Mapping, scene: Mapping, prefix: str,
         ws = lin_inv @ (np.asarray(o["xyz"][:2], float) - m[:, 2])
         t = math.radians(float(o.get("body_yaw", 0.0)))
         d = lin_inv @ np.array([math.cos(t), math.sin(t)])
-        out[int(oid.rsplit("#", 1)[1])] = (float(ws[0]), float(ws[1]),
+        out[index(oid)] = (float(ws[0]), float(ws[1]),
                                             math.degrees(math.atan2(d[1], d[0])))
     return out

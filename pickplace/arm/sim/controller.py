@@ -145,15 +145,16 @@ class GrblSim(Controller):
 
     def realtime(self, c: int) -> bool:
         if c == ord("?"):
-            st = "Alarm" if self.w.alarm else ("Run" if time.monotonic() < self.w.busy_until
-                                               else "Idle")
-            p = ",".join(f"{v:.3f}" for v in self.w.pos)
+            moving = time.monotonic() < self.w.busy_until or not self.w.caught_up()
+            st = "Alarm" if self.w.alarm else ("Run" if moving else "Idle")
+            p = ",".join(f"{v:.3f}" for v in self.w.where_now())
             self.out += f"<{st}|MPos:{p}|FS:0,0>\r\n".encode()
         elif c in (ord("!"), ord("~"), 0x18):
             self.w.commands.append({"rt": chr(c) if c != 0x18 else "ctrl-x", "t": time.time()})
             self.dirty = True
             if c == 0x18:
-                if time.monotonic() < self.w.busy_until:  # reset during motion loses position
+                if time.monotonic() < self.w.busy_until or not self.w.caught_up():
+                    # a reset during motion loses position
                     self.w.homed, self.w.alarm = False, "reset while in motion"
                     self.emit("ALARM:3")
                 self.w.busy_until = time.monotonic()
@@ -431,6 +432,7 @@ def _drain(fd: int, ctrl: Controller, state: str) -> None:
         if not data:
             break
         ctrl.feed(data)
+        ctrl.w.finish()  # what was acknowledged moves first, so a line behind it can run
         ctrl.pump()
     save_state(state, ctrl.w)
 

@@ -21,15 +21,17 @@ import os
 import sys
 import time
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 
 from pickplace.arm.sim import bodies
-from pickplace.arm.sim.gripper import Gripper, Jaws
+from pickplace.arm.sim.gripper import YAW, Gripper, Jaws
 from pickplace.arm.sim.kinematics import Arm
+from pickplace.arm.sim.motion import profile
 from pickplace.arm.sim.world import World
 
 SLICE = 48  # physics steps between looks at the serial line (0.1 s simulated at 480 Hz)
+Path = Callable[[float], tuple[list[float], float]]  # share of a move -> (tool xyz, yaw)
 
 DEFAULTS = {
     "hz": 480.0,  # physics steps per simulated second (small parts need short steps)
@@ -77,6 +79,7 @@ class PhysicsWorld(World):
         self.ids: dict[int, dict] = {}
         self.held: set[int] = set()
         self.pending: deque = deque()
+        self.handled: set[str] = set()  # ids this grip touched on purpose (not disturbed)
         fresh = [o for o in self.objects if "quat" not in o]
         for o in self.objects:
             if not o["where"].startswith("bin:"):  # banked parts stay out of the simulation
@@ -88,7 +91,7 @@ class PhysicsWorld(World):
             self.step(1.0)
             self.sync()
             for o in fresh:
-                o["rest"] = [*o["xyz"], o["body_yaw"]]
+                o["rest"] = rest_of(o)
 
     def _spawn(self, o: dict) -> int:
         """The part's body; a fresh one lowered onto the table, or onto what lies below it."""
@@ -106,7 +109,7 @@ class PhysicsWorld(World):
             self.p.removeBody(bid)
         return bid
 
-    def step(self, seconds: float, path=None) -> None:
+    def step(self, seconds: float, path: Path | None = None) -> None:
         """Simulate `seconds`; `path(t)` (0..1) gives the carriage's target along the way."""
         n = max(1, math.ceil(seconds * self.cfg["hz"]))
         for k in range(1, n + 1):
@@ -116,18 +119,20 @@ class PhysicsWorld(World):
         self.steps += n
         self.sim_s += n / self.cfg["hz"]
 
-    def ik_check(self, a, b, ya: float, yb: float) -> str | None:
-        """The arm's inverse kinematics at both ends of a move and at points between."""
+    def ik_check(self, a: list[float], b: list[float], ya: float, yb: float) -> str | None:
+        """The arm's inverse kinematics at points along a move and at its end (whose pose is
+        kept: the state file's `arm_q`); the start was the last move's end."""
         m = int(self.cfg["ik_samples"])
-        for k in range(m + 2):
-            t = 1.0 if k == 0 else (k - 1) / (m + 1)  # the end first: its pose is kept
+        for k in range(1, m + 2):
+            t = k / (m + 1)
             pt = [u + (v - u) * t for u, v in zip(a, b, strict=True)]
             bad = self.arm.reach(*pt, ya + (yb - ya) * t)
             if bad:
                 return bad
         return None
 
-    def move(self, x, y, z, feed: float | None, a: float | None = None) -> str | None:
+    def move(self, x: float | None, y: float | None, z: float | None, feed: float | None,
+             a: float | None = None) -> str | None:
         """Check the move (limits, reach) and queue it; `advance` carries it out.
 
         A controller acknowledges a motion line when it is queued (GRBL's 'ok'), so the
@@ -140,48 +145,32 @@ class PhysicsWorld(World):
         bad = self.ik_check(start, tgt, y0, yaw)
         if bad:
             return bad
-        dur = max(self.timed(tgt, feed), abs(yaw - y0) / self.cfg["wrist_deg_s"])
+        turn = abs(yaw - y0) / self.cfg["wrist_deg_s"]
+        feed_s = self.timed(tgt, feed)
         self.pos, self.yaw = tgt, yaw
-        self.pending.append(self._motion(start, tgt, y0, yaw, dur))
+        self.pending.append(self._motion(start, tgt, y0, yaw, feed_s, turn))
         return None
 
-    def _motion(self, start, tgt, y0: float, yaw: float, dur: float):
+    def _motion(self, start: list[float], tgt: list[float], y0: float, yaw: float,
+                feed_s: float, turn_s: float) -> Iterator[None]:
         """One move, a slice of steps at a time (a generator: `advance` runs it).
 
-        The carriage follows a trapezoidal speed profile (`accel`), as a motion controller
-        plans it: a part held by friction feels the acceleration, not an instant jump to speed.
+        The carriage follows the trapezoid a motion controller plans (`accel`) at the commanded
+        feed, so a part held by friction feels the acceleration, not a jump to full speed.
         """
-        if not self.held and min(start[2], tgt[2]) >= self.cfg["clear_z"]:
-            self.gripper.place(tgt, yaw)  # nothing held, nothing below reach: a free jump
+        if not self.closed and min(start[2], tgt[2]) >= self.cfg["clear_z"]:
+            self.gripper.place(tgt, yaw)  # jaws open, nothing below reach: a free jump
             return
         d = math.dist(start, tgt)
-        v = d / dur if dur > 0 else 1.0  # the commanded feed (or what the wrist turn allows)
-        t_acc = v / self.cfg["accel"]
-        if d < v * t_acc:  # too short to reach full speed: accelerate, then brake at once
-            t_acc = math.sqrt(d / self.cfg["accel"]) if d > 0 else 0.0
-            total = 2 * t_acc
-        else:
-            total = t_acc + d / v
-        total = max(total, dur if d == 0 else 0.0, 1.0 / self.cfg["hz"])
-
-        def share(t: float) -> float:  # share of the way done at time t of the profile
-            if d == 0 or t_acc == 0:
-                return min(1.0, t / total)
-            a, vm = self.cfg["accel"], min(v, self.cfg["accel"] * t_acc)
-            if t < t_acc:
-                return 0.5 * a * t * t / d
-            if t > total - t_acc:
-                return 1.0 - 0.5 * a * (total - t) ** 2 / d
-            return (0.5 * a * t_acc**2 + vm * (t - t_acc)) / d
-
+        total, share = profile(d, d / feed_s if feed_s > 0 else 0.0, self.cfg["accel"], turn_s)
         n = max(1, math.ceil(total * self.cfg["hz"]))
         for k0 in range(0, n, SLICE):
             m = min(SLICE, n - k0)
 
-            def path(t, k0=k0, m=m):
-                f = min(1.0, max(0.0, share((k0 + t * m) / n * total)))
-                xyz = [u + (w - u) * f for u, w in zip(start, tgt, strict=True)]
-                return xyz, y0 + (yaw - y0) * f
+            def path(t: float, k0: int = k0, m: int = m):
+                f = share((k0 + t * m) / n * total)
+                return [u + (w - u) * f for u, w in zip(start, tgt, strict=True)], \
+                    y0 + (yaw - y0) * f
             self.step(m / self.cfg["hz"], path)
             yield
         self.step(0.05, lambda t: (tgt, yaw))  # the servo settles
@@ -197,9 +186,16 @@ class PhysicsWorld(World):
     def caught_up(self) -> bool:
         return not self.pending
 
+    def where_now(self) -> list[float]:
+        """The tool point as the carriage has it (the target once caught up)."""
+        return list(self.pos) if not self.pending else [round(v, 3) for v in self.gripper.tool()]
+
     def abort(self) -> None:
-        self.pending.clear()
-        self.pos = list(self.gripper.tool())  # where the carriage stopped
+        """Queued motion is dropped; the arm stays where the carriage stopped."""
+        if self.pending:
+            self.pending.clear()
+            self.pos = list(self.gripper.tool())
+            self.yaw = math.degrees(self.p.getJointState(self.gripper.id, YAW)[0])
 
     def finish(self) -> None:
         """Carry out every motion already acknowledged (before the state is written last)."""
@@ -216,9 +212,13 @@ class PhysicsWorld(World):
             for o in got:
                 o["where"] = "gripper"
                 o["yaw"] = self.yaw
+            near = self.nearest()
+            self.handled |= {o["id"] for o in got} | ({near["id"]} if near else set())
             self.events.append({"grip": got[0]["id"] if got else None, "yaw": self.yaw,
-                                "held": [o["id"] for o in got], "sim_s": round(self.sim_s, 3)})
-            self.disturbed({id(o) for o in got})
+                                "held": [o["id"] for o in got],
+                                "near": near["id"] if near else None,
+                                "sim_s": round(self.sim_s, 3)})
+            self.disturbed()
         if not close and self.closed:
             was = [self.ids[b] for b in sorted(self.held) if b in self.ids]
             self.gripper.open()
@@ -228,10 +228,22 @@ class PhysicsWorld(World):
             for o in was:
                 self.events.append({"drop": o["id"], "where": o["where"],
                                     "sim_s": round(self.sim_s, 3)})
-                o["rest"] = [*o["xyz"], o["body_yaw"]]
-            self.disturbed({id(o) for o in was})
+            self.disturbed()
+            for o in self.ids.values():  # what this grip handled lies still again
+                if o["id"] in self.handled:
+                    o["rest"] = rest_of(o)
+            self.handled = set()
             self.bank()
         self.closed = close
+
+    def nearest(self) -> dict | None:
+        """The part whose centre lies within the jaws' opening of the tool point, if any."""
+        x, y = self.pos[:2]
+        best = min(self.ids.values(), default=None,
+                   key=lambda o: math.dist(o["xyz"][:2], (x, y)))
+        if best is None or math.dist(best["xyz"][:2], (x, y)) > self.jaws.opening:
+            return None
+        return best
 
     def bank(self) -> None:
         """Take the parts that came to rest in a bin out of the simulation (they stay there):
@@ -241,16 +253,17 @@ class PhysicsWorld(World):
                 self.p.removeBody(bid)
                 del self.ids[bid]
 
-    def disturbed(self, skip: set[int]) -> None:
-        """Count a part that moved since it last lay still without being the one handled."""
+    def disturbed(self) -> None:
+        """Count a part that moved since it last lay still, when this grip did not handle it
+        (its target, gripped or missed, and what the jaws held are not disturbed but handled)."""
         self.sync()
         for o in self.ids.values():
             r = o.get("rest")
-            if r is None or id(o) in skip or o["where"] == "gripper":
+            if r is None or o["id"] in self.handled or o["where"] == "gripper":
                 continue
             if math.dist(o["xyz"][:2], r[:2]) > self.cfg["moved_mm"]:
                 o["disturbed"] = o.get("disturbed", 0) + 1
-                o["rest"] = [*o["xyz"], o["body_yaw"]]
+                o["rest"] = rest_of(o)
 
     def where(self, bid: int, xyz) -> str:
         if bid in self.held:
@@ -265,7 +278,7 @@ class PhysicsWorld(World):
         for bid, o in self.ids.items():
             pos, q = self.p.getBasePositionAndOrientation(bid)
             o["xyz"] = [round(float(v), 4) for v in pos]
-            o["quat"] = [float(v) for v in q]
+            o["quat"] = [round(float(v), 7) for v in q]
             # the body's long axis (local x) in the arm frame, as the camera needs it
             m = self.p.getMatrixFromQuaternion(q)
             o["body_yaw"] = round(math.degrees(math.atan2(m[3], m[0])), 3)
@@ -275,24 +288,30 @@ class PhysicsWorld(World):
         self.finish()
         start, y0 = list(self.pos), self.yaw
         super().do_home()
-        if self.held or self.gripper.between():  # homing carries what the jaws hold along
+        if self.closed and (self.held or self.gripper.between()):  # it carries what it holds
             self.held |= self.gripper.between()
             self.pending.append(self._motion(start, self.pos, y0, self.yaw,
-                                             math.dist(start, self.pos) / self.max_feed * 60))
+                                             math.dist(start, self.pos) / self.max_feed * 60,
+                                             abs(self.yaw - y0) / self.cfg["wrist_deg_s"]))
             self.finish()
         else:
             self.gripper.place(self.pos, self.yaw)
 
     def state(self) -> dict:
-        if hasattr(self, "p"):
+        started = hasattr(self, "p")
+        if started:
             self.sync()
         s = super().state()
         s["world"] = "physics"
         s["physics"] = {"sim_s": round(self.sim_s, 3), "steps": self.steps,
-                        "pads": self.gripper.travel() if hasattr(self, "gripper") else None,
-                        "arm_q": [round(v, 5) for v in getattr(self, "arm", None).q]
-                        if hasattr(self, "arm") else None}
+                        "pads": self.gripper.travel() if started else None,
+                        "arm_q": [round(v, 5) for v in self.arm.q] if started else None}
         return s
+
+
+def rest_of(o: Mapping) -> list[float]:
+    """Where a part lies still: its centre and body yaw (what `disturbed` compares with)."""
+    return [*o["xyz"], o["body_yaw"]]
 
 
 @contextlib.contextmanager
@@ -307,6 +326,12 @@ def quiet():
         os.dup2(null, 2)
         yield
     finally:
+        try:  # C's stdout buffer (pybullet's printf) goes to /dev/null too, not out later
+            import ctypes
+
+            ctypes.CDLL(None).fflush(None)
+        except (OSError, AttributeError):
+            pass
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)
         for fd in (*saved, null):
@@ -314,9 +339,10 @@ def quiet():
 
 
 def physics_settings(d: Mapping | None) -> dict:
-    """The settings a scene file or the command line gives, checked against what exists."""
+    """The `--physics` settings, checked against what exists (the jaws' too)."""
     d = dict(d or {})
     unknown = set(d) - set(DEFAULTS) - {"jaws"}
+    unknown |= {f"jaws.{k}" for k in set(d.get("jaws") or {}) - set(Jaws.__dataclass_fields__)}
     if unknown:
         raise ValueError(f"unknown physics setting(s): {', '.join(sorted(unknown))}")
     return d

@@ -34,11 +34,12 @@ def scene_objects(truth: Sequence[Mapping], transform: Transform, z: float, pref
     return out
 
 
-def truth_for(image: str | Path) -> list[dict] | None:
+def truth_for(image: str | Path, shapes: bool = False) -> list[dict] | None:
     """The objects of a synthetic scene image from `<root>/meta/<split>.json`, if there is one.
 
-    For a scene the generator can lay out again (`config` in its meta, the paper's look) each
-    object also gets its part's size (`shape`, cm) and the body's angle in the image.
+    With `shapes` (the physics world), for a scene the generator can lay out again (`config`
+    in its meta, the paper's look) each object also gets its part's size (`shape`, cm) and the
+    body's angle in the image.
     """
     p = Path(image)
     meta = p.parent.parent.parent / "meta" / f"{p.parent.name}.json"
@@ -51,7 +52,8 @@ def truth_for(image: str | Path) -> list[dict] | None:
     for i, im in enumerate(d.get("images", [])):
         if im.get("file") == p.name:
             truth = [{"label": o["label"], "center_cm": o["center_cm"]} for o in im["objects"]]
-            for t, s in zip(truth, _shapes(d, i, im["objects"]) or [], strict=False):
+            for t, s in zip(truth, (shapes and _shapes(d, i, im["objects"])) or [],
+                            strict=False):
                 t.update(s)
             return truth
     return None
@@ -121,8 +123,8 @@ class SimProcess:
         """Stop the process (it writes its state on the way out) and return that state."""
         if self.proc.poll() is None:
             self.proc.terminate()
-            try:
-                self.proc.wait(5)
+            try:  # the physics world first carries out the motion it acknowledged
+                self.proc.wait(60)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(5)

@@ -102,6 +102,10 @@ class World:
     def abort(self) -> None:
         """Drop queued motion (a reset or an abort stops the arm where it is)."""
 
+    def where_now(self) -> list[float]:
+        """The tool point now (this world's moves are done the moment they are queued)."""
+        return list(self.pos)
+
     def idle_at(self) -> float:
         return max(self.busy_until, time.monotonic())
 

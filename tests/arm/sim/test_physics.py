@@ -153,3 +153,59 @@ def test_scene_objects_carry_size_and_yaw_for_physics_only(tmp_path):
     phys = json.loads(write_scene(tmp_path / "f.json", objs, BINS,
                                   {**arm, "world": "physics"}).read_text())
     assert phys["objects"][0]["shape"]["kind"] == "resistor"
+
+
+def test_a_wrist_turn_in_place_while_holding_and_an_abort_mid_move():
+    w = world([{"id": "r", "label": "RES", "xyz": [0, 200, 2], "shape": RES, "body_yaw": 0.0}])
+    for m in [(0, 200, 30, 3000, 90.0), (0, 200, 2, 1500, 90.0)]:
+        assert w.move(*m) is None
+    w.grip(True)
+    assert w.move(0, 200, 60, 1500, 90.0) is None
+    assert w.move(None, None, None, None, 45.0) is None  # the wrist alone, a part in the jaws
+    w.finish()
+    assert w.yaw == 45.0 and w.held and w.objects[0]["where"] == "gripper"
+    assert w.move(-250, 80, 60, 3000, 0.0) is None
+    w.advance(0.01)  # a slice or two of the carry, then a reset
+    assert not w.caught_up()
+    w.abort()
+    tool = w.gripper.tool()
+    assert w.caught_up() and w.pos == pytest.approx(list(tool))
+    assert -250 < w.pos[0] < -1 and 0.0 < w.yaw < 45.0  # stopped on the way, wrist included
+
+
+def test_a_restarted_controller_keeps_the_part_its_closed_jaws_held(tmp_path):
+    """The state file persists the world: a controller started again from it (resume) finds
+    the part still between its closed pads, and homing carries it along."""
+    from pickplace.arm.sim.world import load_scene, save_state
+
+    w = world([{"id": "r", "label": "RES", "xyz": [0, 200, 2], "shape": RES, "body_yaw": 0.0}])
+    for m in [(0, 200, 30, 3000, 90.0), (0, 200, 2, 1500, 90.0)]:
+        w.move(*m)
+    w.grip(True)
+    w.move(0, 200, 60, 1500, 90.0)
+    w.finish()
+    save_state(tmp_path / "s.json", w)
+    again = PhysicsWorld(limits=LIMITS, reach=(60.0, 420.0), a_limits=(-180.0, 180.0))
+    load_scene(tmp_path / "s.json", again)
+    again.start()
+    assert again.closed and again.held
+    again.do_home()
+    again.sync()
+    o = again.objects[0]
+    assert o["where"] == "gripper" and math.dist(o["xyz"][:2], again.home[:2]) < 3.0
+    assert again.sim_s > w.sim_s  # the running totals carry over too
+
+
+def test_grbl_status_says_run_while_the_physics_is_still_moving():
+    from pickplace.arm.sim.controller import GrblSim
+
+    w = world([])
+    ctrl = GrblSim(w, {})
+    ctrl.out.clear()
+    assert w.move(0, 250, 100, 3000) is None and w.move(100, 250, 20, 3000) is None
+    ctrl.realtime(ord("?"))
+    assert ctrl.out.startswith(b"<Run|MPos:")
+    w.finish()
+    ctrl.out.clear()
+    ctrl.realtime(ord("?"))
+    assert ctrl.out.startswith(b"<Idle|MPos:100.000,250.000,20.000")
