@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -70,9 +71,10 @@ def truth_jsonl(root: Path, path: Path) -> Path:
 
 def deploy(source: str, out: Path, extra: list[str]) -> dict:
     r = subprocess.run([sys.executable, "-m", "pickplace.deploy", f"source={source}",
-                        f"out={out}", *extra], cwd=ROOT, capture_output=True, text=True)
+                        f"out={out}", *extra], cwd=ROOT, capture_output=True, text=True,
+                       env={**os.environ, "HYDRA_FULL_ERROR": "1"})  # a failure shows where
     if r.returncode:
-        raise SystemExit(f"deploy {' '.join(extra)} failed: {r.stderr.strip()[-400:]}")
+        raise SystemExit(f"deploy {' '.join(extra)} failed: {r.stderr.strip()[-3000:]}")
     return json.loads((out / "summary.json").read_text())
 
 
