@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from pickplace.data.synth.generate import (
+    _size_px,
     config_from_dict,
     draw_scene,
     render_scene,
@@ -61,17 +62,21 @@ class Camera:
         _, img, _, q = render_scene(self.cfg, i, self.counts[i], self.seeds[i], keep)
         return self._jpeg(img, q)
 
+    def layout(self):
+        """The scene's parts where the generator laid them out (nothing drawn)."""
+        return scene_layout(self.cfg, self.counts[self.index], self.seeds[self.index])
+
     def capture_at(self, poses: Mapping[int, tuple[float, float, float]]) -> np.ndarray | None:
         """The scene with only the parts in `poses` ({index: (x_cm, y_cm, angle_deg)}), each
         drawn there; None for a look the generator lays out by other code (look=tray)."""
         if self.cfg.tray:
             return None
         i, s = self.index, self.cfg.look.px_per_cm
-        lay = scene_layout(self.cfg, self.counts[i], self.seeds[i])
+        lay = self.layout()
         parts = list(lay.parts)
         for k, (x, y, ang) in poses.items():
             parts[k] = dataclasses.replace(parts[k], cx=x * s, cy=y * s, angle=math.radians(ang))
-        w, h = (round(v * s) for v in self.cfg.workspace_cm)
+        w, h = _size_px(self.cfg.workspace_cm, s)
         # a part pushed off the workspace is out of the picture (it stays on the table)
         seen = sorted(k for k in poses if window(parts[k], h, w) is not None)
         _, img, _, q = draw_scene(self.cfg, i, lay._replace(parts=parts), seen)

@@ -81,6 +81,3 @@ class Arm:
                     f"{pose.err_deg:.1f} deg from ({x:.1f}, {y:.1f}, {z:.1f}) yaw {yaw_deg:.1f}")
         self.q = np.array(pose.q)
         return None
-
-    def close(self) -> None:
-        self.p.disconnect()

@@ -224,11 +224,10 @@ class PhysicsWorld(World):
             self.gripper.open()
             self.step(0.5)  # pads open and what they held falls and comes to rest
             self.held = set()
-            self.sync()
+            self.disturbed()  # (it syncs every pose and place first)
             for o in was:
                 self.events.append({"drop": o["id"], "where": o["where"],
                                     "sim_s": round(self.sim_s, 3)})
-            self.disturbed()
             for o in self.ids.values():  # what this grip handled lies still again
                 if o["id"] in self.handled:
                     o["rest"] = rest_of(o)

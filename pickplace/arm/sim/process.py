@@ -14,6 +14,8 @@ from typing import Any
 from pickplace.arm.planner import Transform, body_yaw_arm
 from pickplace.arm.sim.world import PHYSICS_KEYS
 
+MM_PER_CM = 10.0
+
 
 def scene_objects(truth: Sequence[Mapping], transform: Transform, z: float, prefix: str):
     """Ground-truth objects (label, center_cm) placed in the arm frame, as the sim wants them.
@@ -25,9 +27,9 @@ def scene_objects(truth: Sequence[Mapping], transform: Transform, z: float, pref
     for k, o in enumerate(truth):
         ob = {"id": f"{prefix}#{k}", "label": o.get("label"),
               "xyz": [*transform.apply(o["center_cm"]), float(z)]}
-        if o.get("shape"):
-            mm = 10.0  # a part is as large as it is: its cm are real ones, whatever the transform
-            ob["shape"] = {k2: (v * mm if k2 != "kind" else v) for k2, v in o["shape"].items()}
+        if o.get("shape"):  # a part is as large as it is: real cm, whatever the transform
+            ob["shape"] = {k2: (v * MM_PER_CM if k2 != "kind" else v)
+                           for k2, v in o["shape"].items()}
         if o.get("angle_deg") is not None:
             ob["body_yaw"] = round(body_yaw_arm(float(o["angle_deg"]), transform), 3)
         out.append(ob)
@@ -52,27 +54,25 @@ def truth_for(image: str | Path, shapes: bool = False) -> list[dict] | None:
     for i, im in enumerate(d.get("images", [])):
         if im.get("file") == p.name:
             truth = [{"label": o["label"], "center_cm": o["center_cm"]} for o in im["objects"]]
-            for t, s in zip(truth, (shapes and _shapes(d, i, im["objects"])) or [],
+            for t, s in zip(truth, (shapes and _shapes(p, d, i, im["objects"])) or [],
                             strict=False):
                 t.update(s)
             return truth
     return None
 
 
-def _shapes(meta: Mapping, i: int, objects: Sequence[Mapping]) -> list[dict] | None:
-    """Each part's kind, size (cm) and image angle, from the scene's layout laid out again."""
-    from pickplace.data.synth.generate import config_from_dict, scene_layout, scene_seeds
+def _shapes(image: Path, meta: Mapping, i: int, objects: Sequence[Mapping]) -> list[dict] | None:
+    """Each part's kind, size (cm) and image angle, from the scene's layout laid out again (the
+    sim camera's, which draws the same scene)."""
+    from pickplace.arm.sim.camera import Camera
 
     if "config" not in meta or meta.get("split") != "scenes":
         return None
-    cfg = config_from_dict(meta["config"])
-    if cfg.tray:  # tray frames are laid out by their own code and scale: nominal parts there
+    cam = Camera(image, meta, i)
+    if cam.cfg.tray or i >= len(cam.counts):  # tray frames: their own layout code and scale
         return None
-    counts, seeds = scene_seeds(cfg)
-    if i >= len(counts):
-        return None
-    parts = scene_layout(cfg, counts[i], seeds[i]).parts
-    s = cfg.look.px_per_cm
+    parts = cam.layout().parts
+    s = cam.cfg.look.px_per_cm
     if len(parts) != len(objects) or any(
             p.kind != o.get("kind") or math.dist((p.cx / s, p.cy / s), o["center_cm"]) > 1e-3
             for p, o in zip(parts, objects, strict=False)):

@@ -20,7 +20,7 @@ from pathlib import Path
 from pickplace.atomic import write_file
 
 # What the physics world keeps per object (the point world's scenes never carry them).
-PHYSICS_KEYS = ("shape", "quat", "body_yaw", "rest", "disturbed", "kind")
+PHYSICS_KEYS = ("shape", "quat", "body_yaw", "rest", "disturbed")
 
 
 @dataclass
