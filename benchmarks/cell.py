@@ -52,8 +52,9 @@ def scene_root(tmp: Path, n: int) -> Path:
     return root
 
 
-def truth_jsonl(root: Path, path: Path) -> Path:
-    """Ground-truth detections, with the body's angle the planner turns the wrist by."""
+def truth_jsonl(root: Path, path: Path, angles: bool = True) -> Path:
+    """Ground-truth detections of the root's scenes as deploy reads them; with `angles`, each
+    body's angle too, which the planner turns the wrist by (benchmarks/deploy.py: without)."""
     meta = json.loads((root / "meta" / "scenes.json").read_text())
     have = {p.name for p in (root / "images" / "scenes").glob("*.jpg")}
     with open(path, "w") as f:
@@ -62,7 +63,8 @@ def truth_jsonl(root: Path, path: Path) -> Path:
                 continue
             dets = [{"label": o["label"], "score": 1.0, "bbox": o["bbox"],
                      "center_px": o["center_px"], "center_cm": o["center_cm"],
-                     "angle_deg": o["angle_deg"]} for o in im["objects"]]
+                     **({"angle_deg": o["angle_deg"]} if angles else {})}
+                    for o in im["objects"]]
             f.write(json.dumps({"image": str(root / "images" / "scenes" / im["file"]),
                                 "width": im["width"], "height": im["height"],
                                 "detections": dets}) + "\n")

@@ -29,6 +29,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from cell import truth_jsonl  # noqa: E402  (one ground-truth JSONL writer for both benchmarks)
 
 from pickplace.arm.journal import Journal  # noqa: E402
 from pickplace.arm.limits import Limits, check  # noqa: E402
@@ -83,19 +86,6 @@ def sorting(source: str, extra: list[str]) -> dict:
         return json.loads((Path(tmp) / "summary.json").read_text())
 
 
-def truth_jsonl(path: Path) -> Path:
-    meta = json.loads((DATA / "meta" / "scenes.json").read_text())
-    with open(path, "w") as f:
-        for im in meta["images"]:
-            dets = [{"label": o["label"], "score": 1.0, "bbox": o["bbox"],
-                     "center_px": o["center_px"], "center_cm": o["center_cm"]}
-                    for o in im["objects"]]
-            f.write(json.dumps({"image": str(DATA / "images" / "scenes" / im["file"]),
-                                "width": im["width"], "height": im["height"],
-                                "detections": dets}) + "\n")
-    return path
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--weights", type=Path, default=DEMO,
@@ -118,7 +108,7 @@ def main() -> None:
               f"(target >= 98 %){others}; deploy's own median frame to first command "
               f"{s['first_command_ms_median']:.1f} ms")
     with tempfile.TemporaryDirectory() as tmp:
-        g = sorting(str(truth_jsonl(Path(tmp) / "truth.jsonl")), [])
+        g = sorting(str(truth_jsonl(DATA, Path(tmp) / "truth.jsonl", angles=False)), [])
     print(f"sorting, ground-truth detections (the arm side alone): {g['sim_right']}/"
           f"{g['sim_present']} = {100 * g['sim_right_share']:.1f} %")
 
