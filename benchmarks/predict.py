@@ -33,16 +33,23 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from extract import frames  # noqa: E402  (the same frames as the extraction benchmark)
 
-OURS = """
+
+def first_frame_script(module: str, cls: str) -> str:
+    """A child process that loads an export with the deployed path's `module.cls` (no torch)
+    and runs one frame: the time to its first detections is a start-up."""
+    return f"""
 import sys, cv2
 cv2.setNumThreads(1)
 from pickplace.runtime.bundle import load_bundle
-from pickplace.runtime.predictor import Predictor
+from pickplace.runtime.{module} import {cls}
 from pickplace.vision.image import read_image
-p = Predictor(load_bundle(sys.argv[1]))
+p = {cls}(load_bundle(sys.argv[1]))
 d = p.frame(read_image(sys.argv[2]))
 print("FIRST", len(d), flush=True)
 """
+
+
+OURS = first_frame_script("predictor", "Predictor")
 
 TORCH = """
 import sys, json, cv2, torch
@@ -64,16 +71,7 @@ with torch.no_grad():
 print("FIRST", len(out), flush=True)
 """
 
-OURS_DETECT = """
-import sys, cv2
-cv2.setNumThreads(1)
-from pickplace.runtime.bundle import load_bundle
-from pickplace.runtime.detector import DetectPredictor
-from pickplace.vision.image import read_image
-p = DetectPredictor(load_bundle(sys.argv[1]))
-d = p.frame(read_image(sys.argv[2]))
-print("FIRST", len(d), flush=True)
-"""
+OURS_DETECT = first_frame_script("detector", "DetectPredictor")
 
 TORCH_DETECT = """
 import sys, cv2, torch
