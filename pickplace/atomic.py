@@ -62,3 +62,42 @@ def build_dir(target: str | Path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def cannot_write(path: str | Path, kind: str = "file") -> str | None:
+    """Why `path` cannot be written, or None; looks only, creates nothing.
+
+    `kind`: "file" (written by rename beside itself: its folder must take a new entry), "folder"
+    (files are written inside it) or "swap" (a folder built beside itself and renamed into place,
+    as `build_dir` does). Folders that do not exist yet are fine when the nearest one that does
+    exists as a folder and can take a new entry. Root may write where the mode bits say no, so
+    `os.access` (which knows that, and knows a read-only file system) decides, not the bits.
+    """
+    p = Path(path).expanduser()
+    if p.exists() or p.is_symlink():
+        if kind == "file" and p.is_dir():
+            return "it is a folder"
+        if kind != "file" and not p.is_dir():
+            return "it is a file, not a folder"
+        if kind == "folder":
+            return None if os.access(p, os.W_OK | os.X_OK) else _denied(p)
+        if kind == "file" and not os.access(p, os.W_OK):
+            return _denied(p)
+    a = p.parent
+    while not (a.exists() or a.is_symlink()) and a != a.parent:
+        a = a.parent
+    if not a.is_dir():
+        return f"{a} is a file, not a folder"
+    if not os.access(a, os.W_OK | os.X_OK):
+        return _denied(a)
+    return None
+
+
+def _denied(p: Path) -> str:
+    import errno
+
+    try:  # a read-only file system says so; anything else is a permission
+        ro = bool(os.statvfs(p).f_flag & os.ST_RDONLY)
+    except OSError:
+        ro = False
+    return f"{p}: " + os.strerror(errno.EROFS if ro else errno.EACCES).lower()

@@ -16,7 +16,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.errors import ConfigError, UserError  # UserError: older scripts import it here
-from pickplace.schema import check
+from pickplace.schema import check, check_outputs
 
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
 
@@ -153,11 +153,36 @@ def _precheck(config_name: str, argv: list[str]) -> str | None:
                     return _compose_problem(e, job)
                 try:
                     check(config_name, cfg)
+                    check_outputs(config_name, cfg, bool(ns.multirun))
                 except ConfigError as e:
                     return str(e)
     finally:
         GlobalHydra.instance().clear()
     return None
+
+
+def _drop_empty_run_dir() -> None:
+    """After a user error, remove the run folder Hydra made for this job when it holds nothing
+    but Hydra's own record (`.hydra/`): a failed start leaves no run behind. A folder that
+    holds anything else (an earlier run's results) is left alone."""
+    import shutil
+
+    from hydra.core.hydra_config import HydraConfig
+
+    try:
+        hc = HydraConfig.get()
+    except ValueError:
+        return
+    run = Path(hc.runtime.output_dir)
+    sub = hc.output_subdir
+    if not sub or run.resolve() == Path.cwd().resolve() or not run.is_dir():
+        return
+    if {p.name for p in run.iterdir()} <= {sub}:
+        shutil.rmtree(run, ignore_errors=True)
+        sweep = run.parent  # a sweep's folder left with only Hydra's multirun.yaml goes too
+        if hc.mode is not None and hc.mode.name == "MULTIRUN" and sweep.is_dir() and \
+                {p.name for p in sweep.iterdir()} <= {"multirun.yaml"}:
+            shutil.rmtree(sweep, ignore_errors=True)
 
 
 def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str) -> None:
@@ -176,8 +201,10 @@ def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str
     def _run(cfg: DictConfig):
         try:
             check(config_name, cfg)
+            check_outputs(config_name, cfg)  # Hydra's own folder exists by now: the rest
             return task(cfg)
         except (UserError, FileNotFoundError, PermissionError) as e:
+            _drop_empty_run_dir()
             fail(prog, str(e))
 
     _run()

@@ -13,16 +13,17 @@ where the data is read.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from pickplace.errors import ConfigError
-from pickplace.schema.rules import MISSING, ByKey, Each, Pick, Rule, Sets, Table, show
+from pickplace.schema.rules import MISSING, ByKey, Each, Out, Pick, Rule, Sets, Table, show
 from pickplace.schema.tables import COMMANDS, CROSS, _at
 
-__all__ = ["COMMANDS", "check", "message", "plain", "show"]
+__all__ = ["COMMANDS", "check", "check_outputs", "message", "outputs", "plain", "show"]
 
 # ---- the walker -----------------------------------------------------------------------------
 
@@ -106,3 +107,55 @@ def check(command: str, cfg: DictConfig | Mapping) -> None:
         bad = rule(c)
         if bad:
             raise ConfigError(message(bad[0], _at(c, bad[0]), bad[1]))
+
+
+# ---- what a command writes ------------------------------------------------------------------
+
+def outputs(command: str, cfg: DictConfig | Mapping, multirun: bool = False
+            ) -> list[tuple[str, str, str, str]]:
+    """(key, its value as given, path, kind) of everything the command will write: its `Out`
+    rules, their siblings whose flag is on, and Hydra's run (or sweep) folder where it makes one.
+    """
+    c = plain(cfg)
+    found: list[tuple[str, str, str, str]] = []
+
+    def walk(table: Table, sub: Mapping, prefix: str) -> None:
+        for key, rule in table.items():
+            if not isinstance(sub, Mapping):
+                continue
+            if isinstance(rule, Out) and sub.get(key) is None and rule.beside:
+                b = sub.get(rule.beside[0])  # null: a folder beside another input, as named
+                if isinstance(b, str):
+                    p = Path(b)
+                    where = str(p.with_name(p.stem + rule.beside[1]))
+                    found.append((prefix + key, where, where, rule.kind))
+            if sub.get(key) is None:
+                continue
+            if isinstance(rule, Out) and isinstance(sub[key], str):
+                found.append((prefix + key, sub[key], sub[key], rule.kind))
+                p = Path(sub[key])  # a sibling as the command names it: <out stem><suffix>
+                found.extend((prefix + key, sub[key], str(p.with_name(p.stem + suffix)), "folder")
+                             for flag, suffix in rule.siblings if sub.get(flag))
+            elif isinstance(rule, dict):
+                walk(rule, sub[key], f"{prefix}{key}.")
+
+    walk(COMMANDS.get(command, {}), c, "")
+    h = cfg.get("hydra") if isinstance(cfg, DictConfig) else None
+    if h is not None:
+        key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+        where = OmegaConf.select(cfg, key, default=None)
+        if where is not None and (multirun or str(where) != "." or h.get("output_subdir")):
+            found.append((key, str(where), str(where), "folder"))
+    return found
+
+
+def check_outputs(command: str, cfg: DictConfig | Mapping, multirun: bool = False) -> None:
+    """Raise ConfigError for the first output that cannot be written, before any work is done."""
+    from pickplace.atomic import cannot_write
+
+    for key, given, path, kind in outputs(command, cfg, multirun):
+        why = cannot_write(path, kind)
+        if why and path != given and why.startswith("it "):  # a sibling: say which
+            why = f"{path} {why[3:]}"
+        if why:
+            raise ConfigError(f"{key}={show(given)}: cannot write there ({why})")

@@ -155,6 +155,18 @@ class Text(Rule):
 
 
 @dataclass(frozen=True)
+class Out(Text):
+    """A path the command writes: `kind` says how (pickplace/atomic.py `cannot_write`), and
+    `siblings` the folders written beside a file when a flag of the same config is on
+    (`save_images=true`: `<out stem>_images/`). The writability is checked before any work."""
+
+    kind: str = "file"  # file | folder | swap
+    siblings: tuple[tuple[str, str], ...] = ()  # (flag key, suffix of the folder beside `out`)
+    beside: tuple[str, str] | None = None  # (key, suffix): null is <stem of that key><suffix>
+    hint: str = "an output path"
+
+
+@dataclass(frozen=True)
 class Seq(Rule):
     """A list of `item`s: exactly `n`, or at least `min_n`; `ordered`: [min, max], min <= max."""
 

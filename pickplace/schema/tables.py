@@ -16,6 +16,7 @@ from pickplace.schema.rules import (
     Float,
     Int,
     Labelled,
+    Out,
     Pick,
     Seq,
     Sets,
@@ -118,7 +119,8 @@ MODEL = Pick("name", {
 OPTIM = Pick("name", {
     "gd": {"name": choice("gd"), "lr": POSITIVE, "iters": COUNT, "passes": COUNT},
     "cg": {"name": choice("cg"), "iters": COUNT, "passes": COUNT},
-    "lbfgs": {"name": choice("lbfgs"), "iters": COUNT, "passes": COUNT, "history": COUNT},
+    "lbfgs": {"name": choice("lbfgs"), "iters": COUNT, "passes": COUNT, "history": COUNT,
+              "line_search": COUNT},
     "adam": {"name": choice("adam"), "lr": POSITIVE, "epochs": COUNT, "batch_size": COUNT,
              "passes": COUNT},
     "adamw": {"name": choice("adamw"), "lr": POSITIVE, "weight_decay": NONNEG, "steps": COUNT,
@@ -211,7 +213,10 @@ ARM: Table = {
 
 PATH = Text(hint="a path")
 MAYBE = Text(null=True, hint="a path or a name")  # null: not given (the command says if required)
-OUT = Text(hint="an output path")
+# What a command writes, and how (pickplace/atomic.py cannot_write): checked before any work.
+OUT_FILE = Out(kind="file")  # one file, written beside itself and renamed
+OUT_DIR = Out(kind="folder")  # files written inside this folder
+OUT_SWAP = Out(kind="swap")  # a folder built beside itself and swapped in whole
 SEED = Int(0)
 LOOK_PAPER: Table = {
     "name": choice("paper"),
@@ -281,14 +286,14 @@ COMMANDS: Mapping[str, Table] = {
         "dtype": choice("float32", "float64"),
         "log_every": COUNT,
         "batch_sweep": Bool(),
-        "cache_dir": Text(null=True, hint="a folder"),
+        "cache_dir": Out(kind="folder", null=True, hint="a folder"),
         "progress": Bool(),
         "reject": {"precision": Float(gt=0, hi=1)},
     },
     "synth": {
-        "out": OUT,
+        "out": OUT_SWAP,
         "seed": SEED,
-        "n_train": Int(0),  # 0: a dataset of scenes only
+        "n_train": COUNT,  # the README: counts >= 1 (0 left split 'train' OTHER parts only)
         "n_scenes": Int(0),
         "n_scene_objects": Int(0),
         "touch_share": SHARE,
@@ -304,25 +309,27 @@ COMMANDS: Mapping[str, Table] = {
     },
     "extract": {
         "extractor": EXTRACTOR, "workspace": WORKSPACE,
-        "source": MAYBE, "split": MAYBE, "only": MAYBE, "out": OUT,
+        "source": MAYBE, "split": MAYBE, "only": MAYBE,
+        "out": Out(kind="file", siblings=(("save_images", "_images"), ("debug", "_debug"))),
         "save_images": Bool(), "debug": Bool(), "debug_image": Int(0),
     },
     "predict": {
         "extractor": EXTRACTOR, "workspace": WORKSPACE,
         "weights": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
         "detector": choice("auto", "pipeline", "labels", "learned"), "classifier": MAYBE,
-        "out": OUT, "save_images": Bool(), "threads": THREADS, "reject": REJECT,
+        "out": Out(kind="file", siblings=(("save_images", "_images"),)),
+        "save_images": Bool(), "threads": THREADS, "reject": REJECT,
     },
     "evaluate": {
         "predictions": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
-        "out": Text(null=True, hint="an output path"),
+        "out": Out(kind="folder", null=True, beside=("predictions", "_eval")),
         "classes": Seq(Text(hint="a class name"), min_n=1, unique=True),
         "partial": choice("none", "prefix", "auto"),
         "labelled_classes": Each(Seq(Text()), null=True),
         "pr_thresholds": Seq(SHARE, min_n=1),  # the precision-recall table's rows
     },
     "export": {
-        "run": MAYBE, "out": OUT,
+        "run": MAYBE, "out": OUT_SWAP,
         "opset": Int(7, 20),  # the range of torch's TorchScript-based ONNX exporter
     },
     "deploy": {
@@ -336,7 +343,7 @@ COMMANDS: Mapping[str, Table] = {
         "planner": {"orient": Bool(null=True)},  # an alias of arm.orient
         "threads": THREADS,
         "reject": REJECT,
-        "out": OUT,
+        "out": OUT_DIR,
         "scene": MAYBE,
     },
     "calibrate": {
@@ -344,10 +351,10 @@ COMMANDS: Mapping[str, Table] = {
         "markers": MARKERS,
         "marker_cm": POSITIVE,
         "workspace": {"size_cm": Seq(POSITIVE, n=2)},
-        "out": OUT,
+        "out": OUT_FILE,
     },
     "preview": {
-        "root": PATH, "out": OUT, "scene": Int(0),
+        "root": PATH, "out": OUT_DIR, "scene": Int(0),
         "stages": Seq(choice("paper", "robust")),
     },
     "gap": {
@@ -356,7 +363,7 @@ COMMANDS: Mapping[str, Table] = {
         "real_splits": Seq(Text(hint="a split name"), null=True),
         "real_exclude": Seq(Text(numbers=True, hint="image names")),
         "classes": Seq(Text(hint="a class name"), min_n=1, unique=True),
-        "n": COUNT, "cols": COUNT, "cell": Int(16), "margin": NONNEG, "seed": SEED, "out": OUT,
+        "n": COUNT, "cols": COUNT, "cell": Int(16), "margin": NONNEG, "seed": SEED, "out": OUT_DIR,
     },
 }
 
