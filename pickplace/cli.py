@@ -156,9 +156,23 @@ def _precheck(config_name: str, argv: list[str]) -> str | None:
                     check_outputs(config_name, cfg, bool(ns.multirun))
                 except ConfigError as e:
                     return str(e)
+                _note_existing(cfg, bool(ns.multirun))
     finally:
         GlobalHydra.instance().clear()
     return None
+
+
+_EXISTING: set[Path] = set()  # the nearest folders above Hydra's run folders that existed
+
+
+def _note_existing(cfg: DictConfig, multirun: bool) -> None:
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    where = OmegaConf.select(cfg, key, default=None)
+    if where is not None:
+        a = Path(str(where)).absolute()
+        while not a.exists() and a != a.parent:
+            a = a.parent
+        _EXISTING.add(a)
 
 
 def _drop_empty_run_dir() -> None:
@@ -177,12 +191,18 @@ def _drop_empty_run_dir() -> None:
     sub = hc.output_subdir
     if not sub or run.resolve() == Path.cwd().resolve() or not run.is_dir():
         return
-    if {p.name for p in run.iterdir()} <= {sub}:
-        shutil.rmtree(run, ignore_errors=True)
-        sweep = run.parent  # a sweep's folder left with only Hydra's multirun.yaml goes too
-        if hc.mode is not None and hc.mode.name == "MULTIRUN" and sweep.is_dir() and \
-                {p.name for p in sweep.iterdir()} <= {"multirun.yaml"}:
-            shutil.rmtree(sweep, ignore_errors=True)
+    if {p.name for p in run.iterdir()} > {sub}:
+        return
+    shutil.rmtree(run, ignore_errors=True)
+    up = run.absolute().parent
+    if hc.mode is not None and hc.mode.name == "MULTIRUN" and up.is_dir() and \
+            {p.name for p in up.iterdir()} <= {"multirun.yaml"}:
+        shutil.rmtree(up, ignore_errors=True)  # a sweep folder with only Hydra's record
+        up = up.parent
+    while up not in _EXISTING and up not in (up.parent, Path.cwd()) and up.is_dir() \
+            and not any(up.iterdir()):
+        up.rmdir()  # the empty folders Hydra made above it (none that were there before)
+        up = up.parent
 
 
 def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str) -> None:

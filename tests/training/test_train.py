@@ -203,3 +203,38 @@ def test_negatives_train_a_reject_and_its_thresholds_are_saved(tmp_path_factory,
     ea = EventAccumulator(str(run), size_guidance={"tensors": 0})
     ea.Reload()
     assert {"pr/CAP", "pr/RES"} <= set(ea.Tags()["tensors"])
+
+
+@pytest.mark.parametrize("case", ["missing root", "folds above the capture runs",
+                                  "folds above the images"])
+def test_a_data_error_leaves_no_run_folder(tmp_path, case):
+    """What only the data can tell is found after Hydra made the run folder: the folder goes
+    again, with the empty folders made above it, so failed starts do not pile up in runs/."""
+    from tests.conftest import PARTSCOUNTER
+
+    if case == "missing root":
+        args, line = ["data=yolo", f"data.root={tmp_path}/missing"], "data=yolo: no dataset at"
+    elif case == "folds above the capture runs":
+        if not PARTSCOUNTER.is_dir():
+            pytest.skip("needs ../shared/data/partscounter")
+        args, line = ["data=partscounter", "folds=20"], "folds=20: only 13 groups"
+    else:
+        cfg = SynthConfig(n_train=4, n_scenes=0, n_scene_objects=0, n_train_other=0)
+        root = write(cfg, build(cfg), tmp_path / "four")
+        args, line = [f"data.root={root}", "folds=5"], "folds=5: only 4 "
+    (tmp_path / "runs").mkdir()
+    r = run_module("pickplace.train", *args, f"hydra.run.dir={tmp_path}/runs/new/run",
+                   f"cache_dir={tmp_path}/cache", "progress=false", cwd=tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert r.stderr.startswith(f"train: error: {line}"), r.stderr
+    assert list((tmp_path / "runs").iterdir()) == []  # not run/, nor the new/ made above it
+
+
+def test_a_data_error_in_a_used_run_folder_keeps_what_was_there(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "notes.txt").write_text("mine")
+    r = run_module("pickplace.train", "data=yolo", f"data.root={tmp_path}/missing",
+                   f"hydra.run.dir={run}", "progress=false", cwd=tmp_path)
+    assert r.returncode == 2
+    assert (run / "notes.txt").read_text() == "mine"
