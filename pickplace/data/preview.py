@@ -14,6 +14,7 @@ from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
 from pickplace.errors import UserError
+from pickplace.vision.image import write_image
 
 COLOURS = {"CAP": (40, 40, 220), "RES": (200, 110, 20), "OTHER": (40, 160, 40)}
 
@@ -72,13 +73,13 @@ def run(cfg: DictConfig) -> None:
         # Cells at most 320 px wide: a look=tray frame is 1280 px, 8 of them a 10k px picture.
         f = min(320 / tiles[0].shape[1], 1.0)
         cell = (round(tiles[0].shape[1] * f), round(tiles[0].shape[0] * f))
-        cv2.imwrite(str(out / "train_montage.png"), montage(tiles, 8 if f == 1 else 4, cell))
+        write_image(out / "train_montage.png", montage(tiles, 8 if f == 1 else 4, cell))
     if scenes["images"]:
         rec = scenes["images"][int(cfg.scene) % len(scenes["images"])]
         img = cv2.imread(str(root / "images" / "scenes" / rec["file"]))
-        cv2.imwrite(str(out / "scene_annotated.png"), annotate(img, rec["objects"]))
+        write_image(out / "scene_annotated.png", annotate(img, rec["objects"]))
         for name in cfg.stages:
-            cv2.imwrite(str(out / f"stages_{name}.png"), stage_montage(img, name, scenes))
+            write_image(out / f"stages_{name}.png", stage_montage(img, name, scenes))
     print(
         f"preview: wrote {out}/train_montage.png, scene_annotated.png and the stage pictures "
         f"of {', '.join(cfg.stages) or 'no extractor'}"

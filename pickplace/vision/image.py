@@ -77,3 +77,17 @@ def read_image(path: str | Path) -> np.ndarray:
     if img is None:
         raise ValueError(f"{path}: cannot decode image (corrupt or unsupported format)")
     return as_bgr8(img, name=str(path))
+
+
+def write_image(path: str | Path, img: np.ndarray, params: tuple[int, ...] = ()) -> Path:
+    """Encode `img` by `path`'s suffix and write it whole (a temp file renamed): a run that is
+    stopped mid-write leaves the old picture or none, never half of one."""
+    from pickplace.atomic import write_file
+
+    try:
+        ok, buf = cv2.imencode(Path(path).suffix or ".png", img, list(params))
+    except cv2.error:
+        ok = False
+    if not ok:
+        raise ValueError(f"{path}: OpenCV cannot encode this picture")
+    return write_file(path, buf.tobytes())

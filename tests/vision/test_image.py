@@ -76,3 +76,14 @@ def test_unreadable_files_raise_with_the_path(tmp_path):
     # The untruncated JPEG itself is fine.
     (tmp_path / "whole.jpg").write_bytes(raw)
     assert read_image(tmp_path / "whole.jpg").shape == (64, 64, 3)
+
+
+def test_write_image_writes_whole_pictures_or_none(tmp_path):
+    from pickplace.vision.image import write_image
+
+    img = np.random.default_rng(0).integers(0, 255, (12, 9, 3), dtype=np.uint8)
+    p = write_image(tmp_path / "sub" / "a.png", img)
+    assert np.array_equal(cv2.imread(str(p)), img)
+    with pytest.raises(ValueError, match="cannot encode"):
+        write_image(tmp_path / "b.notanimage", img)
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["sub"]  # no temp file left behind
