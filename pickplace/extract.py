@@ -17,6 +17,7 @@ from pickplace.cli import hydra_main
 from pickplace.data.sources import keep_only, list_source, read_each, read_names
 from pickplace.detections import detection, draw, write_jsonl
 from pickplace.errors import UserError
+from pickplace.schema.given import notes, say, split_note
 from pickplace.vision.calibration import read_calibration
 from pickplace.vision.extractors import make_extractor
 from pickplace.vision.locate import WorkspaceSpec, locate
@@ -59,17 +60,29 @@ def save_debug(stages: dict, folder: Path) -> list[Path]:
     return paths
 
 
+def debug_file(files: list[Path], index: int, what: str = "the source has") -> Path:
+    """The image `debug_image=index` names; an index past the source's images is the user's
+    error, said before any image is read (`what`: who holds the images, for the message)."""
+    if not 0 <= index < len(files):
+        raise UserError(f"debug_image={index}: {what} {len(files)} image"
+                        f"{'s' if len(files) != 1 else ''} (0..{len(files) - 1})")
+    return files[index]
+
+
 def run(cfg: DictConfig) -> None:
     if cfg.source is None:
         raise UserError("source=IMAGE|FOLDER|YOLO_ROOT is required")
     ws = workspace_spec(cfg.workspace)
     ex = extractor_from(cfg.extractor, ws.px_per_cm)
-    files, _, split = list_source(cfg.source, cfg.split)
+    files, root, split = list_source(cfg.source, cfg.split)
     files = keep_only(files, read_names(cfg.only) if cfg.only else None, f"only={cfg.only}")
+    held = f"only={cfg.only} leaves" if cfg.only else "the source has"
+    debug_path = debug_file(files, int(cfg.debug_image), held) if cfg.debug else None
+    say("extract", notes("extract", cfg) + split_note(cfg.split, cfg.source, root))
     out = Path(cfg.out)
     img_dir = out.with_name(out.stem + "_images")
     records, skipped, t_run = [], [], 0.0
-    for i, (path, bgr) in enumerate(read_each(files, "extract", skipped)):
+    for path, bgr in read_each(files, "extract", skipped):
         t0 = time.perf_counter()
         found = locate(bgr, ex, ws)
         t_run += time.perf_counter() - t0
@@ -80,13 +93,16 @@ def run(cfg: DictConfig) -> None:
         if cfg.save_images:
             img_dir.mkdir(parents=True, exist_ok=True)
             cv2.imwrite(str(img_dir / f"{Path(path).stem}.jpg"), draw(bgr, dets))
-        if cfg.debug and i == int(cfg.debug_image):
+        if path == debug_path:
             _, stages = ex.debug(bgr)
             dbg = out.with_name(out.stem + "_debug")
             save_debug(stages, dbg)
             print(f"extract: stage pictures of {path} in {dbg}/")
     if not records:
         raise UserError(f"source={cfg.source}: no image could be read")
+    if debug_path is not None and str(debug_path) in skipped:
+        say("extract", [f"debug_image={cfg.debug_image}: {debug_path} could not be read: no "
+                        "stage pictures"])
     write_jsonl(out, records)
     n = sum(len(r["detections"]) for r in records)
     where = f" (split {split})" if split else ""

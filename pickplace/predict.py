@@ -21,6 +21,7 @@ from pickplace.data.yolo import pixel_box, read_labels
 from pickplace.detections import OTHER, draw, write_jsonl
 from pickplace.errors import UserError
 from pickplace.runtime.load import predictor_from
+from pickplace.schema.given import say, setting, split_note
 
 
 def _label_boxes(
@@ -34,15 +35,24 @@ def _label_boxes(
     ]
 
 
+def _labels_note(cfg: DictConfig) -> list[str]:
+    """detector=labels classifies the label boxes: an extractor given then finds nothing."""
+    if cfg.detector != "labels" or not cfg.get("extractor"):
+        return []
+    return [f"{setting('extractor', cfg.extractor.name)} has no effect with detector=labels "
+            "(the label boxes are classified)"]
+
+
 def run(cfg: DictConfig) -> None:
     if cfg.source is None:
         raise UserError("source=IMAGE|FOLDER|YOLO_ROOT is required")
     t_start = time.perf_counter()
     if cfg.detector not in ("auto", "pipeline", "labels", "learned"):
         raise UserError(f"detector={cfg.detector!r}: choose auto, pipeline, labels or learned")
-    pred = predictor_from(cfg)
+    pred = predictor_from(cfg, "predict")
     files, root, split = list_source(cfg.source, cfg.split)
     files = keep_only(files, read_names(cfg.only) if cfg.only else None, f"only={cfg.only}")
+    say("predict", split_note(cfg.split, cfg.source, root) + _labels_note(cfg))
     names = None
     if cfg.detector == "labels":
         if root is None:

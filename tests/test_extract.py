@@ -107,3 +107,50 @@ def test_config_composes_with_each_extractor():
     for name in ("paper", "robust"):
         cfg = compose_cfg("extract", [f"extractor={name}", "source=x"])
         assert cfg.extractor.name == name and cfg.workspace.px_per_cm > 37
+
+
+@pytest.fixture
+def folder(tmp_path):
+    """32 small images, one part each; the 3rd (index 2) is not an image."""
+    d = tmp_path / "in"
+    d.mkdir()
+    img = np.full((60, 80, 3), 245, np.uint8)
+    cv2.rectangle(img, (20, 20), (45, 35), (30, 30, 30), -1)
+    for i in range(32):
+        cv2.imwrite(str(d / f"{i:02d}.png"), img)
+    (d / "02.png").write_bytes(b"not a png")
+    return d
+
+
+def test_a_debug_image_past_the_source_is_one_line_before_any_write(folder, tmp_path):
+    out = tmp_path / "o" / "d.jsonl"
+    r = run_module("pickplace.extract", f"source={folder}", "debug=true", "debug_image=100",
+                   f"out={out}")
+    assert r.returncode == 2
+    assert r.stderr.splitlines() == [
+        "extract: error: debug_image=100: the source has 32 images (0..31)"]
+    assert not (tmp_path / "o").exists() and r.stdout == ""  # nothing read, nothing written
+
+
+def test_debug_image_counts_the_source_s_files_and_says_an_unreadable_one(folder, tmp_path):
+    out = tmp_path / "d.jsonl"
+    r = run_module("pickplace.extract", f"source={folder}", "debug=true", "debug_image=3",
+                   f"out={out}")
+    assert r.returncode == 0, r.stderr
+    assert f"stage pictures of {folder / '03.png'} in" in r.stdout  # the 4th file, not the 4th read
+    r = run_module("pickplace.extract", f"source={folder}", "debug=true", "debug_image=2",
+                   f"out={out}")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.splitlines()[-1] == (f"extract: note: debug_image=2: {folder / '02.png'} "
+                                         "could not be read: no stage pictures")
+
+
+def test_options_without_effect_are_said(folder, tmp_path):
+    r = run_module("pickplace.extract", f"source={folder}/00.png", "debug_image=5", "split=val",
+                   f"out={tmp_path}/d.jsonl")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.splitlines() == [
+        "extract: note: debug_image=5 has no effect without debug=true (no stage pictures are "
+        "saved)",
+        f"extract: note: split=val has no effect: source={folder}/00.png is no YOLO dataset "
+        "root (no data.yaml)"]

@@ -14,6 +14,7 @@ from pickplace.errors import UserError
 from pickplace.runtime.bundle import BundleError, load_bundle
 from pickplace.runtime.detector import DetectPredictor
 from pickplace.runtime.predictor import Predictor
+from pickplace.schema.given import say, setting
 
 
 def _plain(cfg: Any, key: str):
@@ -27,10 +28,57 @@ def _over(bundle, ws: dict | None) -> dict | None:
     return None if not ws else {**bundle.meta["workspace"], **ws}
 
 
-def predictor_from(cfg: Any) -> Predictor | DetectPredictor:
+def unused(cfg: Any, detect: bool) -> list[str]:
+    """The notes for settings of predict's or deploy's `cfg` that this export ignores (`detect`:
+    a task=detect export, heatnet): said, since a run that drops them looks like one that used
+    them. Settings left at their defaults (null; reject.enabled=true) are never noted."""
+    out, w = [], f"weights={cfg.weights}"
+    ex, rej = cfg.get("extractor"), cfg.get("reject") or {}
+    thr, off = rej.get("threshold"), rej.get("enabled", True) is False
+    if detect and ex is not None:
+        out.append(f"{setting('extractor', ex.get('name'))} has no effect: {w} is a learned "
+                   "detector (it finds its own boxes)")
+    if detect and not cfg.get("classifier"):
+        if off:
+            out.append(f"reject.enabled=false has no effect: {w} is a learned detector without "
+                       "classifier= (no reject: each peak is its heat's class)")
+    elif off and thr is not None:
+        out.append(f"{setting('reject.threshold', thr)} has no effect with "
+                   "reject.enabled=false (the plain argmax)")
+    return out
+
+
+def detections_unused(cfg: Any) -> list[str]:
+    """deploy with a detections .jsonl source (predict's output) runs no model: the settings
+    that only shape one (weights, classifier, extractor, reject) are noted when given."""
+    if not str(cfg.get("source")).endswith(".jsonl"):
+        return []
+    rej = cfg.get("reject") or {}
+    got = [setting(k, cfg.get(k)) for k in ("weights", "classifier") if cfg.get(k) is not None]
+    if cfg.get("extractor") is not None:
+        got.append(setting("extractor", cfg.extractor.get("name")))
+    if rej.get("threshold") is not None:
+        got.append(setting("reject.threshold", rej["threshold"]))
+    if rej.get("enabled", True) is False:
+        got.append("reject.enabled=false")
+    if not got:
+        return []
+    return [f"{' '.join(got)} {'has' if len(got) == 1 else 'have'} no effect: "
+            f"source={cfg.source} holds detections already (no model runs)"]
+
+
+def predictor_from(cfg: Any, prog: str | None = None) -> Predictor | DetectPredictor:
     """`cfg.weights` (an export folder), `cfg.threads`, and optional `extractor` / `workspace` /
     `reject` / `detector` / `classifier` overrides; a missing or inconsistent export, or one that
-    does not fit `detector=`, is a UserError naming the file."""
+    does not fit `detector=`, is a UserError naming the file. Settings this export ignores are
+    said on stderr as `<prog>: note: ...` (prog: deploy for a config with an arm, else predict)."""
+    pred = _predictor(cfg)
+    say(prog or ("deploy" if cfg.get("arm") is not None else "predict"),
+        unused(cfg, pred.bundle.task == "detect"))
+    return pred
+
+
+def _predictor(cfg: Any) -> Predictor | DetectPredictor:
     if cfg.weights is None:
         raise UserError("weights=DIR (an export folder from pickplace.export) is required")
     detector = None if cfg.get("detector") == "auto" else cfg.get("detector")
