@@ -10,7 +10,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import cv2
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import hydra_main
@@ -20,6 +19,7 @@ from pickplace.errors import UserError
 from pickplace.schema.given import notes, say, split_note
 from pickplace.vision.calibration import read_calibration
 from pickplace.vision.extractors import make_extractor
+from pickplace.vision.image import write_image
 from pickplace.vision.locate import WorkspaceSpec, locate
 
 
@@ -55,7 +55,7 @@ def save_debug(stages: dict, folder: Path) -> list[Path]:
     for k, (name, img) in enumerate(stages.items(), 1):
         p = folder / f"{k:02d}_{name}.png"
         im = img.astype("uint8") * 255 if img.dtype == bool else img
-        cv2.imwrite(str(p), im)
+        write_image(p, im)
         paths.append(p)
     return paths
 
@@ -92,7 +92,7 @@ def run(cfg: DictConfig) -> None:
         records.append({"image": str(path), "width": w, "height": h, "detections": dets})
         if cfg.save_images:
             img_dir.mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(img_dir / f"{Path(path).stem}.jpg"), draw(bgr, dets))
+            write_image(img_dir / f"{Path(path).stem}.jpg", draw(bgr, dets))
         if path == debug_path:
             _, stages = ex.debug(bgr)
             dbg = out.with_name(out.stem + "_debug")

@@ -12,7 +12,6 @@ import sys
 import time
 from pathlib import Path
 
-import cv2
 from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
@@ -22,6 +21,7 @@ from pickplace.detections import OTHER, draw, write_jsonl
 from pickplace.errors import UserError
 from pickplace.runtime.load import predictor_from
 from pickplace.schema.given import say, setting, split_note
+from pickplace.vision.image import write_image
 
 
 def _label_boxes(
@@ -84,7 +84,7 @@ def run(cfg: DictConfig) -> None:
         records.append({"image": str(path), "width": w, "height": h, "detections": dets})
         if cfg.save_images:
             img_dir.mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(img_dir / f"{Path(path).stem}.jpg"), draw(bgr, dets))
+            write_image(img_dir / f"{Path(path).stem}.jpg", draw(bgr, dets))
     if not records:
         raise UserError(f"source={cfg.source}: no image could be read")
     write_jsonl(out, records)
