@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pickplace.atomic import write_file
 from pickplace.cli import hydra_main
+from pickplace.schema.given import notes, say
 from pickplace.training import report
 from pickplace.training.data import load_train_data
 from pickplace.training.kfold import run_grid
@@ -37,6 +38,7 @@ def _finished(run_dir: Path, cfg: DictConfig) -> bool:
 
 
 def run(cfg: DictConfig) -> float:
+    say("train", notes("train", cfg))  # options task=detect ignores (hidden=10 ...)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     if _finished(run_dir, cfg):
         m = json.loads((run_dir / "metrics.json").read_text())
@@ -74,7 +76,7 @@ def run(cfg: DictConfig) -> float:
     print(
         f"train: {cfg.data.name} {cfg.model.name}/{cfg.optim.name} {pre} hidden={cfg.hidden}: "
         f"cv accuracy {100 * res.mean:.2f} % (± {100 * res.std:.2f}; folds {folds}) "
-        f"in {res.seconds:.1f} s{batched} -> {run_dir}"
+        f"in {res.seconds:.1f} s{batched}{report.stall_note(m['stalled'])} -> {run_dir}"
     )
     return res.mean
 

@@ -156,28 +156,30 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        last = step + 1 == int(o.steps)
+        done = step + 1  # steps taken: val_every=5 validates after 5, 10, ... of them
+        last = done == int(o.steps)
         if writer is not None and (step % int(cfg.log_every) == 0 or last):
             writer.add_scalar("loss/total", loss.item(), step)
             for k, v in losses.items():
                 writer.add_scalar(f"loss/{k}", v.item(), step)
             writer.add_scalar("lr", opt.param_groups[0]["lr"], step)
-        if held and (step % int(dcfg.val_every) == 0 and step or last):
+        due = done % int(dcfg.val_every) == 0 or last
+        if held and due:
             outs = infer(net, held, dev)
             m = score(held, outs, classes, thr0, ppcm)
-            history.append({"step": step, "loss": loss.item(), **m})
-            log(f"detect: step {step + 1}/{o.steps} loss {loss.item():.3f} held-out found "
+            history.append({"step": done, "loss": loss.item(), **m})
+            log(f"detect: step {done}/{o.steps} loss {loss.item():.3f} held-out found "
                 f"{100 * m['found']:.1f} %, whole system {100 * m['whole_system']:.1f} %, "
                 + ", ".join(f"{c} precision {100 * p['precision']:.1f} %"
                             for c, p in m["per_class"].items()))
             if writer is not None:
-                writer.add_scalar("val/found", m["found"], step)
-                writer.add_scalar("val/whole_system", m["whole_system"], step)
+                writer.add_scalar("val/found", m["found"], done)
+                writer.add_scalar("val/whole_system", m["whole_system"], done)
                 for c, p in m["per_class"].items():
-                    writer.add_scalar(f"val/precision_{c}", p["precision"], step)
-                writer.add_image("val/heat", _heat_image(outs[0][0]), step)
-        elif not held and (step % int(dcfg.val_every) == 0 or last):
-            log(f"detect: step {step + 1}/{o.steps} loss {loss.item():.3f}")
+                    writer.add_scalar(f"val/precision_{c}", p["precision"], done)
+                writer.add_image("val/heat", _heat_image(outs[0][0]), done)
+        elif due:
+            log(f"detect: step {done}/{o.steps} loss {loss.item():.3f}")
     seconds = time.perf_counter() - t0
     thr, held_m = thr0, None
     if held:

@@ -269,7 +269,8 @@ def _fit(cfg, model, x, y, val, on_log) -> list[dict]:
         elif o.name == "cg":
             h = trainers.fit_cg(model, x, y, lam, int(o.iters), val, on_log)
         elif o.name == "lbfgs":
-            h = trainers.fit_lbfgs(model, x, y, lam, int(o.iters), int(o.history), val, on_log)
+            h = trainers.fit_lbfgs(model, x, y, lam, int(o.iters), int(o.history),
+                                   int(o.line_search), val, on_log)
         elif o.name == "adam":
             h = trainers.fit_adam(
                 model,

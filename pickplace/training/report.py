@@ -14,7 +14,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.atomic import write_file
-from pickplace.training import reject
+from pickplace.training import reject, trainers
 from pickplace.training.data import TrainData
 from pickplace.training.kfold import ConfigResult
 
@@ -58,11 +58,30 @@ def metrics(cfg: DictConfig, res: ConfigResult, data: TrainData) -> dict[str, An
         "reject": thresholds(cfg, res, data),
         "crop_stats": data.crops.stats,
         "final_train_accuracy": res.final_history[-1]["train_acc"] if res.final_history else None,
+        "stalled": stalled(res, data),
         "config": OmegaConf.to_container(cfg, resolve=True),
     }
     if data.sets:  # a mix: what each dataset gave (n_crops and crop_stats above are their sums)
         m["sets"] = sets_section(data)
     return m
+
+
+def stalled(res: ConfigResult, data: TrainData) -> list[dict[str, Any]]:
+    """The fits (`fold0`.., `final`) whose loss stopped moving far from where a fit gets
+    (`trainers.stalls`); [] when none."""
+    fits = {f"fold{f}": h for f, h in enumerate(res.histories)}
+    if res.final_history:
+        fits["final"] = res.final_history
+    return trainers.stalls(fits, trainers.chance(data.y.numpy()))
+
+
+def stall_note(rows: list[dict[str, Any]]) -> str:
+    """`; stalled: ...` for a run's summary line, '' when no fit stalled."""
+    if not rows:
+        return ""
+    return "; stalled: " + ", ".join(
+        f"{r['fit']} loss flat at {r['loss']:.3g} from step {r['step']} "
+        f"(train {100 * r['train_acc']:.0f} %)" for r in rows)
 
 
 def sets_section(data: TrainData) -> dict[str, Any]:

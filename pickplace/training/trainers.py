@@ -26,6 +26,55 @@ def accuracy(z: torch.Tensor, y: torch.Tensor) -> float:
     return float((z.argmax(1)[cls] == lab[cls]).double().mean()) if bool(cls.any()) else 0.0
 
 
+# The stall rule (`stalls`): a fit stalled when its loss held still, within STALL_FLAT of its last
+# value over its last STALL_ROWS logged rows, far from where a fit gets: its training accuracy at
+# most STALL_NEAR above chance, or its loss over STALL_FAR times the lowest final loss of the run's
+# fits (same data and settings, other folds). A converged fit has a flat loss too, but at about the
+# others' loss and far above chance; a fit still learning has a moving loss (no verdict yet).
+STALL_ROWS = 5  # 40 iterations of cg / lbfgs (logged every 10), 400 steps of gd at log_every=100
+STALL_FLAT = 1e-3  # a share of the last loss
+STALL_NEAR = 0.1  # accuracy (0.1 = 10 points)
+STALL_FAR = 2.0  # converged fits of one run end within ~15 % of each other (gd: 0.19-0.22)
+
+
+def chance(y: np.ndarray) -> float:
+    """What always answering the commonest class scores on the crops that are a class: the
+    training accuracy of a fit that learned nothing. `y` is (m,) labels, -1 for no class."""
+    lab = np.asarray(y)
+    counts = np.bincount(lab[lab >= 0])
+    return float(counts.max() / counts.sum()) if counts.sum() else 0.0
+
+
+def _flat_since(hist: list[dict]) -> int | None:
+    """Index of the first row from which the loss held within STALL_FLAT of the last, when that
+    covers at least the last STALL_ROWS rows; else None."""
+    if len(hist) < STALL_ROWS:
+        return None
+    band = STALL_FLAT * abs(hist[-1]["loss"])
+    i = len(hist)
+    while i > 0 and abs(hist[i - 1]["loss"] - hist[-1]["loss"]) <= band:
+        i -= 1
+    return i if len(hist) - i >= STALL_ROWS else None
+
+
+def stalls(fits: dict[str, list[dict]], chance_acc: float) -> list[dict]:
+    """The stalled fits of one run (see STALL_*), `fits` being {name: history}: per stalled fit
+    `{"fit", "loss", "step", "train_acc", "best_loss"}`, its flat loss, the first logged step it
+    held from, its final training accuracy and the run's lowest final loss; [] when none."""
+    ends = [h[-1]["loss"] for h in fits.values() if h]
+    best = min(ends, default=0.0)
+    out = []
+    for name, h in fits.items():
+        i = _flat_since(h)
+        if i is None:
+            continue
+        last = h[-1]
+        if last["train_acc"] <= chance_acc + STALL_NEAR or last["loss"] > STALL_FAR * best:
+            out.append({"fit": name, "loss": last["loss"], "step": h[i]["step"],
+                        "train_acc": last["train_acc"], "best_loss": best})
+    return out
+
+
 def _row(step: int, model, x, y, lam, val) -> dict:
     with torch.no_grad():
         z = model(x)
@@ -87,7 +136,7 @@ def fit_cg(model, x, y, lam: float, iters: int, val=None, on_log: Log | None = N
         j = paper_cost(model(x), y, model.non_bias_weights(), lam)
         j.backward()
         g = np.concatenate([p.grad.detach().double().cpu().numpy().ravel() for p in params])
-        return float(j), g
+        return j.item(), g  # item(): float() of a tensor that requires grad warns
 
     step = [0]
 
@@ -109,11 +158,26 @@ def fit_cg(model, x, y, lam: float, iters: int, val=None, on_log: Log | None = N
 
 
 def fit_lbfgs(
-    model, x, y, lam: float, iters: int, history: int, val=None, on_log: Log | None = None
+    model,
+    x,
+    y,
+    lam: float,
+    iters: int,
+    history: int,
+    line_search: int,
+    val=None,
+    on_log: Log | None = None,
 ) -> list[dict]:
-    """Full-batch L-BFGS with a strong-Wolfe line search (torch.optim.LBFGS)."""
+    """Full-batch L-BFGS with a strong-Wolfe line search (torch.optim.LBFGS), one iteration per
+    `step` so that every 10th can be logged, each line search given up to `line_search` costs.
+
+    The budget must be explicit: torch's default `max_eval` is `max_iter * 5 // 4`, 1 for one
+    iteration, which leaves the line search no evaluation beyond its first trial step. When that
+    step raised the cost it returned a step of 0, the state did not change, and every later `step`
+    retried the same rejected step: the fit froze near chance after a few iterations."""
     opt = torch.optim.LBFGS(
-        model.parameters(), max_iter=1, history_size=history, line_search_fn="strong_wolfe"
+        model.parameters(), max_iter=1, max_eval=1 + line_search, history_size=history,
+        line_search_fn="strong_wolfe",
     )
 
     def closure():

@@ -209,3 +209,17 @@ def test_a_detector_export_that_disagrees_with_its_graph_is_one_line(trained, ex
                    f"out={tmp_path / 'x.jsonl'}")
     assert r.returncode != 0 and "3 classes but model.onnx's heat has 2 channels" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("holdout", [0.0, 0.34], ids=["nothing_held", "held_out"])
+def test_val_every_validates_after_that_many_steps(tray, holdout):
+    """val_every=5 of 12 steps: after 5 and 10 steps taken, and the last (not at 1, 6 and 11)."""
+    cfg = compose_cfg("train", [*TINY, f"data.root={tray}", "optim.steps=12", "optim.warmup=2",
+                                "task.val_every=5", f"data.holdout={holdout}"])
+    lines: list[str] = []
+    ck = train_detector(cfg, log=lines.append)
+    said = [int(s.split()[2].split("/")[0]) for s in lines if s.startswith("detect: step")]
+    assert said == [5, 10, 12], lines
+    hist = [r["step"] for r in ck["metrics"]["history"]]
+    assert hist == ([5, 10, 12] if holdout else []) and bool(ck["metrics"]["frames"]["held_out"]) \
+        == bool(holdout)

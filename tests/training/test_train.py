@@ -34,7 +34,7 @@ def test_a_run_folder_holds_metrics_checkpoint_and_events(tmp_path, tiny):
     assert m["cv_accuracy_mean"] == pytest.approx(np.mean(m["fold_accuracy"]))
     assert m["cv_accuracy_std"] == pytest.approx(np.std(m["fold_accuracy"]))
     assert m["train_seconds"] > 0 and m["config"]["hidden"] == 6 and m["n_crops"] == 40
-    assert m["cv_accuracy_mean"] > 0.6
+    assert m["cv_accuracy_mean"] > 0.6 and m["stalled"] == [] and "stalled" not in r.stdout
     assert np.sum(m["confusion"]) == 40
     ck = torch.load(run / "model.pt", weights_only=False)
     assert ck["classes"] == ["CAP", "RES"] and ck["state_dict"]["theta1"].shape == (6, 401)
@@ -92,12 +92,25 @@ def test_sweep_batches_the_grid_and_writes_table1(tmp_path, tiny):
     (["data.classes=[CAP]"], "two classes"),
     (["folds=1"], "folds=1"),
     (["optim=nope"], "optim"),
+    (["optim=lbfgs", "optim.line_search=0"], "optim.line_search=0"),
 ])
 def test_bad_training_inputs_fail_in_one_line(tmp_path, tiny, args, culprit):
     r, run = _train(tmp_path, tiny, *args)
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and culprit in r.stderr, r.stderr
     assert not (run / "model.pt").exists()
+
+
+def test_a_fit_that_never_moved_says_stalled_in_its_summary_and_metrics(tmp_path, tiny):
+    # A step size of 1e-9 leaves every fit at its initial weights: loss flat, accuracy at chance.
+    r, run = _train(tmp_path, tiny, "optim.lr=1e-9", "optim.iters=250", "hidden=5", "folds=2")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((run / "metrics.json").read_text())
+    assert [s["fit"] for s in m["stalled"]] == ["fold0", "fold1", "final"]
+    assert all(s["step"] == 0 and s["train_acc"] <= 0.6 for s in m["stalled"])
+    line = r.stdout.strip().splitlines()[-1]
+    assert line.startswith("train: ") and "; stalled: fold0 loss flat at " in line
+    assert f"{m['stalled'][0]['loss']:.3g} from step 0" in line and "final loss flat" in line
 
 
 def test_an_empty_dataset_is_a_clear_error(tmp_path):
