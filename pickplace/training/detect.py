@@ -151,8 +151,8 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
                   **reg_loss(reg, t["reg"], t["reg_mask"], t["angle_mask"])}
         loss = sum(w[k] * v for k, v in losses.items())
         if not torch.isfinite(loss):
-            raise RuntimeError(f"task=detect: the loss is {float(loss)} at step {step}; "
-                               "try a lower optim.lr")
+            raise UserError(f"task=detect: the loss is {float(loss)} at step {step}; "
+                            "try a lower optim.lr")  # the user's setting, not our bug
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
