@@ -6,11 +6,19 @@ real framing there, so the runner exercises exactly the serial code a real port 
 command is recorded, and the state file (rewritten after each command and on exit) says where
 the arm is and where each object ended up. Faults for tests: --fail-after N (error reply to
 command N+1), --alarm-after N, --garbage-after N, --silent-after N, --disconnect-after N.
+
+`--parent PID` (what deploy passes) ties the controller's life to that process: it asks Linux
+for a SIGTERM when its parent dies (prctl PR_SET_PDEATHSIG) and also stops when it finds itself
+reparented, so that a deploy killed with SIGKILL leaves no controller holding the pty. On a pty
+the controller also drops its own hold of the slave once the peer has spoken: the peer hanging
+up then reads as EIO on the master, and the controller ends as on a disconnect. Either way it
+carries out the motion it acknowledged and writes its state on the way out.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import os
 import re
@@ -319,11 +327,41 @@ def parse_args(argv=None):
     ap.add_argument("--physics", default="{}", help="physics settings as JSON (physics.py)")
     for k in ("fail", "alarm", "garbage", "silent", "disconnect"):
         ap.add_argument(f"--{k}-after", type=int, metavar="N")
+    ap.add_argument("--parent", type=int, metavar="PID",
+                    help="end when this process (the one that started it) ends")
     return ap.parse_args(argv)
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def watch_parent(parent: int | None, stop: list) -> None:
+    """Have the kernel send SIGTERM when the parent dies (Linux), and stop now if it already
+    has (it died before the request: this process was reparented)."""
+    if parent is None:
+        return
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        except (OSError, AttributeError):  # no prctl: the getppid checks still end it
+            pass
+    orphaned(parent, stop)
+
+
+def orphaned(parent: int | None, stop: list) -> bool:
+    """True (and a stop asked) when the parent given by --parent is gone."""
+    if parent is not None and os.getppid() != parent:
+        stop.append(1)
+        return True
+    return False
 
 
 def main(argv=None) -> None:
     a = parse_args(argv)
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
+    watch_parent(a.parent, stop)  # first: building the physics world takes a while
     kw = dict(limits=_floats(a.limits, 6), reach=_floats(a.reach, 2), home=_floats(a.home, 3),
               a_limits=_floats(a.wrist, 2),
               time_scale=a.time_scale, homing_s=a.homing_s, max_feed=a.max_feed)
@@ -342,19 +380,23 @@ def main(argv=None) -> None:
     w.start()
     faults = {f"{k}_after": getattr(a, f"{k}_after")
               for k in ("fail", "alarm", "garbage", "silent", "disconnect")}
-    stop = []
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
-    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
     make = GrblSim if a.protocol == "grbl" else AclSim
+    slave = [None]  # the controller's own hold of the pty's slave side, until the peer speaks
     if a.socket is not None:
         srv = socket.create_server(("127.0.0.1", a.socket))
         print(f"SOCKET socket://127.0.0.1:{srv.getsockname()[1]}", flush=True)
     else:
-        master, slave = os.openpty()
-        tty.setraw(slave)  # no echo, no CR/LF translation: bytes pass as a serial line would
-        print(f"PTY {os.ttyname(slave)}", flush=True)
+        master, slave[0] = os.openpty()
+        tty.setraw(slave[0])  # no echo, no CR/LF translation: bytes pass as a serial line would
+        print(f"PTY {os.ttyname(slave[0])}", flush=True)
     save_state(a.state, w)
-    while not stop:
+
+    def spoke() -> None:  # the peer has the slave open: from now on its hang-up is an EIO
+        if slave[0] is not None:
+            os.close(slave[0])
+            slave[0] = None
+
+    while not stop and not orphaned(a.parent, stop):
         if a.socket is not None:
             r, _, _ = select.select([srv], [], [], 0.2)
             if not r:
@@ -364,7 +406,7 @@ def main(argv=None) -> None:
         else:
             fd = master
         ctrl = make(w, faults, a.echo) if a.protocol == "acl" else make(w, faults)
-        gone = serve(fd, ctrl, a.state, stop)
+        gone = serve(fd, ctrl, a.state, stop, a.parent, spoke if a.socket is None else None)
         if a.socket is not None:
             conn.close()
         if ctrl.disconnect or a.socket is None and gone:
@@ -373,15 +415,18 @@ def main(argv=None) -> None:
     save_state(a.state, w)
     if a.socket is None:
         os.close(master)  # the other side now reads EOF/EIO: a disconnect
-        if stop == []:
-            time.sleep(0.05)
-        os.close(slave)
+        if slave[0] is not None:
+            if stop == []:
+                time.sleep(0.05)
+            os.close(slave[0])
     sys.exit(0)
 
 
-def serve(fd: int, ctrl: Controller, state: str, stop: list) -> bool:
-    """Talk on fd until stopped, told to disconnect, or the peer goes; True when it went."""
-    while not stop and not ctrl.disconnect:
+def serve(fd: int, ctrl: Controller, state: str, stop: list, parent: int | None = None,
+          spoke=None) -> bool:
+    """Talk on fd until stopped, told to disconnect, the peer goes or (with `parent`) the
+    parent does; True when the peer went. `spoke()` is called when the peer first sends."""
+    while not stop and not ctrl.disconnect and not orphaned(parent, stop):
         if ctrl.out:  # a banner or prompt goes out before waiting for input
             try:
                 os.write(fd, bytes(ctrl.out))
@@ -404,6 +449,9 @@ def serve(fd: int, ctrl: Controller, state: str, stop: list) -> bool:
                 return True
             if not data:
                 return True
+            if spoke is not None:
+                spoke()
+                spoke = None
             ctrl.feed(data)
         ctrl.pump()
         if ctrl.out:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -13,6 +14,7 @@ from typing import Any
 
 from pickplace.arm.planner import Transform, body_yaw_arm
 from pickplace.arm.sim.world import PHYSICS_KEYS
+from pickplace.errors import UserError
 
 MM_PER_CM = 10.0
 
@@ -34,6 +36,31 @@ def scene_objects(truth: Sequence[Mapping], transform: Transform, z: float, pref
             ob["body_yaw"] = round(body_yaw_arm(float(o["angle_deg"]), transform), 3)
         out.append(ob)
     return out
+
+
+def read_truth(scene: str | Path) -> list[dict]:
+    """The objects of a scene file (`{"objects": [{"label", "center_cm": [x, y]}, ...]}`, the
+    sim's ground truth); a UserError naming `scene=` when it is missing or not such a file."""
+    p = Path(scene).expanduser()
+    if not p.is_file():
+        raise UserError(f"scene={scene}: no such file")
+    try:
+        d = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError) as e:
+        raise UserError(f"scene={scene}: not a scene file (cannot read it: {e})") from None
+    except json.JSONDecodeError as e:
+        raise UserError(f"scene={scene}: not a scene file (not JSON: {e.msg}, line {e.lineno})"
+                        ) from None
+    objs = d.get("objects") if isinstance(d, dict) else None
+    if not isinstance(objs, list):
+        raise UserError(f'scene={scene}: not a scene file (no "objects" list)')
+    for k, o in enumerate(objs):
+        c = o.get("center_cm") if isinstance(o, dict) else None
+        if not (isinstance(c, list) and len(c) == 2
+                and all(isinstance(v, int | float) and not isinstance(v, bool) for v in c)):
+            raise UserError(f'scene={scene}: not a scene file (object {k} has no "center_cm": '
+                            "[x, y])")
+    return objs
 
 
 def truth_for(image: str | Path, shapes: bool = False) -> list[dict] | None:
@@ -87,9 +114,10 @@ class SimProcess:
 
     def __init__(self, protocol: str, state: Path, scene: Path | None, arm: Mapping[str, Any]):
         lim, sim = arm["limits"], arm["sim"]
+        # --parent: the controller ends when this process does, even killed (it holds the pty)
         args = [sys.executable, "-m", "pickplace.arm.sim", "--protocol", protocol,
-                "--state", str(state), "--time-scale", str(sim["time_scale"]),
-                "--homing-s", str(sim["homing_s"]),
+                "--parent", str(os.getpid()), "--state", str(state),
+                "--time-scale", str(sim["time_scale"]), "--homing-s", str(sim["homing_s"]),
                 "--limits=" + ",".join(str(v) for v in [*lim["x"], *lim["y"], *lim["z"]]),
                 "--home=" + ",".join(str(v) for v in arm["home"])]
         if lim.get("reach") is not None:
