@@ -19,11 +19,15 @@ passes: 3                    # arm=sim on a synthetic scene: after a job the sim
                              #   looks (a part hidden by a touching neighbour stands alone then); 1: once
 min_score: 0.0               # detections scoring below this are left on the table
 dry_run: false               # print the plan and the wire commands; open no port, send nothing
-resume: false                # continue the journal's jobs: a pick journalled done is not repeated
+resume: false                # continue the journal's jobs: a pick journalled done is not repeated; one of
+                             #   unknown outcome (sent, never done) is said and never replayed from the old
+                             #   plan: a synthetic still on the sim is looked at again (the sim camera) and
+                             #   planned afresh, a stream's next frame is a fresh look, else it is left out
 record: false                # true: record.png (each look's frame annotated: boxes, labels, numbered
                              #   picks, planned targets, done or not; the bins last) and record.mp4
                              #   (a look a second) in `out`; a dry run records nothing
-"yes": false                 # a real port asks for confirmation before the first move; true skips it
+"yes": false                 # a real port asks for confirmation before the first move; true skips it,
+                             #   and with resume=true replays the picks of unknown outcome it cannot look at
 planner:                     # the issue's names for the planner's settings (aliases of arm.*)
   orient: null               #   true/false overrides arm.orient (grip across the body); null: arm's
 threads: 1                   # onnxruntime threads (1: the deployed robot PC's one core)

@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import cv2
@@ -11,10 +16,10 @@ import pytest
 from omegaconf import OmegaConf
 
 from pickplace.arm import journal as jr
+from pickplace.arm.layout import limits_from, transform_from
 from pickplace.arm.limits import check
 from pickplace.arm.planner import Heights, plan
 from pickplace.data.synth import SynthConfig, build, write
-from pickplace.deploy import limits_from, transform_from
 from tests.conftest import ROOT, compose_cfg, run_module, tiny_export
 
 DEMO = ROOT / "checkpoints" / "demo"
@@ -176,12 +181,31 @@ def test_fault_then_resume(scene, tmp_path):
     err = [x for x in r.stderr.splitlines() if x.startswith("deploy: fault:")]
     assert len(err) == 1 and "error:20" in err[0] and "resume=true" in err[0]
     assert "stream:" not in r.stdout  # the faulted session is closed and reported once
+    faulted = jr.unknown_picks(jr.read(tmp_path / "journal.jsonl"))
+    assert len(faulted) == 1  # the pick in flight: sent, never done
+    (job, pick), = faulted
     r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "resume=true")
     assert r.returncode == 0, r.stderr
     assert "already done" in r.stdout or "were done before" in r.stdout
+    # Its outcome is unknown: said, and not replayed from the old plan (no camera here).
+    said = [x for x in r.stdout.splitlines() if x.startswith("deploy: resume: pick")]
+    assert len(said) == 1 and f"pick {pick} (" in said[0] and job in said[0]
+    assert f"{pick} of unknown outcome left out" in r.stdout
+    recs = jr.read(tmp_path / "journal.jsonl")
+    dones = [x["pick"] for x in recs if x.get("state") == "done"]
+    assert len(dones) == len(set(dones)) == scene["n"] - 1 and pick not in dones
+    assert sum(x.get("pick") == pick and x["event"] == "pick" and x.get("state") == "sent"
+               for x in recs) == 1  # sent once, by the faulted run
+    s = summary(tmp_path)
+    assert s["unknown_left_out"] == 1 and "1 pick of unknown outcome left out" in s["line"]
+    # yes=true replays it, and says so: every pick done once.
+    r = deploy(f"source={scene['jsonl']}", f"out={tmp_path}", "resume=true", "yes=true")
+    assert r.returncode == 0, r.stderr
+    assert f"replaying {pick} of unknown outcome from the old plan (yes=true)" in r.stdout
     dones = [x["pick"] for x in jr.read(tmp_path / "journal.jsonl") if x.get("state") == "done"]
     assert len(dones) == len(set(dones)) == scene["n"]
-    assert summary(tmp_path)["sim_right_share"] >= 0.98
+    s = summary(tmp_path)
+    assert s["unknown_replayed"] == 1 and s["sim_right_share"] >= 0.98
 
 
 
@@ -351,3 +375,250 @@ def test_planner_orient_is_the_issue_s_name_for_arm_orient(scene, tmp_path):
     alias, arm, on = (_tx(tmp_path / n) for n in ("alias", "arm", "on"))
     assert alias == arm and not any(" A" in t for t in alias)
     assert any(" A" in t for t in on)
+
+
+# --- a user's mistake leaves the run folder as it was; unreadable frames are skipped ---------
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    """Every file under `folder` by relative name, with its bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def bad(scene, clip, tmp_path_factory):
+    """A finished run's folder, and the wrong inputs a user can give deploy."""
+    base = tmp_path_factory.mktemp("bad")
+    ran = base / "ran"
+    r = deploy(f"source={scene['jsonl']}", f"out={ran}")
+    assert r.returncode == 0, r.stderr
+    (base / "notjson.json").write_text("objects: [1, 2]\n")
+    (base / "noobjects.json").write_text(json.dumps({"images": []}))
+    corrupt = base / "corrupt.jpg"
+    corrupt.write_bytes(scene["image"].read_bytes()[:5000])  # cut off: no end-of-image marker
+    (base / "folder").mkdir()
+    (base / "folder" / "a.jpg").write_bytes(b"not a jpeg")
+    (base / "folder" / "b.jpg").write_bytes(corrupt.read_bytes())
+    rec = json.loads(scene["jsonl"].read_text())
+    for d in rec["detections"]:  # what extract writes: found, not classified
+        d["label"] = d["score"] = None
+    (base / "extract.jsonl").write_text(json.dumps(rec) + "\n")
+    return {"ran": ran, "base": base, "jsonl": scene["jsonl"], "image": scene["image"],
+            "weights": clip["weights"]}
+
+
+# (the arguments, what the one error line says); {b}: the fixture's folder, {j}: the truth
+# JSONL, {w}: an export, {i}: a good scene image
+MISTAKES = {
+    "scene-missing": (["source={j}", "scene={b}/missing.json"],
+                      "scene={b}/missing.json: no such file"),
+    "scene-not-json": (["source={j}", "scene={b}/notjson.json"],
+                       "scene={b}/notjson.json: not a scene file (not JSON: "),
+    "scene-no-objects": (["source={j}", "scene={b}/noobjects.json"],
+                         'scene={b}/noobjects.json: not a scene file (no "objects" list)'),
+    "scene-resume": (["source={j}", "scene={b}/notjson.json", "resume=true"],
+                     "scene={b}/notjson.json: not a scene file"),
+    "port": (["source={j}", "arm=grbl", "arm.port=/dev/nonexistent", "yes=true"],
+             "arm.port=/dev/nonexistent: cannot open it ("),
+    "port-resume": (["source={j}", "arm=grbl", "arm.port=/dev/nonexistent", "yes=true",
+                     "resume=true"], "arm.port=/dev/nonexistent: cannot open it ("),
+    "unlabelled": (["source={b}/extract.jsonl"],
+                   "source={b}/extract.jsonl: its detections have no labels (an extract "
+                   "output?): classify them with predict first"),
+    "corrupt-image": (["weights={w}", "source={b}/corrupt.jpg"],
+                      "{b}/corrupt.jpg: cannot decode image (truncated JPEG"),
+    "no-readable-image": (["weights={w}", "source={b}/folder"],
+                          "source={b}/folder: none of its 2 images could be read"),
+    "source-missing": (["weights={w}", "source={b}/missing.jpg"],
+                       "source={b}/missing.jpg: no such file or folder"),
+    "weights-missing": (["weights={b}/none", "source={i}"], "{b}/none/pickplace.json: missing"),
+}
+
+
+@pytest.mark.parametrize("case", list(MISTAKES))
+def test_a_mistake_is_one_line_and_leaves_the_run_folder_as_it_was(bad, tmp_path, case):
+    """Issue 20 (4): the journal was rotated and an empty one left, bytes.log and sim/ written.
+    Now each is one line, exit 2, and the folder byte for byte what it was."""
+    out = tmp_path / "ran"
+    shutil.copytree(bad["ran"], out)
+    before = _files(out)
+    assert "journal.jsonl" in before and "summary.json" in before
+    args, says = MISTAKES[case]
+    f = {"b": bad["base"], "j": bad["jsonl"], "w": bad["weights"], "i": bad["image"]}
+    r = deploy(*(a.format(**f) for a in args), f"out={out}")
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.splitlines() == [r.stderr.strip()] and "Traceback" not in r.stderr
+    assert r.stderr.startswith("deploy: error: " + says.format(**f)), r.stderr
+    assert _files(out) == before
+
+
+@pytest.mark.parametrize("case", ["scene-not-json", "port", "corrupt-image"])
+def test_a_mistake_creates_no_run_folder(bad, tmp_path, case):
+    args, _ = MISTAKES[case]
+    f = {"b": bad["base"], "j": bad["jsonl"], "w": bad["weights"], "i": bad["image"]}
+    r = deploy(*(a.format(**f) for a in args), f"out={tmp_path}/new")
+    assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
+    assert not (tmp_path / "new").exists()
+
+
+def test_a_corrupt_image_in_a_folder_is_skipped_and_the_rest_sorted(bad, scene, tmp_path):
+    """Issue 20 (2): deploy sorted the first scene and stopped at the corrupt one, exit 2,
+    no summary. Now: one line for it, every other image sorted, the summary says which."""
+    src = tmp_path / "scenes"
+    src.mkdir()
+    for name in ("a.jpg", "c.jpg"):
+        (src / name).write_bytes(scene["image"].read_bytes())
+    (src / "b.jpg").write_bytes((bad["base"] / "corrupt.jpg").read_bytes())
+    r = deploy(f"weights={bad['weights']}", f"source={src}", f"out={tmp_path}/o", "scene=null")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.splitlines() == [f"deploy: skipped {src / 'b.jpg'}: cannot decode image "
+                                     "(truncated JPEG: no end-of-image marker)"]
+    done = {n: int(k) for n, k in re.findall(r"scenes/(\w\.jpg): (\d+) picks done", r.stdout)}
+    assert set(done) == {"a.jpg", "c.jpg"} and min(done.values()) > 0
+    s = summary(tmp_path / "o")
+    assert s["skipped"] == [str(src / "b.jpg")]
+    assert f"1 frame skipped, unreadable: {src / 'b.jpg'}" in s["line"]
+    assert sum(s["picks_by_label"].values()) == sum(done.values())
+
+
+# --- a killed deploy: no controller left, no pick of unknown outcome replayed ---------------
+
+
+def _controllers(tag: str) -> list[int]:
+    """Live simulated controller processes whose command line holds `tag`."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            argv = (d / "cmdline").read_bytes().split(b"\0")
+            state = (d / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if b"pickplace.arm.sim" in argv and any(tag.encode() in a for a in argv) and state != "Z":
+            pids.append(int(d.name))
+    return pids
+
+
+def _kill_mid_pick(out: Path, *args: str) -> None:
+    """Run deploy with the sim slowed down and SIGKILL it once a pick after the first one done
+    has closed the jaws on its part (its release still to come); then wait for its controller."""
+    p = subprocess.Popen([sys.executable, "-m", "pickplace.deploy", *args, f"out={out}",
+                          "arm.sim.time_scale=0.05"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    try:
+        end = time.monotonic() + 90
+        while time.monotonic() < end and p.poll() is None:
+            recs = jr.read(out / "journal.jsonl")
+            done = {x["pick"] for x in recs if x.get("state") == "done"}
+            if done and any(x.get("event") == "cmd" and x["state"] == "ok"
+                            and x["line"].startswith("M3") and x.get("pick") not in done
+                            for x in recs):
+                break
+            time.sleep(0.01)
+        assert p.poll() is None, "deploy ended before a pick could be caught in flight"
+        assert _controllers(str(out)), "no simulated controller running mid-pick"
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+    end = time.monotonic() + 5
+    while _controllers(str(out)) and time.monotonic() < end:
+        time.sleep(0.05)
+    assert not _controllers(str(out)), "the simulated controller outlived its killed deploy"
+
+
+def _sent(records: list[dict]) -> list[str]:
+    return [x["line"] for x in records if x.get("event") == "cmd" and x["state"] == "sent"
+            and not x["line"].startswith("<")]  # real-time bytes (grbl's reset) are no lines
+
+
+def _lines(state: dict) -> list[str]:
+    return [c["line"] for c in state["commands"] if "n" in c]
+
+
+@pytest.fixture(scope="module")
+def three(scene, tmp_path_factory):
+    """Three parts of the scene: its truth as a scene= file and as detections (a small table,
+    so that the physics world's steps stay few)."""
+    base = tmp_path_factory.mktemp("three")
+    rec = json.loads(scene["jsonl"].read_text())
+    meta = json.loads((scene["root"] / "meta" / "scenes.json").read_text())
+    keep = [k for k, d in enumerate(rec["detections"]) if d["label"] != "OTHER"][:3]
+    truth = base / "truth.json"
+    truth.write_text(json.dumps({"objects": [meta["images"][0]["objects"][k] for k in keep]}))
+    rec["detections"] = [rec["detections"][k] for k in keep]
+    (base / "three.jsonl").write_text(json.dumps(rec) + "\n")
+    return {"jsonl": base / "three.jsonl", "scene": truth}
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="needs Linux /proc")
+@pytest.mark.parametrize("world,transport", [("point", "pty"), ("physics", "socket")])
+def test_a_killed_deploy_leaves_no_controller_and_resume_replays_nothing_unknown(
+        three, tmp_path, world, transport):
+    """Issue 20 (7): the controller outlived a kill -9 of deploy, and resume=true replayed the
+    pick in flight from the old plan. Now the controller ends with its parent (both worlds,
+    both transports), and resume says that pick's outcome is unknown and leaves it out."""
+    out = tmp_path / "o"
+    arm = [f"source={three['jsonl']}", f"scene={three['scene']}", f"arm.world={world}",
+           f"arm.sim.transport={transport}"]
+    _kill_mid_pick(out, *arm)
+    before = jr.read(out / "journal.jsonl")
+    unknown = jr.unknown_picks(before)
+    assert len(unknown) == 1
+    (job, pick), u = next(iter(unknown.items()))
+    stale = [x["line"] for x in before if x.get("pick") == pick and x.get("event") == "cmd"
+             and x["state"] == "sent"]
+    state_file = next((out / "sim").glob("*.state.json"))
+    kept = _lines(json.loads(state_file.read_text()))
+    # the controller wrote its state on the way out: all it got, which is what the journal
+    # says was sent, but for a last line the kill may have caught between journal and wire
+    sent = _sent(before)
+    assert kept == sent[:len(kept)] and len(sent) - len(kept) <= 1
+
+    r = deploy(f"out={out}", *arm, "resume=true", timeout=240)
+    assert r.returncode == 0, r.stderr
+    said = [x for x in r.stdout.splitlines() if x.startswith("deploy: resume: pick")]
+    assert len(said) == 1 and f"pick {pick} ({u['label']}) of job {job}" in said[0], r.stdout
+    after = jr.read(out / "journal.jsonl")[len(before):]
+    assert not any(x.get("job") == job and x.get("pick") == pick for x in after)
+    got = _lines(json.loads(state_file.read_text()))[len(kept):]
+    assert got == _sent(after)  # the controller got what the journal says, nothing else
+    assert stale[1] not in got  # the stale pick's approach to its part never went out again
+    s = summary(out)
+    assert s["unknown_outcome"] == s["unknown_left_out"] == 1
+    assert "1 pick of unknown outcome left out" in s["line"]
+    # The jaws had closed on that part: before anything else the resume opens them over its
+    # bin (the place half, not its grip again), so the part is not dropped on the next target.
+    assert f"the jaws may still hold {pick}'s part ({u['label']})" in r.stdout
+    jaws = [x for x in after if x.get("job") == f"{job}#jaws" and x.get("state") == "done"]
+    assert [x["pick"] for x in jaws] == [f"{pick}-jaws"] and jaws[0]["bin"] == u["bin"]
+    first = next(k for k, x in enumerate(after) if x.get("state") == "planned")
+    assert after[first]["job"] == f"{job}#jaws"  # nothing was planned or sent before it
+    fin = json.loads(state_file.read_text())
+    assert [o["where"] for o in fin["objects"]] == [f"bin:{o['label']}" for o in fin["objects"]]
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="needs Linux /proc")
+def test_resume_looks_again_with_the_sim_camera_and_plans_from_that(scene, clip, tmp_path):
+    """A synthetic still with weights: the sim camera shows the table as the killed run left
+    it, and the resumed run plans from that look; the old plan is not run at all."""
+    out = tmp_path / "o"
+    args = [f"weights={clip['weights']}", f"source={scene['image']}"]
+    _kill_mid_pick(out, *args)
+    before = jr.read(out / "journal.jsonl")
+    unknown = jr.unknown_picks(before)
+    assert len(unknown) == 1
+    (job, pick), = unknown
+    state_file = next((out / "sim").glob("*.state.json"))
+    kept = _lines(json.loads(state_file.read_text()))
+    r = deploy(*args, f"out={out}", "resume=true")
+    assert r.returncode == 0, r.stderr
+    assert f"{scene['image']}: resume: looking again at the " in r.stdout
+    after = jr.read(out / "journal.jsonl")[len(before):]
+    plans = [x for x in after if x.get("state") == "planned"]
+    assert [x["job"] for x in plans[:1]] == [f"{job}#jaws"]  # first the held part to its bin
+    assert len(plans) > 1 and plans[1]["image"] == f"{scene['image']}#resume"
+    assert not any(x.get("job") == job for x in after)  # the old frame's plan never ran again
+    assert _lines(json.loads(state_file.read_text()))[len(kept):] == _sent(after)
+    assert summary(out)["unknown_left_out"] == 1

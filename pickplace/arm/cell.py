@@ -6,11 +6,19 @@ On `arm=sim` a still image is a table of its own: a session per image whose worl
 ground truth, looked at again by the sim camera after each job (`passes`), then scored. A stream
 (a video or a camera) and a real port keep one session for all their jobs. The summary says what
 went where and, on the sim, how much of it is in the right bin.
+
+Nothing is written before the first session can start: a real port is confirmed and opened
+first, so that a user's mistake (a port that cannot be opened, a declined confirmation, a source
+with no readable frame) leaves the run folder exactly as it was. A resumed run says which picks
+have an unknown outcome (sent, never done: the part may be in the gripper, in a bin or on the
+floor) and never replays one from the old plan unless told (`yes`): on the sim with a synthetic
+still it looks again first (the sim camera) and plans from what is on the table now.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import sys
 import time
 from collections import Counter
@@ -19,13 +27,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pickplace.arm import journal as jr
 from pickplace.arm import looks
 from pickplace.arm.limits import LimitError, Limits, check
-from pickplace.arm.planner import Heights, Transform, job_id, plan
+from pickplace.arm.planner import Heights, Transform, job_id, plan, release_moves
 from pickplace.arm.protocols import Protocol, make_protocol
 from pickplace.arm.runner import ArmFault, Runner
-from pickplace.arm.sim.process import SimProcess, scene_objects, score, truth_for, write_scene
+from pickplace.arm.sim.process import (
+    SimProcess,
+    read_truth,
+    scene_objects,
+    score,
+    truth_for,
+    write_scene,
+)
 from pickplace.arm.source import Job
 from pickplace.arm.transport import Disconnected, Link, open_port
 from pickplace.arm.types import Pick
@@ -45,6 +62,7 @@ class Options:
     yes: bool = False  # a real port moves without asking first
     scene: str | None = "auto"  # the sim's ground truth: auto (the scene's meta), a file, or None
     record: bool = False  # record.png / record.mp4 of every look and the bins (arm/record.py)
+    truth: tuple | None = None  # scene='s objects, read (and checked) before anything opens
 
 
 class Faulted(ArmFault):
@@ -67,23 +85,35 @@ def ask(port: str) -> bool:
     return ans.strip().lower() in ("y", "yes")
 
 
-class Session:
-    """A connection to one controller (a sim process, or a real port): hello, confirm, home."""
+def open_arm(arm: Mapping[str, Any], yes: bool):
+    """A real arm's port, confirmed first (opening a port can reset a board); UserError when the
+    operator declines or it cannot be opened. The cell calls it before it writes anything."""
+    url = arm["port"]
+    if not yes and not ask(url):  # before a byte goes out
+        raise UserError("the operator declined; nothing was sent")
+    try:
+        return open_port(url, arm["baud"], arm["parity"])
+    except Disconnected as e:  # pyserial names the port twice: the reason once is enough
+        why = re.sub(r"^\[Errno \d+\] could not open port [^:]*: ", "",
+                     str(e).removeprefix(f"cannot open {url}: "))
+        raise UserError(f"arm.port={url}: cannot open it ({why})") from None
 
-    def __init__(self, arm: Mapping, opts: Options, journal, state: Path, scene: Path | None):
+
+class Session:
+    """A connection to one controller (a sim process, or a real port's `port`, opened and
+    confirmed by `open_arm`): hello, home."""
+
+    def __init__(self, arm: Mapping, opts: Options, journal, state: Path, scene: Path | None,
+                 port=None):
         self.sim, self.link = None, None
-        url = arm["port"]
-        if url != "sim" and not opts.yes and not ask(url):  # before a byte goes out
-            raise UserError("the operator declined; nothing was sent")
-        if url == "sim":
+        if port is None:
             self.sim = SimProcess(arm["protocol"], state, scene, arm)
-            url = self.sim.url
-        try:
-            port = open_port(url, arm["baud"], arm["parity"])
-            self.link = Link(port, opts.out / "bytes.log")
-        except Disconnected as e:
-            self.close()
-            raise UserError(f"arm.port={arm['port']}: {e}") from None
+            try:
+                port = open_port(self.sim.url, arm["baud"], arm["parity"])
+            except Disconnected as e:
+                self.close()
+                raise UserError(f"arm.port={arm['port']}: {e}") from None
+        self.link = Link(port, opts.out / "bytes.log")
         protocol = make_protocol(arm["protocol"], settings_for(arm))
         self.runner = Runner(self.link, protocol, journal, arm["home"], int(arm["query_retries"]))
         try:
@@ -109,6 +139,10 @@ class Cell:
         self.is_sim = arm["port"] == "sim"
         self.session: Session | None = None
         self.journal, self.records = None, []
+        self.unknown: dict[tuple[str, str], dict] = {}  # (job, pick) of unknown outcome
+        self.emptied: set[tuple[str, str]] = set()  # (job, pick) whose jaws a resume opened
+        self.replayed: set[tuple[str, str]] = set()  # those yes=true replayed
+        self.skipped: list[str] = []  # frames that could not be read (the source's list)
         self.totals: Counter = Counter()
         self.left: Counter = Counter()  # detections left on the table (a frame's last look)
         self.last_left: Counter = Counter()
@@ -127,16 +161,12 @@ class Cell:
     def protocol(self) -> Protocol:
         return make_protocol(self.arm["protocol"], settings_for(self.arm))
 
-    def run(self, jobs: Iterable[Job], stream: bool = False) -> dict | None:
-        """Do every job; the summary (also written to summary.json), or None for a dry run."""
-        if not self.o.dry_run:
-            self.o.out.mkdir(parents=True, exist_ok=True)
-            if self.o.resume:
-                self.records = jr.read(self.journal_path)
-            elif self.journal_path.exists():
-                stamp = time.strftime("%Y%m%d-%H%M%S")
-                self.journal_path.rename(self.o.out / f"journal.{stamp}.jsonl")
-            self.journal = jr.Journal(self.journal_path)
+    def run(self, jobs: Iterable[Job], stream: bool = False,
+            skipped: list[str] | None = None) -> dict | None:
+        """Do every job; the summary (also written to summary.json), or None for a dry run.
+        `skipped` is the list the source adds each unreadable frame to (see source.jobs)."""
+        if skipped is not None:
+            self.skipped = skipped
         try:
             for name, get in jobs:
                 if not self.look(name, get, stream):
@@ -155,32 +185,57 @@ class Cell:
                 self.journal.close()
         if self.o.dry_run:
             return None
-        s = summarize(self.totals, self.latencies, self.sims, self.left)
+        if self.journal is None:  # no job at all (a library caller's empty list): the summary
+            self.begin()
+            self.journal.close()
+        s = summarize(self.totals, self.latencies, self.sims, self.left, self.skipped,
+                      self.unknown_counts())
         write_file(self.o.out / "summary.json", json.dumps(s, indent=1).encode())
         print(s["line"])
         if self.rec is not None:
             self.rec.finish(s, self.sims)
         return s
 
+    def begin(self) -> None:
+        """The run folder and its journal, once the first session can start (a fresh run's old
+        journal is kept under its time); resuming, the old journal's picks of unknown outcome."""
+        if self.journal is not None:
+            return
+        self.o.out.mkdir(parents=True, exist_ok=True)
+        if self.o.resume:
+            self.records = jr.read(self.journal_path)
+            self.unknown = jr.unknown_picks(self.records)
+            for u in self.unknown.values():
+                print(f"deploy: resume: {unknown_line(u)}")
+        elif self.journal_path.exists():
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            self.journal_path.rename(self.o.out / f"journal.{stamp}.jsonl")
+        self.journal = jr.Journal(self.journal_path)
+
     def look(self, name: str, get, stream: bool) -> bool:
         """One frame's job and, for a still on the sim, the looks again; False: no frame left."""
         state = self.o.out / "sim" / f"{'stream' if stream else Path(name).stem}.state.json"
         scene = None
         if self.session is None and not self.o.dry_run:
-            scene = self.world(name, state) if self.is_sim else None
-            self.connect(state, scene)
+            scene = self.open_session(name, state, stream)
+        still = self.is_sim and not (self.o.dry_run or stream)  # a still on the sim
+        cam = self.camera(name, state, scene) if still else None  # before the frame's clock
         got = get()
         if got is None:
             print(f"deploy: {name}: no frame to read: the stream ended")
             return False
-        done = self.job(name, *got)
-        if self.o.dry_run or not self.is_sim or stream:
+        if not still:
+            self.job(name, *got)
             self.left.update(self.last_left)
             return True
+        fresh = self.look_again(name, state, cam)
+        if fresh is not None:  # a pick of unknown outcome: plan from the table as it is now
+            done = self.job(f"{name}#resume", time.perf_counter(), self.predictor.frame(fresh),
+                            fresh)
+        else:
+            done = self.job(name, *got)
         fin = self.hang_up()
         # Look again: the sim camera re-renders the scene without what the arm took away.
-        can = self.o.passes > 1 and self.predictor is not None
-        cam = looks.camera_for(name, scene) if can else None
         for k in range(2, self.o.passes + 1 if cam is not None else 2):
             again = looks.next_look(name, k, fin, cam, done)
             if again is None:
@@ -193,9 +248,82 @@ class Cell:
         self.sims.append(report_sim(name, fin, self.arm["bins"]))
         return True
 
-    def connect(self, state: Path, scene: Path | None) -> None:
+    def open_session(self, name: str, state: Path, stream: bool) -> Path | None:
+        """The first session of an image (or of the run): a real port is confirmed and opened
+        before the run folder is touched, so that a port that cannot be opened leaves it be.
+        The sim's world (see `world`)."""
+        port = None if self.is_sim else open_arm(self.arm, self.o.yes)
         try:
-            self.session = Session(self.arm, self.o, self.journal, state, scene)
+            self.begin()
+            if stream and self.unknown:
+                print(f"deploy: resume: a stream's frames are fresh looks: the "
+                      f"{len(self.unknown)} pick(s) of unknown outcome are not replayed")
+            scene = self.world(name, state) if self.is_sim else None
+        except BaseException:
+            if port is not None:
+                port.close()
+            raise
+        self.connect(state, scene, port)
+        self.empty_jaws(name, stream)
+        return scene
+
+    def empty_jaws(self, name: str, stream: bool) -> None:
+        """Resuming after a pick that closed the jaws and never opened them: before anything
+        else, carry what they may hold to that pick's bin and open them there (its place half,
+        not a retry of its grip). Empty jaws open over a bin, which moves nothing; a part left
+        in them would be dropped on the next pick's target and gripped again."""
+        held = [u for u in (self.unknown.values() if stream or not self.is_sim
+                            else self.stale(name)) if u.get("may_hold") and u.get("bin")]
+        if not held or ((u := held[-1])["job"], u["pick"]) in self.emptied:  # one part at most
+            return
+        self.emptied.add((u["job"], u["pick"]))
+        a = self.arm
+        speed = min(float(a["speed"]), float(a["speed_cap"]))
+        b = tuple(float(v) for v in u["bin"])
+        pick = Pick(f"{u['pick']}-jaws", u["label"] or "?", tuple(u["source_cm"] or (0.0, 0.0)),
+                    b, b, release_moves(b, self.heights, speed, speed * a["slow_share"]))
+        try:
+            check([pick], self.limits, a["home"])
+        except LimitError as e:
+            raise UserError(f"{name}: emptying the jaws: {e}") from None
+        print(f"deploy: resume: the jaws may still hold {u['pick']}'s part ({u['label']}): "
+              f"opening them over its bin first")
+        try:
+            self.session.runner.run_job(f"{u['job']}#jaws", [pick], image=name)
+        except ArmFault as e:
+            self.hang_up()
+            print(f"deploy: fault: {e} while emptying the jaws; nothing else was sent "
+                  f"(journal {self.journal_path})", file=sys.stderr)
+            raise Faulted(str(e)) from None
+
+    def camera(self, name: str, state: Path, scene: Path | None):
+        """The sim camera for looking at still `name` again (passes, or a resume that needs a
+        fresh look), or None."""
+        if self.predictor is None or not (self.o.passes > 1 or self.stale(name)):
+            return None
+        start = scene_file(state)  # resumed, `scene` is the last state: the start is beside it
+        return looks.camera_for(name, start if scene and start.is_file() else None)
+
+    def stale(self, name: str) -> list[dict]:
+        """The picks of unknown outcome of the looks at image `name` (its passes included)."""
+        return [u for u in self.unknown.values()
+                if u.get("image") and u["image"].split("#")[0] == name]
+
+    def look_again(self, name: str, state: Path, cam) -> np.ndarray | None:
+        """Resuming an image whose last look left a pick of unknown outcome: the sim camera's
+        view of the table now (from the sim's last state), or None when it cannot be shown (the
+        job then leaves those picks out, see `job`)."""
+        if not self.o.resume or cam is None or not state.is_file() or not self.stale(name):
+            return None
+        try:
+            fin = json.loads(state.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+        return looks.resume_look(name, fin, cam)
+
+    def connect(self, state: Path, scene: Path | None, port=None) -> None:
+        try:
+            self.session = Session(self.arm, self.o, self.journal, state, scene, port)
         except ArmFault as e:
             print(f"deploy: fault: {e}; no pick was started (journal {self.journal_path}); "
                   "fix the cause and run again", file=sys.stderr)
@@ -205,6 +333,25 @@ class Cell:
         """Close the session, if one is open; the sim's final state."""
         s, self.session = self.session, None
         return s.close() if s is not None else None
+
+    def unknown_counts(self) -> dict[str, int]:
+        return {"found": len(self.unknown), "replayed": len(self.replayed),
+                "left_out": len(self.unknown) - len(self.replayed)}
+
+    def of_unknown(self, name: str, job: str) -> set[str]:
+        """This job's picks of unknown outcome that are not to run: all of them, unless yes=true
+        replays them (said, and counted)."""
+        ids = sorted(p for j, p in self.unknown if j == job)
+        if not ids:
+            return set()
+        if self.o.yes:
+            print(f"deploy: {name}: replaying {', '.join(ids)} of unknown outcome from the old "
+                  "plan (yes=true)")
+            self.replayed |= {(job, p) for p in ids}
+            return set()
+        print(f"deploy: {name}: {', '.join(ids)} of unknown outcome left out (its part may have "
+              "moved; yes=true replays it from this plan)")
+        return set(ids)
 
     def job(self, name: str, t_frame: float, dets: list[dict], frame=None) -> list[Pick]:
         """Plan, check and run one frame's picks on the open session; the picks done. `frame`
@@ -230,8 +377,9 @@ class Cell:
         runner = self.session.runner
         runner.first_move_t = None
         skip = jr.done_picks(self.records, job)
+        leave = self.of_unknown(name, job)
         try:
-            done = runner.run_job(job, picks, skip)
+            done = runner.run_job(job, picks, skip, image=name, unknown=leave)
         except ArmFault as e:
             fin = self.hang_up()
             ids = jr.done_picks(jr.read(self.journal_path), job)
@@ -265,16 +413,30 @@ class Cell:
         if scene == "auto":  # the physics world also wants each part's size and angle
             truth = truth_for(name, shapes=self.arm.get("world") == "physics")
         elif scene:
-            p = Path(scene)
-            if not p.is_file():
-                raise FileNotFoundError(f"scene={scene}: no such file")
-            truth = json.loads(p.read_text())["objects"]
+            truth = list(self.o.truth) if self.o.truth is not None else read_truth(scene)
         if truth is None:
             print(f"deploy: {name}: no ground truth for the sim (scene=); it holds no objects")
             return None
         objs = scene_objects(truth, self.transform, self.heights.pick_z, Path(name).stem)
-        return write_scene(state.with_name(state.name.replace(".state", ".scene")), objs,
-                           self.arm["bins"], self.arm)
+        return write_scene(scene_file(state), objs, self.arm["bins"], self.arm)
+
+
+def scene_file(state: Path) -> Path:
+    """The sim's starting scene beside its state file (what the sim camera compares against)."""
+    return state.with_name(state.name.replace(".state", ".scene"))
+
+
+def unknown_line(u: Mapping[str, Any]) -> str:
+    """One pick of unknown outcome: job, pick, label, where it was and how far it got."""
+    where = ""
+    if u.get("source_cm") is not None:
+        where = f" at {u['source_cm'][0]:.2f},{u['source_cm'][1]:.2f} cm"
+    if u.get("target") is not None:
+        where += f" (arm {u['target'][0]:.1f},{u['target'][1]:.1f})"
+    last = f"; its last command sent: {u['last']!r}" if u.get("last") else ""
+    return (f"pick {u['pick']} ({u.get('label')}) of job {u['job']}"
+            + (f" ({u['image']})" if u.get("image") else "")
+            + f"{where}: outcome unknown ({u['state']}, never done){last}")
 
 
 def print_plan(picks: list[Pick], protocol: Protocol, home) -> None:
@@ -312,8 +474,12 @@ def report_sim(name: str, state: dict | None, bins) -> dict:
 
 
 def summarize(totals: Counter, latencies: list[float], sims: list[dict],
-              left: Counter | None = None) -> dict:
-    left = left or Counter()
+              left: Counter | None = None, skipped: list[str] | None = None,
+              unknown: Mapping[str, int] | None = None) -> dict:
+    """The run's summary (summary.json) and its one line. `skipped`: the frames that could not
+    be read; `unknown`: the resumed picks of unknown outcome (found, replayed, left_out)."""
+    left, skipped = left or Counter(), list(skipped or [])
+    unknown = {"found": 0, "replayed": 0, "left_out": 0, **(unknown or {})}
     lat = sorted(latencies)
     med = lat[len(lat) // 2] if lat else None
     present = sum(s.get("present", 0) for s in sims)
@@ -336,7 +502,16 @@ def summarize(totals: Counter, latencies: list[float], sims: list[dict],
     if blind:
         line += ("; sim: no ground truth" + (f" for {blind} of {len(sims)} scenes"
                                              if blind < len(sims) else "") + ", not scored")
+    if unknown["left_out"]:
+        line += f"; {_n(unknown['left_out'], 'pick')} of unknown outcome left out (resume)"
+    if unknown["replayed"]:
+        line += f"; {_n(unknown['replayed'], 'pick')} of unknown outcome replayed (yes=true)"
+    if skipped:
+        line += (f"; {_n(len(skipped), 'frame')} skipped, unreadable: " + ", ".join(skipped[:3])
+                 + (", ..." if len(skipped) > 3 else ""))
     return {"picks_by_label": dict(totals), "first_command_ms_median": med,
+            "skipped": skipped, "unknown_outcome": unknown["found"],
+            "unknown_left_out": unknown["left_out"], "unknown_replayed": unknown["replayed"],
             "sim_present": present, "sim_right": right,
             "sim_right_share": right / present if present else None,
             "sim_without_truth": blind,
@@ -344,3 +519,7 @@ def summarize(totals: Counter, latencies: list[float], sims: list[dict],
             "sim_others": others, "sim_others_in_bins": others_binned,
             "sim_others_left_share": (others - others_binned) / others if others else None,
             "line": line}
+
+
+def _n(n: int, what: str) -> str:
+    return f"{n} {what}{'' if n == 1 else 's'}"

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from pickplace.arm.types import Move, Pick
@@ -76,3 +76,15 @@ def check(picks: Iterable[Pick], limits: Limits, home: Sequence[float] | None = 
             if m.kind == "move":
                 at = tuple(v if v is not None else (at[i] if at else None)
                            for i, v in enumerate((m.x, m.y, m.z)))
+
+
+def check_layout(limits: Limits, home: Sequence[float], bins: Mapping[str, Sequence[float]],
+                 home_yaw: float = 0.0) -> None:
+    """The cell's fixed points inside the limits, before anything opens: every job goes home and
+    to the bins, and every place turns the wrist back to `home_yaw`, so one of them out of range
+    means no job could run."""
+    check_point(limits, "arm.home", home)
+    for lab, b in bins.items():
+        check_point(limits, f"arm.bins.{lab}", b)
+    if limits.a is not None and not (limits.a[0] <= home_yaw <= limits.a[1]):
+        raise LimitError(f"arm.home_yaw={home_yaw} outside arm.limits.a={list(limits.a)}")

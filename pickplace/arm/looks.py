@@ -47,3 +47,27 @@ def next_look(name: str, k: int, fin: dict | None, cam, done: list) -> np.ndarra
         return None
     print(f"deploy: {name}: pass {k}: looking again at the {len(keep)} part(s) left")
     return camera.capture(keep)
+
+
+def resume_look(name: str, fin: dict, cam) -> np.ndarray | None:
+    """The table as the sim camera sees it when a resumed run comes back to `name` (`fin`: the
+    sim's last state), or None when it cannot be drawn. A part that lies away from its place
+    in the point world cannot be drawn and stays where it is; one in the gripper is not on the
+    table. What is drawn is all the next plan knows: a pick of unknown outcome is not replayed."""
+    from pickplace.arm.sim.camera import poses_in_image, still_in_place
+
+    camera, start = cam
+    stem = Path(name).stem
+    if fin.get("world") == "physics":
+        poses = poses_in_image(fin, start, stem, camera.centers)
+        img = camera.capture_at(poses) if poses else None
+        if img is not None:
+            print(f"deploy: {name}: resume: looking again at the {len(poses)} part(s) on the "
+                  "table, drawn where they lie now")
+            return img
+    keep, moved = still_in_place(fin, start, stem)
+    if moved:
+        print(f"deploy: {name}: resume: {len(moved)} part(s) lie away from their place "
+              f"({moved[0]}...): the sim camera cannot show them; they stay there")
+    print(f"deploy: {name}: resume: looking again at the {len(keep)} part(s) still in place")
+    return camera.capture(keep)

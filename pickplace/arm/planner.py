@@ -152,6 +152,22 @@ def pick_moves(target, bin_xyz, h: Heights, speed: float, slow: float,
     )
 
 
+def release_moves(bin_xyz, h: Heights, speed: float, slow: float) -> tuple[Move, ...]:
+    """The place half of a pick, from wherever the arm is: over the bin at travel height, down,
+    open, clear. A resume runs it first where a pick of unknown outcome had closed the jaws and
+    not opened them again: whatever they may hold goes where that pick was taking it, and jaws
+    that hold nothing open over a bin, which moves nothing."""
+    bx, by, bz = bin_xyz
+    return (
+        Move("rise", "move", z=h.travel_z, speed=speed),
+        Move("carry", "move", bx, by, h.travel_z, speed),
+        Move("lower", "move", bx, by, bz, slow),
+        Move("release", "grip", close=False),
+        Move("clear", "move", bx, by, max(h.lift_z, bz), slow),
+        Move("settle", "wait"),
+    )
+
+
 def plan(
     detections: Sequence[Mapping],
     transform: Transform,

@@ -41,6 +41,7 @@ class Runner:
         self.first_move_t: float | None = None  # perf_counter when a job's first command left
         self.job = ""
         self.pick = ""
+        self.step = ""  # the name of the pick's step in flight (journalled with its commands)
 
     def _j(self, sync: bool = True, **rec) -> None:
         # Synced where it matters: before a command leaves and when a pick is done; the
@@ -92,7 +93,8 @@ class Runner:
                 for line in self.link.pending(self.p.partial):
                     if line.strip():
                         self._unprompted(self.p.parse(line), text)
-            self._j(event="cmd", pick=self.pick or None, n=self.seq, line=text, state="sent")
+            self._j(event="cmd", pick=self.pick or None, n=self.seq, line=text, state="sent",
+                    **({"step": self.step} if self.pick else {}))  # did the jaws close?
             if self.pick and self.first_move_t is None:
                 self.first_move_t = time.perf_counter()
             self.link.write(wire)
@@ -150,17 +152,23 @@ class Runner:
         for s in self.p.setup():
             self.transact(s)
 
-    def run_job(self, job: str, picks: Sequence[Pick], skip: set[str] | None = None) -> list[Pick]:
-        """Run the picks not in `skip`; returns the picks done. Raises ArmFault on a fault."""
+    def run_job(self, job: str, picks: Sequence[Pick], skip: set[str] | None = None,
+                image: str | None = None, unknown: set[str] | None = None) -> list[Pick]:
+        """Run the picks in neither `skip` (done before) nor `unknown` (sent before and never
+        done: a move of unknown outcome is not retried); returns the picks done. `image` (the
+        look's name) goes into the journal's plan. Raises ArmFault on a fault."""
         if not self.homed:
             raise ArmFault("not homed: connect() first (homing is forgotten after a fault)")
-        self.job, skip = job, skip or set()
-        self._j(False, event="pick", pick=None, state="planned",
+        self.job, skip, unknown = job, skip or set(), unknown or set()
+        self._j(False, event="pick", pick=None, state="planned", image=image,
                 picks=[p.summary() for p in picks])
         done = []
         for p in picks:
             if p.id in skip:
                 self.say(f"arm: {p.id} already done (journal); not repeated")
+                continue
+            if p.id in unknown:
+                self.say(f"arm: {p.id} left out: its outcome is unknown (journal); not retried")
                 continue
             self.pick = p.id
             self._j(False, event="pick", pick=p.id, state="sent", label=p.label)
@@ -171,10 +179,11 @@ class Runner:
             self._move(last)
             self._j(event="pick", pick=p.id, state="done", label=p.label, bin=p.bin)
             done.append(p)
-        self.pick = ""
+        self.pick = self.step = ""
         return done
 
     def _move(self, m) -> None:
+        self.step = m.name
         for s in self.p.steps(m, self.pos):
             self.transact(s)
             if s.role == "move" and s.move is not None and s.move.kind == "move":

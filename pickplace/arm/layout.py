@@ -1,0 +1,51 @@
+"""The cell's layout from deploy's config: the arm's settings checked, the workspace -> arm
+transform (given, or fitted from touched point pairs) and the limits, before anything opens."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from pickplace.arm.cell import settings_for
+from pickplace.arm.limits import Limits
+from pickplace.arm.planner import FitError, Transform, fit
+from pickplace.arm.protocols import NAMES, make_protocol
+from pickplace.errors import UserError
+
+
+def transform_from(t: dict) -> Transform:
+    if t.get("points_ws_cm") is not None or t.get("points_arm") is not None:
+        try:
+            tr, rms = fit(t["points_ws_cm"] or [], t["points_arm"] or [])
+        except FitError as e:
+            raise UserError(f"arm.transform: {e}") from None
+        print(f"deploy: transform fitted from {len(t['points_arm'])} pairs, rms {rms:.2f} mm")
+        return tr
+    return Transform(tuple(t["offset"]), float(t["rotation_deg"]), float(t["scale"]),
+                     bool(t["mirror"]))
+
+
+def limits_from(arm: dict) -> Limits:
+    lim = arm["limits"]
+    reach = tuple(lim["reach"]) if lim.get("reach") is not None else None
+    a = tuple(float(v) for v in lim["a"]) if lim.get("a") is not None else None
+    return Limits(tuple(lim["x"]), tuple(lim["y"]), tuple(lim["z"]), reach,
+                  float(arm["speed_cap"]), a)
+
+
+def arm_from(cfg: DictConfig) -> dict[str, Any]:
+    """`arm` as a plain dict, its protocol and home and bins checked before anything opens."""
+    arm: dict[str, Any] = OmegaConf.to_container(cfg.arm, resolve=True)
+    planner = cfg.get("planner") or {}
+    if planner.get("orient") is not None:  # planner.orient=false: the issue's name for it
+        arm["orient"] = bool(planner["orient"])
+    if arm["protocol"] not in NAMES:
+        raise UserError(f"arm.protocol={arm['protocol']!r}: choose one of {', '.join(NAMES)}")
+    if arm["port"] == "sim" and arm["protocol"] not in ("grbl", "acl"):
+        raise UserError(f"arm.protocol={arm['protocol']}: the simulator speaks grbl and acl")
+    try:
+        make_protocol(arm["protocol"], settings_for(arm))
+    except (TypeError, ValueError) as e:
+        raise UserError(f"arm.settings.{arm['protocol']}: {e}") from None
+    return arm
