@@ -63,9 +63,11 @@ def _desk(stock: Path, where: Path) -> Path:
     im = meta["images"][0]  # what extract writes: boxes, no labels
     dets = [{"label": None, "score": None, "bbox": o["bbox"], "center_px": o["center_px"],
              "center_cm": o["center_cm"]} for o in im["objects"]]
-    (where / "unlabelled.jsonl").write_text(json.dumps({
-        "image": str(scenes[0]), "width": im["width"], "height": im["height"],
-        "detections": dets}) + "\n")
+    rec = {"image": str(scenes[0]), "width": im["width"], "height": im["height"]}
+    (where / "unlabelled.jsonl").write_text(json.dumps({**rec, "detections": dets}) + "\n")
+    for d, o in zip(dets, im["objects"], strict=True):  # what predict writes: labelled
+        d.update(label=o["label"], score=1.0)
+    (where / "labelled.jsonl").write_text(json.dumps({**rec, "detections": dets}) + "\n")
     (where / "ro").mkdir()
     return where
 
