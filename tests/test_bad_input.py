@@ -105,9 +105,17 @@ def test_the_table_has_every_case():
     assert all(code in (0, 2) for _, _, code, _ in rows())
 
 
+def _can_mount(where: Path) -> bool:
+    where.mkdir()
+    ok = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(where)],
+                        capture_output=True).returncode == 0
+    if ok:
+        subprocess.run(["umount", str(where)], check=True)
+    return ok
+
+
 def test_every_row_of_the_readme_table_says_what_it_prints(stock, tmp_path):
-    if os.geteuid() == 0 and subprocess.run(["mount", "--version"],
-                                            capture_output=True).returncode:
+    if os.geteuid() == 0 and not _can_mount(tmp_path / "probe"):
         pytest.skip("root without mount: no read-only folder to be had")
     table = rows()
     with ThreadPoolExecutor(2) as pool:

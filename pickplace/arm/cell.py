@@ -32,7 +32,7 @@ import numpy as np
 from pickplace.arm import journal as jr
 from pickplace.arm import looks
 from pickplace.arm.limits import LimitError, Limits, check
-from pickplace.arm.planner import Heights, Transform, job_id, plan, release_moves
+from pickplace.arm.planner import Heights, Transform, jaws_pick, job_id, plan
 from pickplace.arm.protocols import Protocol, make_protocol
 from pickplace.arm.runner import ArmFault, Runner
 from pickplace.arm.sim.process import (
@@ -279,9 +279,7 @@ class Cell:
         self.emptied.add((u["job"], u["pick"]))
         a = self.arm
         speed = min(float(a["speed"]), float(a["speed_cap"]))
-        b = tuple(float(v) for v in u["bin"])
-        pick = Pick(f"{u['pick']}-jaws", u["label"] or "?", tuple(u["source_cm"] or (0.0, 0.0)),
-                    b, b, release_moves(b, self.heights, speed, speed * a["slow_share"]))
+        pick = jaws_pick(u, self.heights, speed, speed * a["slow_share"])
         try:
             check([pick], self.limits, a["home"])
         except LimitError as e:

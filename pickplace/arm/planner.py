@@ -168,6 +168,15 @@ def release_moves(bin_xyz, h: Heights, speed: float, slow: float) -> tuple[Move,
     )
 
 
+def jaws_pick(unknown: Mapping, h: Heights, speed: float, slow: float) -> Pick:
+    """The pick that empties the jaws a pick of unknown outcome may have closed on its part
+    (`journal.unknown_picks`): `release_moves` to that pick's bin, as `<pick>-jaws`."""
+    b = tuple(float(v) for v in unknown["bin"])
+    src = tuple(float(v) for v in unknown.get("source_cm") or (0.0, 0.0))
+    return Pick(f"{unknown['pick']}-jaws", unknown.get("label") or "?", src, b, b,
+                release_moves(b, h, speed, slow))
+
+
 def plan(
     detections: Sequence[Mapping],
     transform: Transform,

@@ -11,8 +11,9 @@ import json
 import pytest
 
 from pickplace.arm import journal as jr
+from pickplace.arm.planner import jaws_pick
 from pickplace.arm.runner import ArmFault
-from tests.arm.conftest import BINS, Sim, detections, picks_for, runner_for
+from tests.arm.conftest import BINS, HEIGHTS, Sim, detections, picks_for, runner_for
 
 FAULTS = ["fail", "alarm", "garbage", "silent", "disconnect"]
 
@@ -67,20 +68,32 @@ def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault, world):
     done_before = jr.done_picks(recs, "job")
     assert 0 < len(done_before) < len(picks)
 
-    # resume: the world persists (the last state), the controller restarts without faults
+    # resume as the cell does: the world persists (the last state), the controller restarts
+    # without faults; the pick in flight has an unknown outcome, so it is not retried: the jaws
+    # it may have closed are emptied over its bin first, then the rest of the job runs
+    unknown = jr.unknown_picks(recs)
+    assert [p for _, p in unknown] == [next(p.id for p in picks if p.id not in done_before)]
+    u = next(iter(unknown.values()))
     sim2 = Sim(tmp_path, protocol, None, sim.state, "--world", world)
     r2, link2 = runner_for(sim2, protocol, tmp_path / "j.jsonl")
     r2.connect()
-    done = r2.run_job("job", picks, jr.done_picks(jr.read(tmp_path / "j.jsonl"), "job"))
+    if u["may_hold"]:
+        assert r2.run_job("job#jaws", [jaws_pick(u, HEIGHTS, 3000.0, 1500.0)])
+    done = r2.run_job("job", picks, done_before, unknown={u["pick"]})
     link2.close()
     r2.journal.close()
     final = sim2.stop()
     assert {p.id for p in done}.isdisjoint(done_before)
     recs = jr.read(tmp_path / "j.jsonl")
-    dones = [r["pick"] for r in recs if r.get("state") == "done"]
-    assert sorted(dones) == sorted({p.id for p in picks}), "a pick was done twice or not at all"
-    by_id = {o["id"]: o for o in final["objects"]}
-    assert all(o["where"] == f"bin:{o['label']}" for o in by_id.values()), final["counts"]
+    dones = [r["pick"] for r in recs if r.get("state") == "done" and r["job"] == "job"]
+    assert sorted(dones) == sorted({p.id for p in picks} - {u["pick"]}), "a pick done twice"
+    # every part in its own bin, but the unknown pick's, which may also lie where it was
+    # (the fault came before its grip took hold); none in a wrong bin
+    left = {f"o{k}" for k, d in enumerate(detections(6)) if d["center_cm"] == u["source_cm"]}
+    assert len(left) == 1
+    for o in final["objects"]:
+        assert o["where"] == f"bin:{o['label']}" or (
+            o["where"] == "table" and o["id"] in left), final["counts"]
 
 
 def test_sim_rejects_moves_outside_its_limits(tmp_path):
