@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import CONFIG_DIR
 
@@ -63,6 +63,40 @@ def tiny_export(root: Path, work: Path) -> Path:
     r = run_module("pickplace.export", f"run={work}/run", f"out={work}/exp")
     assert r.returncode == 0, r.stderr
     return work / "exp"
+
+
+def _train_config(overrides: list[str]) -> dict:
+    cfg = compose_cfg("train", overrides)
+    return OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]),
+                                  resolve=True)
+
+
+def untrained_exports(base: Path) -> dict[str, Path]:
+    """{"mlp": a classify export, "heatnet": a task=detect export} in `base`, both real (written
+    by the export code) but untrained: for tests of what an export reads, not of its aim."""
+    import torch
+
+    from pickplace.export import export
+    from pickplace.models import MLP
+    from pickplace.models.heatnet import HeatNet
+    from pickplace.training.detect_export import export_detector
+
+    torch.manual_seed(0)
+    cfg = _train_config([])
+    size, classes = int(cfg["preprocess"]["size"]), list(cfg["data"]["classes"])
+    ck = {"model": "mlp", "state_dict": MLP(size * size, 5, len(classes)).state_dict(),
+          "hidden": 5, "input_size": size, "preprocess": dict(cfg["preprocess"]),
+          "classes": classes, "thresholds": {c: 0.5 for c in classes}, "config": cfg,
+          "metrics": {"cv_accuracy_mean": 0.5}}
+    (base / "run").mkdir(parents=True)
+    torch.save(ck, base / "run" / "model.pt")
+    mlp = export(base / "run", base / "mlp")
+    dcfg = _train_config(["task=detect", "model.channels=[4,8,8,8]", "model.blocks=0"])
+    dk = {"state_dict": HeatNet(2, (4, 8, 8, 8), 0).state_dict(), "classes": ["CAP", "RES"],
+          "config": dcfg, "px_per_cm": 20.0, "thresholds": {"CAP": 0.3, "RES": 0.3},
+          "metrics": {"steps": 0, "held_out": None, "train_seconds": 0.0}}
+    heat = export_detector(dk, base / "run", base / "heatnet", 17, None)
+    return {"mlp": mlp, "heatnet": heat}
 
 
 @pytest.fixture

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from pickplace.data.synth import SynthConfig, build, write
-from tests.conftest import ROOT, tiny_export
+from tests.conftest import ROOT, untrained_exports
 
 START, END = "<!-- bad-input table -->", "<!-- end of the bad-input table -->"
 
@@ -36,12 +36,13 @@ def rows() -> list[tuple[str, str, int, str]]:
 
 @pytest.fixture(scope="module")
 def stock(tmp_path_factory):
-    """What every row's folder is made from: a small dataset and an export trained on it."""
+    """What every row's folder is made from: a small dataset, and an MLP and a heatnet export
+    (real, untrained: these rows are about what is said, not about aim)."""
     base = tmp_path_factory.mktemp("stock")
     cfg = SynthConfig(n_train=24, n_train_other=0, n_scenes=2, n_scene_objects=8,
                       touch_share=0.0, distractors_per_scene=0)
-    ds = write(cfg, build(cfg), base / "data" / "small")
-    tiny_export(ds, base / "work")
+    write(cfg, build(cfg), base / "data" / "small")
+    untrained_exports(base / "work")
     return base
 
 
@@ -49,7 +50,8 @@ def _desk(stock: Path, where: Path) -> Path:
     """The folder a row runs in; the README's table says what each name in it is."""
     where.mkdir()
     shutil.copytree(stock / "data" / "small", where / "data" / "small")
-    shutil.copytree(stock / "work" / "exp", where / "exp")
+    shutil.copytree(stock / "work" / "mlp", where / "exp")
+    shutil.copytree(stock / "work" / "heatnet", where / "heat")
     (where / "notadir.jpg").write_bytes(b"a file, not a folder")
     (where / "bad.jpg").write_bytes(b"\xff\xd8 not really a JPEG")
     (where / "notjson.json").write_text("{'objects': this is not JSON")

@@ -16,42 +16,13 @@ import pytest
 from omegaconf import OmegaConf
 
 from pickplace.runtime.load import detections_unused, predictor_from, unused
-from tests.conftest import compose_cfg, run_module
-
-
-def _train_config(overrides: list[str]) -> dict:
-    cfg = compose_cfg("train", overrides)
-    return OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]),
-                                  resolve=True)
+from tests.conftest import compose_cfg, run_module, untrained_exports
 
 
 @pytest.fixture(scope="module")
 def exports(tmp_path_factory) -> dict[str, Path]:
     """{"mlp": a classify export, "heatnet": a task=detect export}, both untrained."""
-    import torch
-
-    from pickplace.export import export
-    from pickplace.models import MLP
-    from pickplace.models.heatnet import HeatNet
-    from pickplace.training.detect_export import export_detector
-
-    base = tmp_path_factory.mktemp("exports")
-    torch.manual_seed(0)
-    cfg = _train_config([])
-    size, classes = int(cfg["preprocess"]["size"]), list(cfg["data"]["classes"])
-    ck = {"model": "mlp", "state_dict": MLP(size * size, 5, len(classes)).state_dict(),
-          "hidden": 5, "input_size": size, "preprocess": dict(cfg["preprocess"]),
-          "classes": classes, "thresholds": {c: 0.5 for c in classes}, "config": cfg,
-          "metrics": {"cv_accuracy_mean": 0.5}}
-    (base / "run").mkdir()
-    torch.save(ck, base / "run" / "model.pt")
-    mlp = export(base / "run", base / "mlp")
-    dcfg = _train_config(["task=detect", "model.channels=[4,8,8,8]", "model.blocks=0"])
-    dk = {"state_dict": HeatNet(2, (4, 8, 8, 8), 0).state_dict(), "classes": ["CAP", "RES"],
-          "config": dcfg, "px_per_cm": 20.0, "thresholds": {"CAP": 0.3, "RES": 0.3},
-          "metrics": {"steps": 0, "held_out": None, "train_seconds": 0.0}}
-    heat = export_detector(dk, base / "run", base / "heatnet", 17, None)
-    return {"mlp": mlp, "heatnet": heat}
+    return untrained_exports(tmp_path_factory.mktemp("exports"))
 
 
 @pytest.fixture(scope="module")

@@ -218,19 +218,14 @@ def test_negatives_train_a_reject_and_its_thresholds_are_saved(tmp_path_factory,
     assert {"pr/CAP", "pr/RES"} <= set(ea.Tags()["tensors"])
 
 
-@pytest.mark.parametrize("case", ["missing root", "folds above the capture runs",
-                                  "folds above the images"])
+@pytest.mark.parametrize("case", ["missing root", "folds above the images"])
 def test_a_data_error_leaves_no_run_folder(tmp_path, case):
     """What only the data can tell is found after Hydra made the run folder: the folder goes
-    again, with the empty folders made above it, so failed starts do not pile up in runs/."""
-    from tests.conftest import PARTSCOUNTER
-
+    again, with the empty folders made above it, so failed starts do not pile up in runs/.
+    (partscounter's folds=20, the third case of issue 20, is a row of the README's bad-input
+    table, whose test checks the same: tests/test_bad_input.py.)"""
     if case == "missing root":
         args, line = ["data=yolo", f"data.root={tmp_path}/missing"], "data=yolo: no dataset at"
-    elif case == "folds above the capture runs":
-        if not PARTSCOUNTER.is_dir():
-            pytest.skip("needs ../shared/data/partscounter")
-        args, line = ["data=partscounter", "folds=20"], "folds=20: only 13 groups"
     else:
         cfg = SynthConfig(n_train=4, n_scenes=0, n_scene_objects=0, n_train_other=0)
         root = write(cfg, build(cfg), tmp_path / "four")
