@@ -2,7 +2,7 @@
 # frames in one command, `python -m pickplace.train data=mix`.
 #
 # Each set is a whole data config under data.sets.<set> and keeps its own crop settings (root,
-# split, crops, px_per_cm, negatives, exhaustive, group_by, holdout, exclude):
+# split, crops, px_per_cm, negatives, exhaustive, group_by, holdout, exclude, audit):
 #   data.sets.real.holdout=0.2              a setting of one set
 #   data.sets.tray.root=PATH                another root for a set
 #   ~data.sets.tray                         drop a set (e.g. where the real photos are all you have)

@@ -17,3 +17,5 @@ label_pad: [0.05, 0.4]        # training crops of label boxes grown by U(min, ma
                                #   each side: the generator's boxes are exact, people's are loose
                                #   (partscounter's resistor boxes are ~1.5x the body), and a model
                                #   must not learn one framing
+audit: null                    # corrections from the studio (pickplace.studio): the frames it lists get its
+                               #   boxes and per-frame exhaustive classes; null: the labels as shipped

@@ -15,3 +15,5 @@ negatives: true                # also crop the extractor's blobs on no label box
                                #   frame labels in full) and boxes of other classes (0 for all), so the
                                #   classifier learns to reject; false: the paper's two-class crops
 exhaustive: all                # which classes each frame labels in full: all | {pattern: [classes]}
+audit: null                    # corrections from the studio (pickplace.studio): the frames it lists get its
+                               #   boxes and per-frame exhaustive classes; null: the labels as shipped

@@ -14,6 +14,10 @@ whose centre lies in no label box becomes a crop that is 0 for the classes its f
 (`data/exhaustive.py`) and unknown for the rest: the tray edges, leads and unlabelled parts that
 the classifier must learn to reject. A blob inside a box counts as that box (it is its blob crop
 with `crops=extractor|both`, and never a negative).
+
+With `audit` (an audit file, `data.audit`), the frames it lists have its boxes and its own
+exhaustive classes instead of their label files' and the rule's; its boxes go by class name, so a
+name the dataset lacks (`OTHER`) is a box of another class.
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ import torch
 from torch.utils.data import Dataset
 
 from pickplace.atomic import write_file
-from pickplace.data.exhaustive import exhaustive_classes
+from pickplace.data.audit import read_audit
+from pickplace.data.exhaustive import audit_overrides, exhaustive_classes
 from pickplace.data.yolo import pixel_box, read_data_yaml, read_labels, split_images
 from pickplace.paper import PX_PER_CM_96DPI
 from pickplace.vision.geometry import centres_in_boxes
@@ -59,6 +64,7 @@ class CropSpec:
     negatives: bool = False  # also the blobs on no label box and boxes of other classes
     exhaustive: Any = "all"  # which classes each frame labels in full (data/exhaustive.py)
     label_pad: tuple[float, float] = (0.0, 0.0)  # label boxes grown by U(lo, hi) x size a side
+    audit: str | None = None  # an audit file (data/audit.py): its frames' boxes and exhaustive
 
     @property
     def uses_extractor(self) -> bool:
@@ -72,6 +78,11 @@ class CropSpec:
         d["exhaustive"] = self.exhaustive if self.negatives else None
         if not any(self.label_pad):  # unpadded: the key (and cache) of before the setting
             del d["label_pad"]
+        if self.audit is None:  # no audit: the key (and cache) of before the setting
+            del d["audit"]
+        else:  # what the audit says, not where it lies: a changed audit is new crops
+            p = Path(self.audit)
+            d["audit"] = hashlib.sha256(p.read_bytes()).hexdigest() if p.exists() else None
         d["files"] = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in files]
         d["version"] = CROP_VERSION
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
@@ -154,13 +165,15 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
 
     root = Path(spec.root)
     names = read_data_yaml(root)["names"]
-    k_of = {names.index(c): k for k, c in enumerate(spec.classes) if c in names}
-    if not k_of:
+    if not any(c in names for c in spec.classes):
         raise ValueError(f"{root}: none of the classes {list(spec.classes)} in its names {names}")
     files = files if files is not None else split_images(root, spec.split)
     if spec.crops not in CROP_SOURCES:
         raise ValueError(f"crops={spec.crops!r}: choose one of {list(CROP_SOURCES)}")
-    full = exhaustive_classes([p.name for p in files], spec.classes, spec.exhaustive)
+    audit = read_audit(spec.audit) if spec.audit else None
+    full = exhaustive_classes([p.name for p in files], spec.classes, spec.exhaustive,
+                              overrides=audit_overrides(audit, spec.split))
+    k_of = {c: k for k, c in enumerate(spec.classes)}  # by name: audited boxes carry theirs
     ex = make_extractor(spec.extractor, spec.px_per_cm) if spec.uses_extractor else None
     n_cls = len(spec.classes)
     out: list[tuple] = []  # (crop, target, image, box)
@@ -177,7 +190,7 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
         try:
             bgr = read_image(path)
             h, w = bgr.shape[:2]
-            boxes = read_labels(root, spec.split, path, w, h)
+            boxes = read_labels(root, spec.split, path, w, h, audit, names)
         except ValueError as e:
             print(f"crops: skipped {path}: {e}", file=log)
             stats["skipped_images"] += 1
@@ -186,13 +199,14 @@ def collect(spec: CropSpec, files: list[Path] | None = None, log=sys.stderr) -> 
         # Objects: boxes of the classes (target one-hot) and, with negatives, of other classes
         # (known to be none of them: all 0).
         objs = []
-        for b in boxes:
-            if b.cls in k_of:
-                objs.append((pixel_box(b.bbox, w, h), np.eye(n_cls, dtype=np.float32)[k_of[b.cls]]))
+        box_names = [b.class_name(names) for b in boxes]
+        for b, c in zip(boxes, box_names, strict=True):
+            if c in k_of:
+                objs.append((pixel_box(b.bbox, w, h), np.eye(n_cls, dtype=np.float32)[k_of[c]]))
             elif spec.negatives:
                 objs.append((pixel_box(b.bbox, w, h), np.zeros(n_cls, np.float32)))
                 stats["other_boxes"] += 1
-        stats["objects"] += sum(b.cls in k_of for b in boxes)
+        stats["objects"] += sum(c in k_of for c in box_names)
         if not objs and not spec.negatives:
             continue
         blobs, inside = [], np.zeros((len(objs), 0), bool)

@@ -9,6 +9,9 @@ detection there for nobody.
 
 Patterns are shell globs matched against the image file name (`3_*`); a pattern without a
 wildcard is a name prefix (`3_`, evaluate's older spelling). The longest matching pattern wins.
+
+A frame of an audit file (`data.audit`, pickplace/data/audit.py) states its own classes: they
+replace the rule's for that frame (`overrides`).
 """
 
 from __future__ import annotations
@@ -45,8 +48,17 @@ def check_rule(rule: Any, classes: Sequence[str], what: str = "data.exhaustive")
             raise ValueError(f"{what}.{k}: class {bad[0]!r} is not one of {list(classes)}")
 
 
+def audit_overrides(audit: Mapping[str, Any] | None, split: str) -> dict[str, tuple[str, ...]]:
+    """Image file name -> the classes its audited frame boxes in full, for the frames of `split`
+    in `audit` (`split/name` -> FrameAudit)."""
+    prefix = f"{split}/"
+    return {k[len(prefix):]: tuple(f.exhaustive) for k, f in (audit or {}).items()
+            if k.startswith(prefix)}
+
+
 def exhaustive_classes(
-    names: Sequence[str], classes: Sequence[str], rule: Any, what: str = "data.exhaustive"
+    names: Sequence[str], classes: Sequence[str], rule: Any, what: str = "data.exhaustive",
+    overrides: Mapping[str, Sequence[str]] | None = None,
 ) -> dict[str, tuple[str, ...]]:
     """Image file name -> the classes (in `classes` order) that frame labels in full.
 
@@ -55,6 +67,15 @@ def exhaustive_classes(
     error, since it is most likely a typo.
     """
     check_rule(rule, classes, what)
+    out = _by_rule(names, classes, rule, what)
+    for n, own in (overrides or {}).items():
+        if n in out:
+            out[n] = tuple(c for c in classes if c in set(own))
+    return out
+
+
+def _by_rule(names: Sequence[str], classes: Sequence[str], rule: Any, what: str
+             ) -> dict[str, tuple[str, ...]]:
     if rule == ALL:
         return {n: tuple(classes) for n in names}
     for k in rule:

@@ -7,10 +7,13 @@ with one `class cx cy w h` line per box, normalised to [0, 1].
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+
+from pickplace.data.audit import FrameAudit, frame_key
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 # A box edge this close to a whole pixel is on it: a label line prints 6 decimals of the image
@@ -20,10 +23,20 @@ EDGE_TOL_PX = 0.01
 
 @dataclass(frozen=True)
 class Box:
-    """One labelled box in pixels: class id and `[xmin, ymin, w, h]` (floats, as labelled)."""
+    """One labelled box in pixels: class id and `[xmin, ymin, w, h]` (floats, as labelled).
+
+    An audited box (`data.audit`) also carries its class name: a class the dataset's names lack
+    (the studio's `OTHER`) keeps its name with `cls` -1."""
 
     cls: int
     bbox: tuple[float, float, float, float]
+    name: str | None = None
+
+    def class_name(self, names: Sequence[str]) -> str | None:
+        """The box's class name: its own, else `names[cls]` (None: no such id)."""
+        if self.name is not None:
+            return self.name
+        return names[self.cls] if 0 <= self.cls < len(names) else None
 
 
 def format_label(cls: int, bbox, width: int, height: int) -> str:
@@ -99,8 +112,19 @@ def label_path(root: Path, split: str, image: Path) -> Path:
     return Path(root) / "labels" / split / f"{Path(image).stem}.txt"
 
 
-def read_labels(root: Path, split: str, image: Path, width: int, height: int) -> list[Box]:
-    """An image's labelled boxes; no label file is a background image (no boxes)."""
+def read_labels(root: Path, split: str, image: Path, width: int, height: int,
+                audit: Mapping[str, FrameAudit] | None = None,
+                names: Sequence[str] = ()) -> list[Box]:
+    """An image's labelled boxes; no label file is a background image (no boxes).
+
+    A frame of `audit` (pickplace/data/audit.py, by `split/name`) has the audit's boxes instead,
+    with their class names (ids from `names`, -1 for a name not in them), scaled to this size."""
+    fa = audit.get(frame_key(split, Path(image).name)) if audit else None
+    if fa is not None:
+        sx, sy = width / fa.width, height / fa.height
+        return [Box(list(names).index(b.label) if b.label in names else -1,
+                    (b.bbox[0] * sx, b.bbox[1] * sy, b.bbox[2] * sx, b.bbox[3] * sy), b.label)
+                for b in fa.boxes]
     lp = label_path(root, split, image)
     return parse_labels(lp.read_text(), width, height, str(lp)) if lp.is_file() else []
 

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from pickplace.data.audit import resolve_audit
 from pickplace.data.crops import CropSet, CropSpec, load
 from pickplace.data.folds import capture_runs
 from pickplace.data.sources import resolve_root
@@ -93,7 +94,15 @@ def crop_spec(cfg: DictConfig, preprocess: str | None = None,
         if isinstance(d.get("exhaustive"), DictConfig)
         else str(d.get("exhaustive", "all")),
         label_pad=tuple(float(v) for v in d.get("label_pad", None) or (0.0, 0.0)),
+        audit=audit_path(d),
     )
+
+
+def audit_path(d: DictConfig) -> str | None:
+    """A data config's audit file (`data.audit`) as a path, or None (FileNotFoundError when it
+    names no file)."""
+    p = resolve_audit(d.get("audit"))
+    return None if p is None else str(p)
 
 
 def _crops(cfg: DictConfig, d: DictConfig, key: str, preprocess: str | None
@@ -104,7 +113,8 @@ def _crops(cfg: DictConfig, d: DictConfig, key: str, preprocess: str | None
         cs = load(spec, cfg.cache_dir, log=sys.stderr)
     except (ValueError, FileNotFoundError) as e:
         # A set of a mix says which one: its messages name the dataset, not the key to fix.
-        msg = str(e) if key == "data" else f"{key}: {e}".replace("data.root=", f"{key}.root=")
+        msg = str(e) if key == "data" else f"{key}: {e}".replace("data.root=", f"{key}.root=") \
+            .replace("data.audit=", f"{key}.audit=")
         raise UserError(msg) from None
     if len(cs.y) == 0:
         raise UserError(

@@ -3,7 +3,8 @@ and turned into augmented training crops with their heatmap targets.
 
 Each dataset of `cfg.data` (one, or a mix's sets) gives frames with their body boxes, classes,
 angles (the synthetic meta's; NaN for a real label box, which has none) and the classes each frame
-labels exhaustively (`data.exhaustive`, as the classifier's partial labels). Every frame is scaled
+labels exhaustively (`data.exhaustive`, as the classifier's partial labels; a frame of `data.audit`
+has the audit's boxes and classes instead). Every frame is scaled
 so one cm spans `model.px_per_cm` pixels (a synthetic frame by its own meta scale, a real one by its
 dataset's `px_per_cm`): the net meets parts at one size, and scale augmentation covers the error
 of a user's workspace scale. Held-out frames use the classifier's rule (`holdout_images`), so the
@@ -21,14 +22,15 @@ import cv2
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from pickplace.data.exhaustive import exhaustive_classes
+from pickplace.data.audit import frame_key, read_audit
+from pickplace.data.exhaustive import audit_overrides, exhaustive_classes
 from pickplace.data.folds import capture_runs
 from pickplace.data.sources import resolve_root
 from pickplace.data.yolo import read_data_yaml, read_labels, split_images
 from pickplace.errors import UserError
 from pickplace.evaluation.load import read_meta
 from pickplace.runtime.detector import scaled
-from pickplace.training.data import holdout_images
+from pickplace.training.data import audit_path, holdout_images
 from pickplace.vision.heatmap import Targets, build_targets
 
 
@@ -55,7 +57,8 @@ def dataset_configs(cfg: DictConfig) -> dict[str, DictConfig]:
     return dict(cfg.data.sets) if "sets" in cfg.data else {"data": cfg.data}
 
 
-def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppcm) -> DetectFrame:
+def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppcm,
+           audit=None) -> DetectFrame:
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise UserError(f"{path}: not a readable image")
@@ -64,9 +67,11 @@ def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppc
     s = ppcm_net / float(m.get("px_per_cm", ppcm) if m else ppcm)
     img = scaled(bgr, s)  # RGB, exactly as deployment scales a frame
     sx, sy = img.shape[1] / w, img.shape[0] / h
-    boxes = read_labels(root, split, path, w, h)
-    objs = m["objects"] if m and len(m.get("objects", [])) == len(boxes) else None
-    cls = np.array([classes.index(names[b.cls]) if names[b.cls] in classes else -1
+    boxes = read_labels(root, split, path, w, h, audit, names)
+    # An audited frame's boxes are not the generator's objects: its meta no longer describes them.
+    audited = bool(audit) and frame_key(split, path.name) in audit
+    objs = m["objects"] if m and not audited and len(m.get("objects", [])) == len(boxes) else None
+    cls = np.array([classes.index(c) if (c := b.class_name(names)) in classes else -1
                     for b in boxes], np.int64)
     xywh = np.array([b.bbox for b in boxes], np.float64).reshape(-1, 4) * [sx, sy, sx, sy]
     ang = np.array([o["angle_deg"] if o.get("angle_deg") is not None else np.nan
@@ -96,10 +101,11 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
         try:
             rule = OmegaConf.to_container(d.exhaustive) if isinstance(d.exhaustive, DictConfig) \
                 else str(d.exhaustive)
+            audit = read_audit(a) if (a := audit_path(d)) else None
             lab = exhaustive_classes([p.name for p in files], classes, rule,
-                                     f"{where}.exhaustive")
-        except ValueError as e:
-            raise UserError(str(e)) from None
+                                     f"{where}.exhaustive", audit_overrides(audit, split))
+        except (ValueError, FileNotFoundError) as e:
+            raise UserError(str(e).replace("data.audit=", f"{where}.audit=")) from None
         runs = capture_runs([str(p) for p in files], float(d.run_gap_s)) \
             if d.group_by == "run" else np.arange(len(files))
         share = d.get("holdout", 0.0)
@@ -114,7 +120,7 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
             if p.stem in bad:
                 continue
             f = _frame(key, root, split, p, names, classes, lab[p.name], meta,
-                       float(cfg.model.px_per_cm), float(d.px_per_cm))
+                       float(cfg.model.px_per_cm), float(d.px_per_cm), audit)
             (held_out if i in held else train).append(f)
         n = len(train) + len(held_out) - n0
         print(f"detect data: {where} {root} split {split}: {n} frames, "
