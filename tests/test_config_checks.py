@@ -30,7 +30,9 @@ COMMANDS = {
     "deploy": ("pickplace.deploy", "deploy"),
     "preview": ("pickplace.data.preview", "preview"),
     "gap": ("pickplace.data.gap.__main__", "gap"),
+    "bake": ("pickplace.data.bake.__main__", "bake"),
     "calibrate": ("pickplace.calibrate", "calibrate"),
+    "studio": ("pickplace.studio.__main__", "studio"),
 }
 
 # (command, overrides, the key the one line must name)
@@ -165,6 +167,11 @@ BAD = [
     ("gap", ["classes=[]"], "classes=[]"),
     ("gap", ["synth=null"], "synth=null"),
     ("gap", ["real_exclude=oops"], "real_exclude=oops"),
+    # bake
+    ("bake", ["out=null"], "out=null"),
+    ("bake", ["data.audit=[1,2]"], "data.audit=[1,2]: expected an audit file"),
+    ("bake", ["data.crops=boxes"], "data.crops=boxes"),
+    ("bake", ["data=yolo"], "data.root"),
     # calibrate
     ("calibrate", ["markers=aruco_9x9_50"], "markers=aruco_9x9_50: choose one of aruco_4x4_50"),
     ("calibrate", ["marker_cm=0"], "marker_cm=0: expected a number > 0"),
@@ -172,6 +179,11 @@ BAD = [
     ("calibrate", ["workspace.size_cm=[30]"], "workspace.size_cm=[30]"),
     ("calibrate", ["out=null"], "out=null"),
     ("extract", ["workspace.calibration=3"], "workspace.calibration=3"),
+    # studio
+    ("studio", ["port=70000"], "port=70000: expected an integer in [0, 65535]"),
+    ("studio", ["page=editor"], "page=editor: choose one of frames"),
+    ("studio", ["host=0.0.0.0"], "host=0.0.0.0: another address than this machine's needs"),
+    ("studio", ["studio.token=''"], "studio.token='': expected a secret"),
 ]
 
 
@@ -353,7 +365,7 @@ def test_only_the_entry_points_import_the_cli():
 
     entry = {"train.py", "extract.py", "predict.py", "evaluate.py", "export.py", "deploy.py",
              "data/synth/__main__.py", "data/preview.py", "data/gap/__main__.py", "cli.py",
-             "calibrate.py"}
+             "calibrate.py", "studio/__main__.py", "data/bake/__main__.py"}
     pkg = ROOT / "pickplace"
     below = []
     for p in sorted(pkg.rglob("*.py")):

@@ -101,6 +101,7 @@ DATASET: Table = {  # one dataset (configs/data/*.yaml but mix.yaml)
     "negatives": Bool(),
     "exhaustive": Labelled(),  # its classes must be data.classes: a cross check below
     "label_pad": pair(NONNEG),  # training label boxes grown by U(min, max) x size a side
+    "audit": Text(null=True, hint="an audit file from pickplace.studio"),
 }
 # A mix (configs/data/mix.yaml) states name and classes and lists its datasets, each checked as one.
 DATA: Table = {**DATASET, "sets": Sets(DATASET, what="dataset (data.sets.<name>)")}
@@ -357,6 +358,7 @@ COMMANDS: Mapping[str, Table] = {
         "root": PATH, "out": OUT_DIR, "scene": Int(0),
         "stages": Seq(choice("paper", "robust")),
     },
+    "bake": {"data": DATA, "out": OUT_SWAP},  # a dataset with its audit, as a YOLO copy
     "gap": {
         "synth": PATH, "synth_splits": Seq(Text(hint="a split name"), null=True),
         "real": Text(null=True, hint="a path"),  # null: off
@@ -364,6 +366,14 @@ COMMANDS: Mapping[str, Table] = {
         "real_exclude": Seq(Text(numbers=True, hint="image names")),
         "classes": Seq(Text(hint="a class name"), min_n=1, unique=True),
         "n": COUNT, "cols": COUNT, "cell": Int(16), "margin": NONNEG, "seed": SEED, "out": OUT_DIR,
+    },
+    "studio": {
+        "data": DATA, "extractor": EXTRACTOR,
+        "host": Text(numbers=True, hint="an address to listen on"),
+        "port": Int(0, 65535),
+        "weights": MAYBE,
+        "page": choice("frames"),
+        "studio": {"audit": OUT_FILE, "token": Text(null=True, numbers=True, hint="a secret")},
     },
 }
 
