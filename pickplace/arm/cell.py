@@ -278,8 +278,7 @@ class Cell:
             return
         self.emptied.add((u["job"], u["pick"]))
         a = self.arm
-        speed = min(float(a["speed"]), float(a["speed_cap"]))
-        pick = jaws_pick(u, self.heights, speed, speed * a["slow_share"])
+        pick = jaws_pick(u, self.heights, a["speed"], a["speed_cap"], a["slow_share"])
         try:
             check([pick], self.limits, a["home"])
         except LimitError as e:

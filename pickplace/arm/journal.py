@@ -49,14 +49,20 @@ def read(path: str | Path) -> list[dict]:
     return out
 
 
+def furthest(records: list[dict]) -> dict[tuple[str, str], str]:
+    """The furthest state each pick of each job reached, keyed (job, pick)."""
+    best: dict[tuple[str, str], str] = {}
+    for r in records:
+        if r.get("pick") and r.get("state") in STATES:
+            key = (r.get("job"), r["pick"])
+            if STATES.index(r["state"]) >= STATES.index(best.get(key, "planned")):
+                best[key] = r["state"]
+    return best
+
+
 def pick_states(records: list[dict], job: str) -> dict[str, str]:
     """The furthest state each pick of `job` reached."""
-    best: dict[str, str] = {}
-    for r in records:
-        if r.get("job") == job and r.get("pick") and r.get("state") in STATES:
-            if STATES.index(r["state"]) >= STATES.index(best.get(r["pick"], "planned")):
-                best[r["pick"]] = r["state"]
-    return best
+    return {p: s for (j, p), s in furthest(records).items() if j == job}
 
 
 def done_picks(records: list[dict], job: str) -> set[str]:
@@ -72,7 +78,6 @@ def unknown_picks(records: list[dict]) -> dict[tuple[str, str], dict]:
     plans: dict[str, tuple[str | None, dict]] = {}
     last: dict[tuple[str, str], str] = {}
     steps: dict[tuple[str, str], set] = {}  # the steps whose commands left, per pick
-    best: dict[tuple[str, str], str] = {}  # pick_states for every job, in one pass
     for r in records:
         key = (r.get("job"), r.get("pick"))
         if r.get("event") == "pick" and r.get("pick") is None and r.get("state") == "planned":
@@ -80,11 +85,8 @@ def unknown_picks(records: list[dict]) -> dict[tuple[str, str], dict]:
         elif r.get("event") == "cmd" and key[1] and r.get("state") == "sent":
             last[key] = r.get("line")
             steps.setdefault(key, set()).add(r.get("step"))
-        elif r.get("pick") and r.get("state") in STATES:
-            if STATES.index(r["state"]) >= STATES.index(best.get(key, "planned")):
-                best[key] = r["state"]
     out = {}
-    for (job, pick), state in best.items():
+    for (job, pick), state in furthest(records).items():
         if state == "done":
             continue
         image, picks = plans.get(job, (None, {}))

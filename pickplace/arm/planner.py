@@ -168,9 +168,17 @@ def release_moves(bin_xyz, h: Heights, speed: float, slow: float) -> tuple[Move,
     )
 
 
-def jaws_pick(unknown: Mapping, h: Heights, speed: float, slow: float) -> Pick:
+def speeds(speed: float, speed_cap: float, slow_share: float) -> tuple[float, float]:
+    """A pick's travel speed (the asked one, capped) and its slow speed near parts and bins."""
+    speed = min(float(speed), float(speed_cap))
+    return speed, speed * slow_share
+
+
+def jaws_pick(unknown: Mapping, h: Heights, speed: float, speed_cap: float,
+              slow_share: float) -> Pick:
     """The pick that empties the jaws a pick of unknown outcome may have closed on its part
     (`journal.unknown_picks`): `release_moves` to that pick's bin, as `<pick>-jaws`."""
+    speed, slow = speeds(speed, speed_cap, slow_share)
     b = tuple(float(v) for v in unknown["bin"])
     src = tuple(float(v) for v in unknown.get("source_cm") or (0.0, 0.0))
     return Pick(f"{unknown['pick']}-jaws", unknown.get("label") or "?", src, b, b,
@@ -201,8 +209,7 @@ def plan(
     move the doubtful ones), ties by x then y, so that the order (and so the pick ids) does not
     depend on the detector's output order; a resumed job must recognise its own picks.
     """
-    speed = min(float(speed), float(speed_cap))
-    slow = speed * slow_share
+    speed, slow = speeds(speed, speed_cap, slow_share)
     skipped, todo = [], []
     for j, d in enumerate(detections):
         lab = d.get("label")

@@ -85,31 +85,12 @@ def labelled(src: str, records: list[dict]) -> None:
 
 
 def _stills(src: str, files: list[Path], predictor, keep, skipped: list[str]) -> Iterator[Job]:
-    """A job per readable image, decoded when the cell asks for it (one frame in memory). The
-    skips wait for the first readable image to be said: a source with none is one line."""
-    from pickplace.vision.image import read_image
+    """A job per readable image, decoded when the cell asks for it (one frame in memory); the
+    skips are said once a readable image turns up, and a source with none is one line."""
+    from pickplace.data.sources import read_each
 
-    held: list[str] = []  # why each image so far could not be read, not said yet
-    read = False
-    for f in files:
-        try:
-            bgr = read_image(f)
-        except ValueError as e:
-            if len(files) == 1:
-                raise UserError(str(e)) from None
-            skipped.append(str(f))
-            held.append(str(e))
-            if read:
-                print(f"deploy: skipped {held.pop()}", file=sys.stderr)
-            continue
-        read = True
-        for why in held:
-            print(f"deploy: skipped {why}", file=sys.stderr)
-        held = []
+    for f, bgr in read_each(files, "deploy", skipped, source=src):
         yield str(f), lambda bgr=bgr: (time.perf_counter(), predictor.frame(bgr), *keep(bgr))
-    if not read:
-        raise UserError(f"source={src}: none of its {len(files)} images could be read "
-                        f"(the first: {held[0]})")
 
 
 def _image(path: str):

@@ -87,19 +87,33 @@ def keep_only(files: list[Path], names: set[str] | None, what: str = "only") -> 
     return kept
 
 
-def read_each(files: list[Path], prog: str, skipped: list[str]):
+def read_each(files: list[Path], prog: str, skipped: list[str], source: str | None = None):
     """Yield (path, BGR frame) for each readable image. In a folder a bad file is reported on
-    stderr, added to `skipped` and passed over; a single bad file is the user's error."""
+    stderr, added to `skipped` and passed over; a single bad file is the user's error.
+
+    With `source` (deploy, which must not touch its run folder for a source it cannot use), the
+    skips are said only once a readable image turns up, and a folder with none is one line."""
     from pickplace.errors import UserError
     from pickplace.vision.image import read_image
 
+    held: list[str] = []  # why each image so far could not be read, not said yet
+    seen = source is None  # holding only until the first readable image, and only for deploy
     for path in files:
         try:
             bgr = read_image(path)
         except ValueError as e:
             if len(files) == 1:
                 raise UserError(str(e)) from None
-            print(f"{prog}: skipped {e}", file=sys.stderr)
             skipped.append(str(path))
+            held.append(str(e))
+            if seen:
+                print(f"{prog}: skipped {held.pop()}", file=sys.stderr)
             continue
+        seen = True
+        for why in held:
+            print(f"{prog}: skipped {why}", file=sys.stderr)
+        held = []
         yield path, bgr
+    if not seen and held:
+        raise UserError(f"source={source}: none of its {len(files)} images could be read "
+                        f"(the first: {held[0]})")

@@ -23,7 +23,7 @@ from pickplace.data.audit import (
     save_frame,
 )
 from pickplace.data.exhaustive import exhaustive_classes
-from pickplace.data.yolo import label_path, read_data_yaml, read_labels, split_images
+from pickplace.data.yolo import read_data_yaml, read_labels, split_images
 from pickplace.vision.image import read_image
 
 Proposer = Callable[[Any], list[dict]]  # a BGR frame -> [{"bbox", "label", "score"}]
@@ -52,15 +52,12 @@ class StudioData:
     def audit(self) -> dict[str, FrameAudit]:
         return read_audit(self.audit_path)
 
+    def _name(self, box) -> str:
+        return box.class_name(self.classes) or str(box.cls)
+
     def _label_counts(self, split: str, p: Path) -> Counter:
-        lp = label_path(self.root, split, p)
-        c: Counter = Counter()
-        if lp.is_file():  # the class id is each line's first word: no image size needed
-            for line in lp.read_text().splitlines():
-                if line.split():
-                    k = int(float(line.split()[0]))
-                    c[self.classes[k] if 0 <= k < len(self.classes) else str(k)] += 1
-        return c
+        # boxes per class need no image size: the label file read at a size of 1 x 1
+        return Counter(self._name(b) for b in read_labels(self.root, split, p, 1, 1))
 
     def listing(self) -> list[dict]:
         """Every frame: split, name, boxes per class, whether it was reviewed (is in the audit)."""
@@ -86,8 +83,8 @@ class StudioData:
             boxes = frame_to_json(a)["boxes"]
             full = list(a.exhaustive)
         else:
-            boxes = [{"label": self.classes[b.cls] if b.cls < len(self.classes) else str(b.cls),
-                      "bbox": [round(v, 3) for v in b.bbox], "from": "label", "score": None}
+            boxes = [{"label": self._name(b), "bbox": [round(v, 3) for v in b.bbox],
+                      "from": "label", "score": None}
                      for b in read_labels(self.root, split, p, w, h)]
             full = list(self.rule.get(name, ()))
         return {"split": split, "name": name, "width": w, "height": h, "boxes": boxes,

@@ -78,7 +78,7 @@ def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault, world):
     r2, link2 = runner_for(sim2, protocol, tmp_path / "j.jsonl")
     r2.connect()
     if u["may_hold"]:
-        assert r2.run_job("job#jaws", [jaws_pick(u, HEIGHTS, 3000.0, 1500.0)])
+        assert r2.run_job("job#jaws", [jaws_pick(u, HEIGHTS, 3000.0, 3000.0, 0.5)])
     done = r2.run_job("job", picks, done_before, unknown={u["pick"]})
     link2.close()
     r2.journal.close()
