@@ -7,7 +7,7 @@ defaults:
 
 host: 127.0.0.1               # where it listens; any other address needs studio.token=
 port: 8765                    # the port; 0: any free one (the printed line says which)
-weights: null                 # an export for proposals (not yet read: the extractor proposes)
+weights: null                 # an export for proposals (not read yet: said, and the extractor proposes)
 page: frames                  # the page the printed address opens on
 studio:
   audit: experiments/studio/${data.name}.audit.json  # where corrections go (JSON, atomic);

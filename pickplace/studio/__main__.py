@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import hydra_main
 from pickplace.errors import UserError
+from pickplace.schema.given import say
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
@@ -31,6 +32,9 @@ def run(cfg: DictConfig) -> None:
     if host not in LOOPBACK and not token:
         raise UserError(f"host={host}: another address than this machine's needs "
                         "studio.token=SECRET (anyone who reaches the port could edit the labels)")
+    if cfg.weights is not None:  # said, not dropped in silence (issue 20's rule)
+        say("studio", [f"weights={cfg.weights} has no effect yet: the proposals come from "
+                       f"extractor={cfg.extractor.name}"])
     root = resolve_root(cfg.data.root, cfg.data.name)
     ex = make_extractor(OmegaConf.to_container(cfg.extractor, resolve=True),
                         float(cfg.data.px_per_cm))

@@ -244,3 +244,19 @@ def test_the_frames_page_in_a_real_browser_shows_every_frame_and_the_progress(ds
     finally:
         p.terminate()
         p.wait(10)
+
+
+def test_weights_are_said_to_have_no_effect_yet(ds, tmp_path):
+    p = subprocess.Popen([sys.executable, "-m", "pickplace.studio", "data=yolo",
+                          f"data.root={ds}", "port=0", f"studio.audit={tmp_path}/a.json",
+                          "weights=somewhere"], cwd=ROOT, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        assert p.stdout.readline().startswith("studio: ")
+        assert p.stderr.readline().strip() == (
+            "studio: note: weights=somewhere has no effect yet: the proposals come from "
+            "extractor=robust")
+    finally:
+        p.terminate()
+        p.wait(10)
