@@ -7,12 +7,20 @@ defaults:
 
 host: 127.0.0.1               # where it listens; any other address needs studio.token=
 port: 8765                    # the port; 0: any free one (the printed line says which)
-weights: null                 # an export for proposals (not read yet: said, and the extractor proposes)
-page: frames                  # the page the printed address opens on
+weights: null                 # an export for proposals (heatnet, or extractor + classifier); null: the
+                              #   extractor's blobs, with no class
+threads: 1                    # CPU threads of weights='s model (one core per frame, as predict)
+page: frames                  # the page the printed address opens on: frames | editor | review | capture
 studio:
   audit: experiments/studio/${data.name}.audit.json  # where corrections go (JSON, atomic);
                               #   the dataset itself is never written, so a read-only one works
   token: null                 # a shared secret every request must carry (Bearer or ?token=)
+  proposals: null             # a file of proposals instead of weights= (predict's JSONL, or a train
+                              #   run's cv_outputs.jsonl: out-of-fold, from models that never saw the frame)
+  review:                     # what the review queue calls a disagreement
+    confidence: 0.5           #   a proposal at least this sure of its class on no box: "missing"
+    support: 0.2              #   a box its class gets less than this from every proposal on it
+    iou: 0.3                  #   boxes overlapping this much (or a centre inside the other) are one part
 
 hydra:
   output_subdir: null         # no .hydra folder

@@ -68,6 +68,7 @@ def run(cfg: DictConfig) -> float:
     report.tensorboard(run_dir, cfg, res, d, m)
     for name, held in d.holdout_files().items():  # frames never trained on, for `only=`
         write_file(run_dir / name, "".join(n + "\n" for n in held).encode())
+    write_file(run_dir / "cv_outputs.jsonl", report.cv_outputs(res, d))
     if cfg.final_model:
         report.save_checkpoint(run_dir / "model.pt", cfg, res, d, m)
     report.write_metrics(run_dir / "metrics.json", m)  # last: its presence means "finished"

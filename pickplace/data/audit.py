@@ -9,11 +9,16 @@ JSON, stable (sorted keys, indent 1) so a committed audit diffs well:
     {"version": 1,
      "frames": {"<split>/<image file name>": {
          "width": 1280, "height": 720,
-         "boxes": [{"label": "CAP", "bbox": [xmin, ymin, w, h], "from": "label", "score": null}],
-         "exhaustive": ["CAP"], "who": "name", "when": "2026-12-19T00:40:00Z"}}}
+         "boxes": [{"label": "CAP", "bbox": [xmin, ymin, w, h], "from": "label", "score": null,
+                    "checked": true}],
+         "exhaustive": ["CAP"], "rejected": [[xmin, ymin, w, h]],
+         "who": "name", "when": "2026-12-19T00:40:00Z"}}}
 
 An audited frame's `boxes` are its whole box list (they replace its label file's) and its
 `exhaustive` the classes it boxes in full (they replace `data.exhaustive`'s rule for it).
+A box is `checked` once a person confirmed it (the review queue no longer asks about it), and
+`rejected` lists regions a person called junk (no part there: a proposal on one is not asked
+again). Both are optional and default to unchecked / none.
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ class AuditBox:
     bbox: tuple[float, float, float, float]
     source: str = "drawn"
     score: float | None = None
+    checked: bool = False  # a person confirmed it (label and box)
 
 
 @dataclass(frozen=True)
@@ -52,6 +58,7 @@ class FrameAudit:
     height: int
     boxes: tuple[AuditBox, ...]
     exhaustive: tuple[str, ...]
+    rejected: tuple[tuple[float, float, float, float], ...] = ()  # junk regions, not parts
     who: str = ""
     when: str = ""
 
@@ -86,6 +93,17 @@ def _size(d: Mapping, key: str) -> int:
     return v
 
 
+def _bbox(bbox: Any, where: str, width: int, height: int) -> tuple[float, float, float, float]:
+    if not isinstance(bbox, list | tuple) or len(bbox) != 4 or not all(map(_number, bbox)):
+        raise ValueError(f"{where}={bbox!r}: expected 4 finite numbers [xmin, ymin, w, h]")
+    x, y, w, h = (float(v) for v in bbox)
+    if w <= 0 or h <= 0:
+        raise ValueError(f"{where}={bbox!r}: width and height must be > 0")
+    if x < -SLACK_PX or y < -SLACK_PX or x + w > width + SLACK_PX or y + h > height + SLACK_PX:
+        raise ValueError(f"{where}={bbox!r}: outside the {width}x{height} image")
+    return x, y, w, h
+
+
 def _box(b: Any, i: int, width: int, height: int) -> AuditBox:
     where = f"boxes[{i}]"
     if not isinstance(b, Mapping):
@@ -96,21 +114,17 @@ def _box(b: Any, i: int, width: int, height: int) -> AuditBox:
     label = b["label"]
     if not isinstance(label, str) or not label.strip():
         raise ValueError(f"{where}.label={label!r}: expected a non-empty string")
-    bbox = b["bbox"]
-    if not isinstance(bbox, list | tuple) or len(bbox) != 4 or not all(map(_number, bbox)):
-        raise ValueError(f"{where}.bbox={bbox!r}: expected 4 finite numbers [xmin, ymin, w, h]")
-    x, y, w, h = (float(v) for v in bbox)
-    if w <= 0 or h <= 0:
-        raise ValueError(f"{where}.bbox={bbox!r}: width and height must be > 0")
-    if x < -SLACK_PX or y < -SLACK_PX or x + w > width + SLACK_PX or y + h > height + SLACK_PX:
-        raise ValueError(f"{where}.bbox={bbox!r}: outside the {width}x{height} image")
+    x, y, w, h = _bbox(b["bbox"], f"{where}.bbox", width, height)
     source = b.get("from", "drawn")
     if source not in SOURCES:
         raise ValueError(f"{where}.from={source!r}: choose one of {', '.join(SOURCES)}")
     score = b.get("score")
     if score is not None and not _number(score):
         raise ValueError(f"{where}.score={score!r}: expected a number or null")
-    return AuditBox(label, (x, y, w, h), source, None if score is None else float(score))
+    checked = b.get("checked", False)
+    if not isinstance(checked, bool):
+        raise ValueError(f"{where}.checked={checked!r}: expected true or false")
+    return AuditBox(label, (x, y, w, h), source, None if score is None else float(score), checked)
 
 
 def parse_frame(d: Mapping) -> FrameAudit:
@@ -127,11 +141,15 @@ def parse_frame(d: Mapping) -> FrameAudit:
     ex = d["exhaustive"]
     if not isinstance(ex, list) or not all(isinstance(c, str) and c for c in ex):
         raise ValueError(f"exhaustive={ex!r}: expected a list of class names")
+    rej = d.get("rejected", [])
+    if not isinstance(rej, list):
+        raise ValueError(f"rejected={rej!r}: expected a list of [xmin, ymin, w, h]")
+    rejected = tuple(_bbox(r, f"rejected[{i}]", width, height) for i, r in enumerate(rej))
     who, when = d.get("who", ""), d.get("when", "")
     for key, v in (("who", who), ("when", when)):
         if not isinstance(v, str):
             raise ValueError(f"{key}={v!r}: expected a string")
-    return FrameAudit(width, height, boxes, tuple(ex), who, when)
+    return FrameAudit(width, height, boxes, tuple(ex), rejected, who, when)
 
 
 def frame_to_json(f: FrameAudit) -> dict:
@@ -139,9 +157,10 @@ def frame_to_json(f: FrameAudit) -> dict:
     return {
         "width": f.width,
         "height": f.height,
-        "boxes": [{"label": b.label, "bbox": list(b.bbox), "from": b.source, "score": b.score}
-                  for b in f.boxes],
+        "boxes": [{"label": b.label, "bbox": list(b.bbox), "from": b.source, "score": b.score,
+                   "checked": b.checked} for b in f.boxes],
         "exhaustive": list(f.exhaustive),
+        "rejected": [list(r) for r in f.rejected],
         "who": f.who,
         "when": f.when,
     }

@@ -371,9 +371,12 @@ COMMANDS: Mapping[str, Table] = {
         "data": DATA, "extractor": EXTRACTOR,
         "host": Text(numbers=True, hint="an address to listen on"),
         "port": Int(0, 65535),
-        "weights": MAYBE,
-        "page": choice("frames"),
-        "studio": {"audit": OUT_FILE, "token": Text(null=True, numbers=True, hint="a secret")},
+        "weights": MAYBE, "threads": THREADS,
+        "page": choice("frames", "editor", "review", "capture"),
+        "studio": {"audit": OUT_FILE, "token": Text(null=True, numbers=True, hint="a secret"),
+                   "proposals": Text(null=True, hint="a proposals file"),
+                   "review": {"confidence": Float(0, 1), "support": Float(0, 1),
+                              "iou": Float(hi=1, gt=0)}},
     },
 }
 

@@ -1,7 +1,10 @@
 """The studio's FastAPI app: the JSON API the page uses (the names are contracts) and the page.
 
 `GET /api/frames`, `GET /api/frames/{split}/{name}`, `PUT /api/frames/{split}/{name}` (boxes and
-the classes the frame boxes in full, into the audit file), `GET /image/{split}/{name}`, and `/`.
+the classes the frame boxes in full, into the audit file), `GET /api/review` (every open
+disagreement, worst first), `POST /api/review` (one decision: `{"id", "decision":
+add|junk|other|skip, "label"}`), `GET /image/{split}/{name}`, and the pages `/`, `/editor`,
+`/review`.
 With a token, every request must carry it (`Authorization: Bearer T`, or `?token=T` for what a
 page loads by URL, such as its images): 401 otherwise. A frame not in the dataset's index is 404
 (so no path outside the root is ever served); a malformed PUT is 400 and writes nothing.
@@ -18,6 +21,7 @@ from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from pickplace.studio.dataset import StudioData, counts_by_class
 
 STATIC = Path(__file__).resolve().parent / "static"
+PAGES = {"/": "frames.html", "/editor": "editor.html", "/review": "review.html"}
 
 
 def make_app(data: StudioData, token: str | None = None) -> FastAPI:
@@ -64,13 +68,34 @@ def make_app(data: StudioData, token: str | None = None) -> FastAPI:
         return {"saved": f"{split}/{name}", "boxes": len(saved.boxes),
                 "exhaustive": list(saved.exhaustive)}
 
+    @app.get("/api/review")
+    def queue():
+        return data.queue()
+
+    @app.post("/api/review")
+    async def decide(request: Request):
+        try:
+            body = await request.json()
+        except ValueError:
+            return JSONResponse({"error": "the body is not JSON"}, status_code=400)
+        try:
+            return data.decide(body)
+        except ValueError as e:
+            return JSONResponse({"error": str(e)}, status_code=400)
+        except LookupError as e:
+            return JSONResponse({"error": str(e.args[0])}, status_code=404)
+
     @app.get("/image/{split}/{name}")
     def image(split: str, name: str):
         p = data.path(split, name)
         return FileResponse(p) if p is not None else missing(split, name)
 
-    @app.get("/", response_class=HTMLResponse)
-    def index():
-        return (STATIC / "frames.html").read_text()
+    def page(file: str):
+        return lambda: HTMLResponse((STATIC / file).read_text())
+
+    for url, file in PAGES.items():
+        app.get(url, response_class=HTMLResponse)(page(file))
+    app.get("/studio.js")(lambda: FileResponse(STATIC / "studio.js",
+                                                media_type="text/javascript"))
 
     return app

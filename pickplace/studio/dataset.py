@@ -8,13 +8,15 @@ not in it (`..`, an absolute path, a file elsewhere) is simply not found.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 from pickplace.data.audit import (
+    AuditBox,
     FrameAudit,
     frame_key,
     frame_to_json,
@@ -24,17 +26,30 @@ from pickplace.data.audit import (
 )
 from pickplace.data.exhaustive import exhaustive_classes
 from pickplace.data.yolo import read_data_yaml, read_labels, split_images
+from pickplace.studio import review
+from pickplace.studio.proposals import Proposer
 from pickplace.vision.image import read_image
 
-Proposer = Callable[[Any], list[dict]]  # a BGR frame -> [{"bbox", "label", "score"}]
+
+@dataclass(frozen=True)
+class ReviewRule:
+    """When a proposal and a box disagree (configs/studio.yaml `studio.review`)."""
+
+    confidence: float  # a proposal at least this sure of its class is "confident"
+    support: float  # a box whose class no proposal on it gives this much is unsupported
+    iou: float  # boxes overlapping this much (or either centre inside the other) are one part
 
 
 class StudioData:
-    """A YOLO dataset root, its audit file and a proposer; every method takes (split, name)."""
+    """A YOLO dataset root, its audit file and proposals; every method takes (split, name).
 
-    def __init__(self, root: Path, audit: Path, exhaustive: Any = "all",
-                 propose: Proposer | None = None):
+    Proposals come from `fixed` (a proposals file, by image name) where it has the frame, else
+    from `propose` run on the frame once and kept in memory."""
+
+    def __init__(self, root: Path, audit: Path, exhaustive, propose: Proposer | None,
+                 rule: ReviewRule, fixed: Mapping[str, list[dict]] | None = None):
         self.root, self.audit_path, self.propose = Path(root).resolve(), Path(audit), propose
+        self.rule_review, self.fixed = rule, dict(fixed or {})
         self.classes: list[str] = read_data_yaml(self.root)["names"]
         self.index: dict[tuple[str, str], Path] = {}
         folder = self.root / "images"
@@ -44,10 +59,22 @@ class StudioData:
                 if p.resolve().is_relative_to(self.root):  # a symlink out is not ours to serve
                     self.index[(split, p.name)] = p
         names = [n for _, n in self.index]
+        self._exhaustive = exhaustive
         self.rule = exhaustive_classes(names, self.classes, exhaustive) if names else {}
+        self._sizes: dict[tuple[str, str], tuple[int, int]] = {}
+        self._proposed: dict[tuple[str, str], list[dict]] = {}
+        self._lock = threading.Lock()
 
     def path(self, split: str, name: str) -> Path | None:
         return self.index.get((split, name))
+
+    def add(self, split: str, path: Path) -> None:
+        """A frame written into `images/<split>/` while the studio runs (Capture): indexed, so
+        it is listed, served and reviewed like the rest."""
+        p = Path(path)
+        if p.resolve().is_relative_to(self.root):
+            self.index[(split, p.name)] = p
+            self.rule.update(exhaustive_classes([p.name], self.classes, self._exhaustive))
 
     def audit(self) -> dict[str, FrameAudit]:
         return read_audit(self.audit_path)
@@ -59,37 +86,145 @@ class StudioData:
         # boxes per class need no image size: the label file read at a size of 1 x 1
         return Counter(self._name(b) for b in read_labels(self.root, split, p, 1, 1))
 
+    def size(self, split: str, name: str) -> tuple[int, int]:
+        """(width, height), read once."""
+        key = (split, name)
+        if key not in self._sizes:
+            h, w = read_image(self.index[key]).shape[:2]
+            self._sizes[key] = (w, h)
+        return self._sizes[key]
+
+    def proposals(self, split: str, name: str, bgr=None) -> list[dict]:
+        """The frame's proposals: the file's, or the proposer's (run once, then kept)."""
+        if name in self.fixed:
+            return self.fixed[name]
+        key = (split, name)
+        with self._lock:
+            if key in self._proposed:
+                return self._proposed[key]
+        if self.propose is None:
+            return []
+        if bgr is None:
+            bgr = read_image(self.index[key])
+        self._sizes[key] = (bgr.shape[1], bgr.shape[0])
+        got = self.propose(bgr)
+        with self._lock:
+            self._proposed[key] = got
+        return got
+
+    def proposed(self) -> int:
+        """How many frames have their proposals now (all of them with a file)."""
+        return sum(self.known(s, n) for s, n in self.index)
+
+    def known(self, split: str, name: str) -> bool:
+        """Whether the frame's proposals are known (a frame with none cannot disagree)."""
+        return name in self.fixed or (split, name) in self._proposed
+
+    def warm(self, stop: threading.Event | None = None) -> None:
+        """Propose every frame (a background thread at start, so the queue fills while the
+        person works)."""
+        for split, name in list(self.index):
+            if stop is not None and stop.is_set():
+                return
+            self.proposals(split, name)
+
+    def state(self, split: str, name: str, audit: Mapping[str, FrameAudit] | None = None
+              ) -> FrameAudit:
+        """The frame as it stands: its audit entry, else its label file under the dataset's
+        exhaustive rule."""
+        audit = self.audit() if audit is None else audit
+        a = audit.get(frame_key(split, name))
+        if a is not None:
+            return a
+        w, h = self.size(split, name)
+        boxes = tuple(AuditBox(self._name(b), tuple(round(v, 3) for v in b.bbox), "label")
+                      for b in read_labels(self.root, split, self.index[(split, name)], w, h))
+        return FrameAudit(w, h, boxes, tuple(self.rule.get(name, ())))
+
+    def items(self, split: str, name: str, state: FrameAudit | None = None) -> list[dict]:
+        """The frame's review items, worst first, each with its `id` and `frame`."""
+        if not self.known(split, name):
+            return []
+        st = state or self.state(split, name)
+        r = self.rule_review
+        got = review.items(st, self.proposals(split, name), self.classes, r.confidence,
+                           r.support, r.iou)
+        key = frame_key(split, name)
+        for it in got:
+            x, y, w, h = it["bbox"]
+            it.update(frame=key, split=split, name=name,
+                      id=f"{key}#{it['kind']}:{x:.0f},{y:.0f},{w:.0f},{h:.0f}")
+        return got
+
     def listing(self) -> list[dict]:
-        """Every frame: split, name, boxes per class, whether it was reviewed (is in the audit)."""
+        """Every frame: split, name, boxes per class, whether it was reviewed (is in the audit),
+        and its open review items where its proposals are known (null before)."""
         audit = self.audit()
         out = []
         for (split, name), p in self.index.items():
             a = audit.get(frame_key(split, name))
             counts = Counter(b.label for b in a.boxes) if a else self._label_counts(split, p)
+            known = self.known(split, name)
             out.append({"split": split, "name": name, "boxes": dict(sorted(counts.items())),
                         "reviewed": a is not None,
-                        "exhaustive": list(a.exhaustive if a else self.rule.get(name, ()))})
+                        "exhaustive": list(a.exhaustive if a else self.rule.get(name, ())),
+                        "open": len(self.items(split, name, self.state(split, name, audit)))
+                        if known else None})
         return out
 
+    def queue(self) -> dict:
+        """Every open item of the dataset, worst first (`GET /api/review`)."""
+        audit = self.audit()
+        found = []
+        for split, name in self.index:
+            if self.known(split, name):
+                found += self.items(split, name, self.state(split, name, audit))
+        found.sort(key=lambda it: -it["severity"])
+        return {"items": found, "left": len(found), "frames": len(self.index),
+                "proposed": self.proposed(),
+                "by_kind": dict(sorted(Counter(it["kind"] for it in found).items()))}
+
+    def decide(self, body: Mapping) -> dict:
+        """A person's decision on one item (`POST /api/review`); ValueError when malformed,
+        LookupError when the item is no longer open."""
+        if not isinstance(body, Mapping) or not isinstance(body.get("id"), str):
+            raise ValueError("expected a JSON object with id, decision and (for add) label")
+        extra = set(body) - {"id", "decision", "label", "who"}
+        if extra:
+            raise ValueError(f"unknown field(s): {', '.join(sorted(extra))}")
+        key = body["id"].split("#", 1)[0]
+        split, _, name = key.partition("/")
+        if self.path(split, name) is None:
+            raise LookupError(f"no frame {key}")
+        label = body.get("label")
+        if label is not None and label not in self.classes:
+            raise ValueError(f"label={label!r}: not a class of {self.root.name} "
+                             f"({', '.join(self.classes)})")
+        st = self.state(split, name)
+        item = next((it for it in self.items(split, name, st) if it["id"] == body["id"]), None)
+        if item is None:
+            raise LookupError(f"{body['id']}: not an open item (decided already?)")
+        new = review.decide(st, item, str(body.get("decision")), label)
+        if new is not None:
+            new = replace(new, who=str(body.get("who") or ""), when=_now())
+            save_frame(self.audit_path, split, name, new)
+        return {"decided": body["id"], "decision": body.get("decision"),
+                "left": len(self.items(split, name))}
+
     def frame(self, split: str, name: str) -> dict | None:
-        """One frame: its size, boxes in pixels, the classes it boxes in full, proposals."""
+        """One frame: its size, boxes in pixels, the classes it boxes in full, its junk regions,
+        proposals and open review items."""
         p = self.path(split, name)
         if p is None:
             return None
         bgr = read_image(p)
-        h, w = bgr.shape[:2]
-        a = self.audit().get(frame_key(split, name))
-        if a is not None:
-            boxes = frame_to_json(a)["boxes"]
-            full = list(a.exhaustive)
-        else:
-            boxes = [{"label": self._name(b), "bbox": [round(v, 3) for v in b.bbox],
-                      "from": "label", "score": None}
-                     for b in read_labels(self.root, split, p, w, h)]
-            full = list(self.rule.get(name, ()))
-        return {"split": split, "name": name, "width": w, "height": h, "boxes": boxes,
-                "exhaustive": full, "reviewed": a is not None,
-                "proposals": self.propose(bgr) if self.propose else []}
+        self._sizes[(split, name)] = (bgr.shape[1], bgr.shape[0])
+        st = self.state(split, name)
+        self.proposals(split, name, bgr)
+        d = frame_to_json(st)
+        return {"split": split, "name": name, **d, "boxes": d["boxes"],
+                "reviewed": frame_key(split, name) in self.audit(),
+                "proposals": self.proposals(split, name), "items": self.items(split, name, st)}
 
     def save(self, split: str, name: str, body: Mapping) -> FrameAudit:
         """Validate a PUT body against the frame and write it to the audit; ValueError (nothing
@@ -99,13 +234,14 @@ class StudioData:
             raise KeyError(name)
         if not isinstance(body, Mapping):
             raise ValueError("expected a JSON object with 'boxes' and 'exhaustive'")
-        h, w = read_image(p).shape[:2]
-        extra = set(body) - {"boxes", "exhaustive", "who"}
+        w, h = self.size(split, name)
+        extra = set(body) - {"boxes", "exhaustive", "rejected", "who"}
         if extra:
             raise ValueError(f"unknown field(s): {', '.join(sorted(extra))}")
         frame = parse_frame({"width": w, "height": h, "boxes": body.get("boxes"),
-                             "exhaustive": body.get("exhaustive"), "who": body.get("who") or "",
-                             "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+                             "exhaustive": body.get("exhaustive"),
+                             "rejected": body.get("rejected") or [],
+                             "who": body.get("who") or "", "when": _now()})
         unknown = sorted({c for c in frame.exhaustive} - set(self.classes))
         if unknown:
             raise ValueError(f"exhaustive: {unknown[0]!r} is not a class of {self.root.name}")
@@ -113,15 +249,8 @@ class StudioData:
         return frame
 
 
-def extractor_proposals(extractor) -> Proposer:
-    """Unlabelled boxes from an extractor (`pickplace.vision.extractors`), for a dataset with no
-    model yet: each blob is a proposal of no class."""
-
-    def propose(bgr) -> list[dict]:
-        return [{"bbox": [int(v) for v in b.bbox], "label": None, "score": None}
-                for b in extractor(bgr)]
-
-    return propose
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
 
 def counts_by_class(frames: Sequence[Mapping]) -> dict[str, int]:

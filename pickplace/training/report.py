@@ -117,6 +117,24 @@ def save_checkpoint(
     return write_file(path, lambda f: torch.save(ckpt, f))
 
 
+def cv_outputs(res: ConfigResult, data: TrainData) -> bytes:
+    """cv_outputs.jsonl: every crop's held-out outputs, one line per frame
+    (`{"image", "crops": [{"bbox": [x, y, w, h] px, "target": [1/0/null per class], "cv":
+    {class: p}}]}`). Folds keep capture runs whole, so each output comes from a model that never
+    saw the frame: the studio's review queue reads them as out-of-fold proposals
+    (`studio.proposals=`)."""
+    rows: dict[int, list[dict]] = {}
+    t = data.t.numpy()
+    for i, p in zip(res.val_index, res.val_prob, strict=True):
+        img = int(data.crops.image[i])
+        rows.setdefault(img, []).append({
+            "bbox": [int(v) for v in data.crops.box[i]],
+            "target": [None if np.isnan(v) else float(v) for v in t[i]],
+            "cv": {c: round(float(v), 4) for c, v in zip(data.classes, p, strict=True)}})
+    return "".join(json.dumps({"image": data.crops.files[k], "crops": rows[k]}) + "\n"
+                   for k in sorted(rows)).encode()
+
+
 def write_metrics(path: Path, m: dict) -> Path:
     return write_file(path, lambda f: f.write((json.dumps(m, indent=1) + "\n").encode()))
 

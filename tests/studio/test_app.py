@@ -15,14 +15,19 @@ import urllib.request
 
 import pytest
 from fastapi.testclient import TestClient
+from omegaconf import OmegaConf
 
 from pickplace.data.audit import read_audit
 from pickplace.data.synth import SynthConfig, build, write
 from pickplace.data.yolo import read_data_yaml
 from pickplace.studio.app import make_app
-from pickplace.studio.dataset import StudioData, extractor_proposals
+from pickplace.studio.dataset import ReviewRule, StudioData
+from pickplace.studio.proposals import extractor_proposals
 from pickplace.vision.extractors import make_extractor
+from pickplace.vision.image import read_image
 from tests.conftest import ROOT
+
+RULE = ReviewRule(confidence=0.5, support=0.2, iou=0.3)  # configs/studio.yaml's
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +40,7 @@ def ds(tmp_path_factory):
 @pytest.fixture
 def client(ds, tmp_path):
     data = StudioData(ds, tmp_path / "audit.json", "all",
-                      extractor_proposals(make_extractor({"name": "robust"})))
+                      extractor_proposals(make_extractor({"name": "robust"})), RULE)
     return TestClient(make_app(data)), tmp_path / "audit.json"
 
 
@@ -129,7 +134,7 @@ def test_a_symlink_out_of_the_root_is_not_a_frame(ds, tmp_path):
     link = ds / "images" / "train" / "zz_link.jpg"
     link.symlink_to(outside)
     try:
-        c = TestClient(make_app(StudioData(ds, tmp_path / "a.json")))
+        c = TestClient(make_app(StudioData(ds, tmp_path / "a.json", "all", None, RULE)))
         assert c.get("/image/train/zz_link.jpg").status_code == 404
         assert all(f["name"] != "zz_link.jpg" for f in c.get("/api/frames").json()["frames"])
     finally:
@@ -137,7 +142,7 @@ def test_a_symlink_out_of_the_root_is_not_a_frame(ds, tmp_path):
 
 
 def test_with_a_token_every_request_needs_it(ds, tmp_path):
-    c = TestClient(make_app(StudioData(ds, tmp_path / "a.json"), token="s3cret"))
+    c = TestClient(make_app(StudioData(ds, tmp_path / "a.json", "all", None, RULE), token="s3cret"))
     assert c.get("/api/frames").status_code == 401
     assert c.get("/").status_code == 401
     assert c.get("/api/frames", headers={"Authorization": "Bearer wrong"}).status_code == 401
@@ -246,17 +251,30 @@ def test_the_frames_page_in_a_real_browser_shows_every_frame_and_the_progress(ds
         p.wait(10)
 
 
-def test_weights_are_said_to_have_no_effect_yet(ds, tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "pickplace.studio", "data=yolo",
-                          f"data.root={ds}", "port=0", f"studio.audit={tmp_path}/a.json",
-                          "weights=somewhere"], cwd=ROOT, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True,
-                         env={**os.environ, "PYTHONPATH": str(ROOT)})
-    try:
-        assert p.stdout.readline().startswith("studio: ")
-        assert p.stderr.readline().strip() == (
-            "studio: note: weights=somewhere has no effect yet: the proposals come from "
-            "extractor=robust")
-    finally:
-        p.terminate()
-        p.wait(10)
+def test_weights_give_the_exports_proposals_with_their_classes(ds, tmp_path):
+    from pickplace.runtime.load import predictor_from
+    from pickplace.studio.proposals import export_proposals
+    from tests.conftest import untrained_exports
+
+    ex = untrained_exports(tmp_path / "ex")
+    name = sorted(p.name for p in (ds / "images" / "scenes").iterdir())[0]
+    for kind in ("mlp", "heatnet"):
+        pred = predictor_from(OmegaConf.create({"weights": str(ex[kind]), "threads": 1,
+                                                "detector": "auto"}), "studio")
+        data = StudioData(ds, tmp_path / f"{kind}.json", "all", export_proposals(pred), RULE)
+        f = TestClient(make_app(data)).get(f"/api/frames/scenes/{name}").json()
+        want = pred.frame(read_image(ds / "images" / "scenes" / name))
+        assert [p["bbox"] for p in f["proposals"]] == [d["bbox"] for d in want], kind
+        assert [p["label"] for p in f["proposals"]] == [d["label"] for d in want]
+        if kind == "mlp":  # the extractor's blobs, each with both classes' outputs
+            assert want and all(set(p["probs"]) == {"CAP", "RES"} for p in f["proposals"])
+
+
+def test_a_missing_export_is_one_line_at_start(ds, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "pickplace.studio", "data=yolo", f"data.root={ds}",
+                        "port=0", f"studio.audit={tmp_path}/a.json", f"weights={tmp_path}/none"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert r.returncode == 2 and r.stdout == "", r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("studio: error: ") and "none" in lines[0]
