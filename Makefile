@@ -49,7 +49,7 @@ table1: $(VENV)
 	cp experiments/table1/synthetic/table1.md experiments/results/table1_synthetic.md
 	cp experiments/table1/synthetic/table1.csv experiments/results/table1_synthetic.csv
 	@if [ -d ../shared/data/partscounter ]; then \
-	  $(PY) -m pickplace.train -m +experiment=table1 data=partscounter data.crops=labels $(PC_STEPS) hydra.sweep.dir=experiments/table1/partscounter_10k progress=false && \
+	  $(PY) -m pickplace.train -m +experiment=table1 data=partscounter data.audit=null data.crops=labels $(PC_STEPS) hydra.sweep.dir=experiments/table1/partscounter_10k progress=false && \
 	  cp experiments/table1/partscounter_10k/table1.md experiments/results/table1_partscounter.md && \
 	  cp experiments/table1/partscounter_10k/table1.csv experiments/results/table1_partscounter.csv; \
 	else echo "table1: ../shared/data/partscounter absent; skipped the real-photo table"; fi
@@ -73,18 +73,35 @@ cnn: $(VENV)
 REAL_MODEL := model=cnn optim=adam optim.epochs=60
 REAL_RUN := experiments/runs/partscounter_holdout
 PC       := ../shared/data/partscounter
+# Trained on the audited labels (data/audits/partscounter.audit.json, data=partscounter's default)
+# and scored both on them and on the labels as shipped. The other training, on the labels as
+# shipped: make real REAL_LABELS=shipped (its own run, export and outputs, tagged _shipped).
+REAL_LABELS ?= audited
+PC_AUDIT := data/audits/partscounter.audit.json
+ifeq ($(REAL_LABELS),shipped)
+REAL_TRAIN := data.audit=null
+REAL_TAG   := _shipped
+else
+REAL_TRAIN :=
+REAL_TAG   :=
+endif
+REAL_OUT := experiments/real$(REAL_TAG)
+REAL_X   := checkpoints/partscounter$(REAL_TAG)
 real: $(VENV)
 	@test -d $(PC) || { echo "real: $(PC) absent (real photos are kept outside the project)"; exit 2; }
-	$(PY) -m pickplace.train data=partscounter data.holdout=0.2 $(REAL_MODEL) hydra.run.dir=$(REAL_RUN) progress=false
-	$(PY) -m pickplace.export run=$(REAL_RUN) out=checkpoints/partscounter
-	$(PY) -m pickplace.predict weights=checkpoints/partscounter source=$(PC) split=train only=$(REAL_RUN)/holdout.txt out=experiments/real/holdout.jsonl save_images=true
-	$(PY) -m pickplace.predict weights=checkpoints/partscounter source=$(PC) split=train only=$(REAL_RUN)/holdout.txt detector=labels out=experiments/real/holdout_labels.jsonl
-	$(PY) -m pickplace.evaluate predictions=experiments/real/holdout.jsonl source=$(PC) split=train only=$(REAL_RUN)/holdout.txt out=experiments/real/holdout_eval
-	$(PY) -m pickplace.evaluate predictions=experiments/real/holdout_labels.jsonl source=$(PC) split=train only=$(REAL_RUN)/holdout.txt out=experiments/real/holdout_labels_eval
-	cp experiments/real/holdout_eval/table2.md experiments/results/table2_partscounter_holdout.md
-	cp experiments/real/holdout_labels_eval/table2.md experiments/results/table2_partscounter_holdout_labels.md
-	cp experiments/real/holdout_eval/table2.png experiments/results/figures/table2_partscounter_holdout.png
-	cp experiments/real/holdout_eval/pr.png experiments/results/figures/pr_partscounter_holdout.png
+	$(PY) -m pickplace.train data=partscounter data.holdout=0.2 $(REAL_TRAIN) $(REAL_MODEL) hydra.run.dir=$(REAL_RUN)$(REAL_TAG) progress=false
+	$(PY) -m pickplace.export run=$(REAL_RUN)$(REAL_TAG) out=$(REAL_X)
+	$(PY) -m pickplace.predict weights=$(REAL_X) source=$(PC) split=train only=$(REAL_RUN)$(REAL_TAG)/holdout.txt out=$(REAL_OUT)/holdout.jsonl save_images=true
+	$(PY) -m pickplace.predict weights=$(REAL_X) source=$(PC) split=train only=$(REAL_RUN)$(REAL_TAG)/holdout.txt detector=labels out=$(REAL_OUT)/holdout_labels.jsonl
+	$(PY) -m pickplace.predict weights=$(REAL_X) source=$(PC) split=train only=$(REAL_RUN)$(REAL_TAG)/holdout.txt detector=labels audit=$(PC_AUDIT) out=$(REAL_OUT)/holdout_labels_audited.jsonl
+	$(PY) -m pickplace.evaluate predictions=$(REAL_OUT)/holdout.jsonl source=$(PC) split=train only=$(REAL_RUN)$(REAL_TAG)/holdout.txt out=$(REAL_OUT)/holdout_eval
+	$(PY) -m pickplace.evaluate predictions=$(REAL_OUT)/holdout.jsonl source=$(PC) split=train only=$(REAL_RUN)$(REAL_TAG)/holdout.txt audit=$(PC_AUDIT) out=$(REAL_OUT)/holdout_eval_audited
+	$(PY) -m pickplace.evaluate predictions=$(REAL_OUT)/holdout_labels.jsonl source=$(PC) split=train only=$(REAL_RUN)$(REAL_TAG)/holdout.txt out=$(REAL_OUT)/holdout_labels_eval
+	$(PY) -m pickplace.evaluate predictions=$(REAL_OUT)/holdout_labels_audited.jsonl source=$(PC) split=train only=$(REAL_RUN)$(REAL_TAG)/holdout.txt audit=$(PC_AUDIT) out=$(REAL_OUT)/holdout_labels_eval_audited
+	cp $(REAL_OUT)/holdout_eval/table2.md experiments/results/table2_partscounter_holdout$(REAL_TAG).md
+	cp $(REAL_OUT)/holdout_eval_audited/table2.md experiments/results/table2_partscounter_holdout$(REAL_TAG)_scored_audited.md
+	cp $(REAL_OUT)/holdout_labels_eval/table2.md experiments/results/table2_partscounter_holdout$(REAL_TAG)_labels.md
+	cp $(REAL_OUT)/holdout_eval_audited/pr.png experiments/results/figures/pr_partscounter_holdout$(REAL_TAG).png
 
 # Detections JSONL for the synthetic scenes, with annotated images and the paper's stage pictures.
 extract: $(VENV)

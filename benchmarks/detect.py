@@ -142,7 +142,15 @@ def main(argv: list[str] | None = None) -> int:
                     "-1: not pinned")
     ap.add_argument("--workdir", type=Path, default=Path("experiments/detect"))
     ap.add_argument("--out", type=Path, default=None, help="also write the tables here (.md)")
+    ap.add_argument("--train-labels", choices=("audited", "shipped"), default="audited",
+                    help="the real frames' labels the trainings read: the audit "
+                    "(data/audits/partscounter.audit.json, the default) or as shipped")
+    ap.add_argument("--rows", default="cnn,heatnet,both", help="the rows to build (comma list "
+                    "of cnn, heatnet, both; both needs cnn)")
     args = ap.parse_args(argv)
+    rows = [r for r in ROWS if r in args.rows.split(",")]
+    if "both" in rows and "cnn" not in rows:
+        raise SystemExit("detect bench: --rows: both (heatnet + CNN) needs cnn")
     command = shlex.join(["python", "benchmarks/detect.py",
                           *(sys.argv[1:] if argv is None else argv)])
     out = args.out.resolve() if args.out else None
@@ -165,26 +173,32 @@ def main(argv: list[str] | None = None) -> int:
     cnn, hn = w / "cnn", w / "heatnet"
     cnn_x, hn_x = w / "cnn_export", w / "heatnet_export"
 
-    run(["-m", "pickplace.train", "data=mix", "data.sets.real.holdout=0.2", "model=cnn",
-         "optim=adam", f"optim.epochs={args.cnn_epochs}", f"folds={args.folds}",
-         f"hydra.run.dir={cnn}", "progress=false"])
-    run(["-m", "pickplace.export", f"run={cnn}", f"out={cnn_x}"])
+    labels = ["data.sets.real.audit=null"] if args.train_labels == "shipped" else []
+    audit = real.audit  # the audited labels the real frames are also scored on
+    if "cnn" in rows:
+        run(["-m", "pickplace.train", "data=mix", "data.sets.real.holdout=0.2", "model=cnn",
+             "optim=adam", f"optim.epochs={args.cnn_epochs}", f"folds={args.folds}", *labels,
+             f"hydra.run.dir={cnn}", "progress=false"])
+        run(["-m", "pickplace.export", f"run={cnn}", f"out={cnn_x}"])
     steps = [] if args.steps is None else [f"optim.steps={args.steps}"]
-    run(["-m", "pickplace.train", "task=detect", *steps, f"hydra.run.dir={hn}", "progress=false"])
+    run(["-m", "pickplace.train", "task=detect", *steps, *labels, f"hydra.run.dir={hn}",
+         "progress=false"])
     run(["-m", "pickplace.export", f"run={hn}", f"out={hn_x}"])
 
     # Both rows must be tested on frames neither trained on: the same capture runs held out.
     hm = json.loads((hn / "metrics.json").read_text())
     held = sorted(n.removeprefix("real/") for n in hm["held_out_names"] if n.startswith("real/"))
-    cnn_held = sorted((cnn / "holdout_real.txt").read_text().split())
-    assert held == cnn_held, (f"heatnet holds out {len(held)} real frames, the CNN run "
-                              f"{len(cnn_held)}: not the same list")
+    if "cnn" in rows:
+        cnn_held = sorted((cnn / "holdout_real.txt").read_text().split())
+        assert held == cnn_held, (f"heatnet holds out {len(held)} real frames, the CNN run "
+                                  f"{len(cnn_held)}: not the same list")
     only = w / "heldout_real.txt"
     write_file(only, "".join(n + "\n" for n in held).encode())
     n_runs = len(np.unique(capture_runs(held, float(real.run_gap_s))))
-    secs = {"cnn": json.loads((cnn / "metrics.json").read_text())["train_seconds"],
-            "heatnet": hm["train_seconds"]}
-    secs["both"] = secs["cnn"] + secs["heatnet"]
+    secs = {"heatnet": hm["train_seconds"]}
+    if "cnn" in rows:
+        secs["cnn"] = json.loads((cnn / "metrics.json").read_text())["train_seconds"]
+        secs["both"] = secs["cnn"] + secs["heatnet"]
 
     weights = {"cnn": [f"weights={cnn_x}", "detector=pipeline"],
                "heatnet": [f"weights={hn_x}", "detector=learned"],
@@ -193,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
              "tray": [f"source={tray.root}", f"split={tray.scene_split}"]}
     partial = {"real": "partial=prefix", "tray": "partial=none"}
     res: dict[tuple[str, str], dict] = {}
-    for row, wts in weights.items():
+    for row, wts in [(r, weights[r]) for r in rows]:
         for test, src in tests.items():
             jsonl = w / f"{row}_{test}.jsonl"
             said = run(["-m", "pickplace.predict", *wts, *src, "threads=1", f"out={jsonl}"], pin)
@@ -203,6 +217,12 @@ def main(argv: list[str] | None = None) -> int:
                  f"out={ev}"])
             m = json.loads((ev / "metrics.json").read_text())
             m["ms"] = float(ms.group(1)) if ms else float("nan")
+            if test == "real" and audit is not None:  # the same detections, audited truth
+                run(["-m", "pickplace.evaluate", f"predictions={jsonl}", *src, partial[test],
+                     f"audit={audit}", f"out={ev}_audited"])
+                res[(row, "real_audited")] = {
+                    **json.loads((Path(f"{ev}_audited") / "metrics.json").read_text()),
+                    "ms": m["ms"]}
             if test == "tray":
                 m.update(tray_extras(jsonl, tray_root, str(tray.scene_split), classes))
             res[(row, test)] = m
@@ -212,21 +232,26 @@ def main(argv: list[str] | None = None) -> int:
     md = ["# Learned detector vs robust extractor + CNN (issue 13, item 5)", "",
           f"Measured at {state} on {os.cpu_count()} cores (`nproc`; load average {load:.1f} at "
           f"the start), {time.perf_counter() - t_all:.0f} s in all: `{command}`", "",
-          f"## Real held-out capture runs ({real.root})", "",
+          f"## Real held-out capture runs ({real.root}), trained on the labels "
+          f"{args.train_labels}", "",
           "| row | found % | whole system % | CAP precision % | RES precision % "
           "| median centre error cm | ms / frame | train s |",
           "|---|---:|---:|---:|---:|---:|---:|---:|",
           f"| target (issue 13) | {t['found']} | {t['whole']} | {t['CAP']} | {t['RES']} | — "
           f"| {t['ms']} | — |"]
-    for row, name in ROWS.items():
-        m = res[(row, "real")]
-        px = m["center_error_px_median"]
-        md.append(f"| {name} | {pct(m['fe_accuracy'])} | {pct(m['whole_system_accuracy'])} | "
-                  f"{pct(m['per_class']['CAP']['precision'])} | "
-                  f"{pct(m['per_class']['RES']['precision'])} | "
-                  f"{num(None if px is None else px / ppcm, 3)} | {num(m['ms'], 1)} | "
-                  f"{secs[row]:.0f} |")
-    r0 = res[("cnn", "real")]
+    scorings = [("real", "labels as shipped")] + (
+        [("real_audited", f"audited labels ({audit})")] if audit is not None else [])
+    for test, said in scorings:
+        for row in rows:
+            m = res[(row, test)]
+            px = m["center_error_px_median"]
+            md.append(f"| {ROWS[row]}, scored on the {said} | {pct(m['fe_accuracy'])} | "
+                      f"{pct(m['whole_system_accuracy'])} | "
+                      f"{pct(m['per_class']['CAP']['precision'])} | "
+                      f"{pct(m['per_class']['RES']['precision'])} | "
+                      f"{num(None if px is None else px / ppcm, 3)} | {num(m['ms'], 1)} | "
+                      f"{secs[row]:.0f} |")
+    r0 = res[(rows[0], "real")]
     pc = r0["per_class"]
     md += ["", f"{r0['images']} frames in {n_runs} capture runs (`task.holdout: 0.2` = "
            "`data.sets.real.holdout=0.2`, seed "
@@ -244,8 +269,8 @@ def main(argv: list[str] | None = None) -> int:
            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
            f"| target (issue 13) | {t['found']} | {t['touch']} | — | — | — | {t['cm']} | — "
            f"| {t['ms']} | — |"]
-    for row, name in ROWS.items():
-        m = res[(row, "tray")]
+    for row in rows:
+        name, m = ROWS[row], res[(row, "tray")]
         md.append(f"| {name} | {pct(m['fe_accuracy'])} | "
                   f"{pct(m['touch_found'] / m['touch_n'] if m['touch_n'] else None)} | "
                   f"{pct(m['whole_system_accuracy'])} | "
@@ -253,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{pct(m['per_class']['RES']['precision'])} | {num(m['cm_calibrated'], 3)} | "
                   f"{num(m['center_error_cm_median'], 3)} | {num(m['ms'], 1)} | "
                   f"{secs[row]:.0f} |")
-    r0 = res[("cnn", "tray")]
+    r0 = res[(rows[0], "tray")]
     md += ["", f"{r0['images']} frames, {r0['objects']} CAP and RES objects ({r0['capacitors']} "
            f"CAP, {r0['non_capacitors']} RES; OTHER parts unscored, a detection on one is "
            f"false), {r0['touch_n']} of them touching another part (meta `touching`; found = "
@@ -263,6 +288,9 @@ def main(argv: list[str] | None = None) -> int:
            "evaluate's figure maps pixels with the export's one workspace scale instead, while "
            "each tray frame draws its own scale (30-60 px/cm) and tilt.", "",
            "## Notes", "",
+           f"- Trained on the real frames' labels {args.train_labels}"
+           + (f" (data.sets.real.audit={audit})" if args.train_labels == "audited" else
+              " (data.sets.real.audit=null)") + ".",
            f"- CNN: {args.folds}-fold CV + the final model, `optim.epochs={args.cnn_epochs}`; "
            "its export's reject thresholds come from the CV predictions (row 1, and row 3's "
            "OTHER).",

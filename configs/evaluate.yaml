@@ -7,6 +7,8 @@ predictions: null           # detections JSONL from pickplace.predict (or extrac
 source: null                # the YOLO dataset root whose labels are the truth: required
 split: null                 # the split scored (default: scenes if the dataset has it, else the first)
 only: null                  # a file of image names (e.g. a run's holdout.txt): score just those
+audit: null                 # an audit file (pickplace.studio): its frames are scored on its boxes and
+                            #   the classes it boxes in full; null: the labels as shipped
 out: null                   # output folder (default: <predictions stem>_eval/ beside the JSONL)
 classes: [CAP, RES]         # classes scored; the first is the paper's "capacitor", the rest not
 partial: auto               # none: every frame labels every class | prefix: by labelled_classes |

@@ -9,6 +9,8 @@ weights: null                # an export folder (model.onnx + pickplace.json): r
 source: null                 # an image, a folder of images, or a YOLO dataset root: required
 split: null                  # for a YOLO root: the split to read (default: scenes, else the first)
 only: null                   # a file of image names (e.g. a run's holdout.txt): process just those
+audit: null                  # with detector=labels: an audit file (pickplace.studio) whose boxes replace
+                             #   the label files' for the frames it lists
 detector: auto               # auto: learned for a heatnet export, else pipeline | pipeline: extract, then
                              #   classify | labels: classify the label boxes | learned: heatnet (task=detect)
 classifier: null             # with a heatnet export: a classifier export that relabels its boxes (its

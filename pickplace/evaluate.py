@@ -15,6 +15,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.cli import hydra_main
+from pickplace.data.audit import read_audit, resolve_audit
 from pickplace.data.sources import list_source, read_names
 from pickplace.detections import read_jsonl
 from pickplace.errors import UserError
@@ -79,7 +80,9 @@ def run(cfg: DictConfig) -> None:
         if root is None:
             raise UserError(f"source={cfg.source}: not a YOLO dataset root (no data.yaml)")
         only = read_names(cfg.only) if cfg.only else None
-        ev = evaluate_split(records, root, split, classes, str(cfg.partial), mapping, only)
+        a = resolve_audit(cfg.audit, "audit")
+        ev = evaluate_split(records, root, split, classes, str(cfg.partial), mapping, only,
+                            read_audit(a) if a else None)
     except (ValueError, FileNotFoundError) as e:
         raise UserError(str(e)) from None
     if records and len(ev.missing) == len(ev.scenes):
@@ -87,7 +90,8 @@ def run(cfg: DictConfig) -> None:
     for w in ev.warnings:
         print(f"evaluate: warning: {w}", file=sys.stderr)
     out = Path(cfg.out) if cfg.out else pred.with_name(pred.stem + "_eval")
-    extra = {"predictions": str(pred), "source": str(root), "split": split}
+    extra = {"predictions": str(pred), "source": str(root), "split": split,
+             "audit": None if a is None else str(a)}
     m = summarize(ev, extra, thresholds(cfg))
     try:
         write_outputs(out, m)

@@ -25,19 +25,25 @@ from pickplace.vision.image import write_image
 
 
 def _label_boxes(
-    root: Path, split: str, path: Path, w: int, h: int, classes: list[str], names: list[str]
+    root: Path, split: str, path: Path, w: int, h: int, classes: list[str], names: list[str],
+    audit=None,
 ) -> list[tuple[int, int, int, int]]:
-    """The image's label boxes of the model's classes, in whole pixels cut as in training."""
+    """The image's label boxes (the audit's, for a frame it lists) of the model's classes, in
+    whole pixels cut as in training."""
     return [
         pixel_box(b.bbox, w, h)
-        for b in read_labels(root, split, path, w, h)
-        if b.cls < len(names) and names[b.cls] in classes
+        for b in read_labels(root, split, path, w, h, audit, names)
+        if b.class_name(names) in classes
     ]
 
 
 def _labels_note(cfg: DictConfig) -> list[str]:
-    """detector=labels classifies the label boxes: an extractor given then finds nothing."""
-    if cfg.detector != "labels" or not cfg.get("extractor"):
+    """detector=labels classifies the label boxes: an extractor given then finds nothing, and
+    an audit (which only changes label boxes) does nothing for the other detectors."""
+    if cfg.detector != "labels":
+        return [f"audit={cfg.audit} has no effect without detector=labels"] if cfg.get(
+            "audit") else []
+    if not cfg.get("extractor"):
         return []
     return [f"{setting('extractor', cfg.extractor.name)} has no effect with detector=labels "
             "(the label boxes are classified)"]
@@ -53,13 +59,19 @@ def run(cfg: DictConfig) -> None:
     files, root, split = list_source(cfg.source, cfg.split)
     files = keep_only(files, read_names(cfg.only) if cfg.only else None, f"only={cfg.only}")
     say("predict", split_note(cfg.split, cfg.source, root) + _labels_note(cfg))
-    names = None
+    names, audit = None, None
     if cfg.detector == "labels":
         if root is None:
             raise UserError("detector=labels needs source= to be a YOLO dataset root")
+        from pickplace.data.audit import read_audit, resolve_audit
         from pickplace.data.yolo import read_data_yaml
 
         names = read_data_yaml(root)["names"]
+        try:
+            a = resolve_audit(cfg.get("audit"), "audit")
+            audit = read_audit(a) if a else None
+        except (ValueError, FileNotFoundError) as e:
+            raise UserError(str(e)) from None
     out = Path(cfg.out)
     img_dir = out.with_name(out.stem + "_images")
     records, per_frame, first = [], [], None
@@ -71,7 +83,7 @@ def run(cfg: DictConfig) -> None:
             dets = pred.frame(bgr)
         else:
             try:
-                boxes = _label_boxes(root, split, path, w, h, pred.bundle.classes, names)
+                boxes = _label_boxes(root, split, path, w, h, pred.bundle.classes, names, audit)
             except ValueError as e:  # a malformed label file: reported, that image skipped
                 if len(files) == 1:
                     raise UserError(str(e)) from None

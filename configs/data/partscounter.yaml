@@ -20,5 +20,6 @@ negatives: true                # blobs on no label box: 0 for the class the fram
 exhaustive:                    # its README: each frame boxes every part of ONE class
   "3_*": [CAP]                 # 3_* frames box every capacitor (and no resistor)
   "1_*": [RES]                 # 1_* frames box every resistor (and no capacitor)
-audit: null                    # corrections from the studio (pickplace.studio): the frames it lists get its
-                               #   boxes and per-frame exhaustive classes; null: the labels as shipped
+audit: data/audits/partscounter.audit.json  # our audit of these frames with the studio's review
+                               #   queue (README): the frames it lists get its boxes and per-frame exhaustive
+                               #   classes; data.audit=null: the labels as shipped

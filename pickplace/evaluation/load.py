@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pickplace.data.audit import FrameAudit, frame_key
 from pickplace.data.exhaustive import rule_for
 from pickplace.data.sources import keep_only
 from pickplace.data.yolo import label_path, pixel_box, read_data_yaml, read_labels, split_images
@@ -80,16 +81,22 @@ def read_frame(
     labelled: tuple[str, ...],
     rec: dict | None,
     meta: dict | None,
+    audit: Mapping[str, FrameAudit] | None = None,
 ) -> tuple[Frame, str | None]:
-    """One image's frame (boxes of the classes it labels) and a warning, if any."""
+    """One image's frame (boxes of the classes it labels) and a warning, if any. A frame of
+    `audit` is scored on the audit's boxes (`labelled`: the classes it boxes in full)."""
     size = rec or meta or {"width": 1, "height": 1}  # sizes matter only to place detections
     w, h = size["width"], size["height"]
-    boxes = read_labels(root, split, image, w, h)
+    fa = audit.get(frame_key(split, image.name)) if audit else None
+    if fa is not None:
+        meta = None  # the generator's centres pair with its own boxes, not a person's
+    boxes = read_labels(root, split, image, w, h, audit, names)
     for b in boxes:
-        if b.cls >= len(names):
+        if b.class_name(names) is None:
             lp = label_path(root, split, image)
             raise ValueError(f"{lp}: class id {b.cls} is not among data.yaml names {names}")
-    keep = [k for k, b in enumerate(boxes) if names[b.cls] in labelled]
+    label_of = [b.class_name(names) for b in boxes]
+    keep = [k for k, c in enumerate(label_of) if c in labelled]
     centers, warning = None, None
     if meta is not None:
         objs = meta.get("objects", [])
@@ -101,7 +108,7 @@ def read_frame(
         image=image.name,
         # The label box in whole pixels, as the model was trained on and is served for it.
         boxes=np.array([pixel_box(boxes[k].bbox, w, h) for k in keep], np.float64).reshape(-1, 4),
-        labels=tuple(names[boxes[k].cls] for k in keep),
+        labels=tuple(label_of[k] for k in keep),
         labelled=labelled,
         detections=None if rec is None else rec["detections"],
         centers_cm=centers,
@@ -117,10 +124,12 @@ def evaluate_split(
     partial: str = "auto",
     mapping: Mapping[str, Sequence] | None = None,
     only: set[str] | None = None,
+    audit: Mapping[str, FrameAudit] | None = None,
 ) -> Evaluation:
     """Score predictions records (the JSONL contract) against a YOLO split's labels.
 
-    `only` (image names or stems) restricts the split, e.g. to a run's held-out frames."""
+    `only` (image names or stems) restricts the split, e.g. to a run's held-out frames; the
+    frames of `audit` (data/audit.py) are scored on its boxes and exhaustive classes."""
     root = Path(root)
     names = read_data_yaml(root)["names"]
     bad = [c for c in classes if c not in names]
@@ -128,12 +137,17 @@ def evaluate_split(
         raise ValueError(f"classes={list(classes)}: {bad or 'none'} not in {root}/data.yaml names")
     images = keep_only(split_images(root, split), only)
     mode, labelled = resolve_partial([p.name for p in images], classes, partial, mapping or {})
+    for p in images:  # an audited frame says itself which classes it boxes in full
+        fa = audit.get(frame_key(split, p.name)) if audit else None
+        if fa is not None:
+            labelled[p.name] = tuple(c for c in classes if c in fa.exhaustive)
     got, warnings, unknown = match_records(images, records)
     meta = read_meta(root, split)
     scenes = []
     for p in images:
         m = None if meta is None else meta.get(p.name)
-        frame, warn = read_frame(root, split, p, names, labelled[p.name], got.get(p.name), m)
+        frame, warn = read_frame(root, split, p, names, labelled[p.name], got.get(p.name), m,
+                                 audit)
         warnings += [warn] if warn else []
         scenes.append(score_frame(frame, classes))
     missing = [p.name for p in images if p.name not in got]

@@ -316,13 +316,13 @@ COMMANDS: Mapping[str, Table] = {
     },
     "predict": {
         "extractor": EXTRACTOR, "workspace": WORKSPACE,
-        "weights": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
+        "weights": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE, "audit": MAYBE,
         "detector": choice("auto", "pipeline", "labels", "learned"), "classifier": MAYBE,
         "out": Out(kind="file", siblings=(("save_images", "_images"),)),
         "save_images": Bool(), "threads": THREADS, "reject": REJECT,
     },
     "evaluate": {
-        "predictions": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE,
+        "predictions": MAYBE, "source": MAYBE, "split": MAYBE, "only": MAYBE, "audit": MAYBE,
         "out": Out(kind="folder", null=True, beside=("predictions", "_eval")),
         "classes": Seq(Text(hint="a class name"), min_n=1, unique=True),
         "partial": choice("none", "prefix", "auto"),

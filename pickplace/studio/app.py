@@ -18,6 +18,7 @@ from pathlib import Path
 from fastapi import FastAPI, Request
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 
+from pickplace.studio.capture import make_capture_router
 from pickplace.studio.dataset import StudioData, counts_by_class
 
 STATIC = Path(__file__).resolve().parent / "static"
@@ -89,6 +90,8 @@ def make_app(data: StudioData, token: str | None = None) -> FastAPI:
     def image(split: str, name: str):
         p = data.path(split, name)
         return FileResponse(p) if p is not None else missing(split, name)
+
+    app.include_router(make_capture_router(data))  # POST /api/capture, its preview, /capture
 
     def page(file: str):
         return lambda: HTMLResponse((STATIC / file).read_text())

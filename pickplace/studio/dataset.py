@@ -114,7 +114,7 @@ class StudioData:
 
     def proposed(self) -> int:
         """How many frames have their proposals now (all of them with a file)."""
-        return sum(self.known(s, n) for s, n in self.index)
+        return sum(self.known(s, n) for s, n in list(self.index))
 
     def known(self, split: str, name: str) -> bool:
         """Whether the frame's proposals are known (a frame with none cannot disagree)."""
@@ -161,27 +161,30 @@ class StudioData:
         and its open review items where its proposals are known (null before)."""
         audit = self.audit()
         out = []
-        for (split, name), p in self.index.items():
+        for (split, name), p in list(self.index.items()):  # Capture may add frames meanwhile
             a = audit.get(frame_key(split, name))
-            counts = Counter(b.label for b in a.boxes) if a else self._label_counts(split, p)
             known = self.known(split, name)
+            # A frame with proposals has its size: its state (one label read) gives both.
+            st = self.state(split, name, audit) if known else None
+            counts = Counter(b.label for b in st.boxes) if st else (
+                Counter(b.label for b in a.boxes) if a else self._label_counts(split, p))
             out.append({"split": split, "name": name, "boxes": dict(sorted(counts.items())),
                         "reviewed": a is not None,
                         "exhaustive": list(a.exhaustive if a else self.rule.get(name, ())),
-                        "open": len(self.items(split, name, self.state(split, name, audit)))
-                        if known else None})
+                        "open": len(self.items(split, name, st)) if known else None})
         return out
 
     def queue(self) -> dict:
         """Every open item of the dataset, worst first (`GET /api/review`)."""
         audit = self.audit()
         found = []
-        for split, name in self.index:
+        for split, name in list(self.index):
             if self.known(split, name):
                 found += self.items(split, name, self.state(split, name, audit))
         found.sort(key=lambda it: -it["severity"])
         return {"items": found, "left": len(found), "frames": len(self.index),
-                "proposed": self.proposed(),
+                "proposed": self.proposed(), "complete": self.propose is None or
+                self.proposed() == len(self.index),
                 "by_kind": dict(sorted(Counter(it["kind"] for it in found).items()))}
 
     def decide(self, body: Mapping) -> dict:

@@ -18,6 +18,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
+import numpy as np
+
 from pickplace.data.audit import AuditBox, FrameAudit
 from pickplace.detections import OTHER
 
@@ -45,6 +47,24 @@ def same_part(a: Sequence[float], b: Sequence[float], min_iou: float) -> bool:
     return iou(a, b) >= min_iou or _centre_in(a, b) or _centre_in(b, a)
 
 
+def same_parts(a: Sequence, b: Sequence, min_iou: float) -> np.ndarray:
+    """`same_part` of every box of `a` with every box of `b`, as an (len(a), len(b)) bool array
+    (one numpy pass: a frame's ~30 proposals against its boxes, 200 frames on every listing)."""
+    A = np.asarray(a, np.float64).reshape(-1, 1, 4)
+    B = np.asarray(b, np.float64).reshape(1, -1, 4)
+    ax0, ay0, aw, ah = (A[..., k] for k in range(4))
+    bx0, by0, bw, bh = (B[..., k] for k in range(4))
+    ix = np.clip(np.minimum(ax0 + aw, bx0 + bw) - np.maximum(ax0, bx0), 0, None)
+    iy = np.clip(np.minimum(ay0 + ah, by0 + bh) - np.maximum(ay0, by0), 0, None)
+    inter = ix * iy
+    union = aw * ah + bw * bh - inter
+    over = np.where(union > 0, inter / np.where(union > 0, union, 1), 0) >= min_iou
+    acx, acy, bcx, bcy = ax0 + aw / 2, ay0 + ah / 2, bx0 + bw / 2, by0 + bh / 2
+    a_in_b = (bx0 <= acx) & (acx <= bx0 + bw) & (by0 <= acy) & (acy <= by0 + bh)
+    b_in_a = (ax0 <= bcx) & (bcx <= ax0 + aw) & (ay0 <= bcy) & (bcy <= ay0 + ah)
+    return over | a_in_b | b_in_a
+
+
 def class_scores(p: Mapping) -> dict[str, float]:
     """A proposal's score per class: its `probs`, else its one label's score; {} when it has
     no class (the extractor's blobs)."""
@@ -69,10 +89,13 @@ def items(frame: FrameAudit, proposals: Sequence[Mapping], classes: Sequence[str
     `proposal`: indices into the frame's boxes / the proposals), worst first."""
     out: list[dict] = []
     scored = [class_scores(p) for p in proposals]
+    pb = [p["bbox"] for p in proposals]
+    on_box = same_parts(pb, [b.bbox for b in frame.boxes], min_iou)  # (proposals, boxes)
+    on_junk = same_parts(pb, frame.rejected, min_iou).any(axis=1)
     for j, b in enumerate(frame.boxes):
         if b.checked or b.label not in classes:
             continue
-        near = [i for i, p in enumerate(proposals) if same_part(p["bbox"], b.bbox, min_iou)]
+        near = np.nonzero(on_box[:, j])[0].tolist()
         if any(scored[i] for i in near):  # a model with classes had a say here
             sup = max(scored[i].get(b.label, 0.0) for i in near)
             k, v = max((_best(scored[i], classes) for i in near), key=lambda kv: kv[1])
@@ -89,9 +112,7 @@ def items(frame: FrameAudit, proposals: Sequence[Mapping], classes: Sequence[str
         k, v = _best(scored[i], [c for c in classes if c in frame.exhaustive])
         if k is None or v < confidence:
             continue
-        if any(same_part(p["bbox"], b.bbox, min_iou) for b in frame.boxes):
-            continue
-        if any(same_part(p["bbox"], r, min_iou) for r in frame.rejected):
+        if on_box[i].any() or on_junk[i]:
             continue
         out.append({"kind": "missing", "bbox": [float(x) for x in p["bbox"]], "label": k,
                     "score": v, "severity": v, "proposal": i})

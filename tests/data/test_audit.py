@@ -25,10 +25,12 @@ from pickplace.training.data import crop_spec, load_train_data
 from tests.conftest import compose_cfg
 
 GOOD = {"width": 100, "height": 50,
-        "boxes": [{"label": "CAP", "bbox": [10, 5, 20, 10], "from": "label", "score": None},
+        "boxes": [{"label": "CAP", "bbox": [10, 5, 20, 10], "from": "label", "score": None,
+                   "checked": False},
                   {"label": "OTHER", "bbox": [60.5, 20, 40, 30], "from": "proposal",
-                   "score": 0.93}],
-        "exhaustive": ["CAP"], "who": "ann", "when": "2026-12-19T00:40:00Z"}
+                   "score": 0.93, "checked": True}],
+        "exhaustive": ["CAP"], "rejected": [[1.0, 2.0, 3.0, 4.0]], "who": "ann",
+        "when": "2026-12-19T00:40:00Z"}
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +41,11 @@ def tiny(tmp_path_factory):
 
 def test_a_frame_reads_back_as_it_was_written():
     f = parse_frame(GOOD)
-    assert f.boxes[1] == AuditBox("OTHER", (60.5, 20.0, 40.0, 30.0), "proposal", 0.93)
+    assert f.boxes[1] == AuditBox("OTHER", (60.5, 20.0, 40.0, 30.0), "proposal", 0.93, True)
+    assert f.rejected == ((1.0, 2.0, 3.0, 4.0),)
+    old = parse_frame({k: v for k, v in GOOD.items() if k != "rejected"})  # both keys optional
+    assert old.rejected == () and not parse_frame({**GOOD, "boxes": [
+        {k: v for k, v in GOOD["boxes"][0].items() if k != "checked"}]}).boxes[0].checked
     assert f.exhaustive == ("CAP",) and (f.width, f.height, f.who) == (100, 50, "ann")
     assert frame_to_json(f) == {**GOOD, "boxes": [{**b, "bbox": [float(v) for v in b["bbox"]]}
                                                   for b in GOOD["boxes"]]}
@@ -63,6 +69,10 @@ def _box(**kw):
     (_box(**{"from": "guess"}), "boxes[0].from='guess': choose one of label, proposal, drawn"),
     ({**GOOD, "exhaustive": "CAP"}, "exhaustive='CAP': expected a list of class names"),
     ({**GOOD, "exhaustive": [1]}, "exhaustive=[1]: expected a list of class names"),
+    (_box(checked="yes"), "boxes[0].checked='yes': expected true or false"),
+    ({**GOOD, "rejected": [[1, 2, 3]]}, "rejected[0]=[1, 2, 3]: expected 4 finite numbers"),
+    ({**GOOD, "rejected": [[95, 2, 30, 3]]}, "rejected[0]=[95, 2, 30, 3]: outside the 100x50"),
+    ({**GOOD, "rejected": "none"}, "rejected='none': expected a list"),
 ])
 def test_a_malformed_frame_says_what_is_wrong(bad, msg):
     with pytest.raises(ValueError) as e:

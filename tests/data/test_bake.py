@@ -31,7 +31,11 @@ def test_a_baked_copy_has_the_audit_s_boxes_and_every_other_label_as_it_was(tiny
     assert r.returncode == 0, r.stderr
     out = tmp_path / "baked"
     frames = sorted((tiny / "images").glob("*/*.jpg"))
-    assert r.stdout == f"bake: {len(frames)} frames (1 audited) -> baked\n"
+    # the audit replaced the frame's 5 label boxes by 3 of its own (the CAP "label" box is at no
+    # label box's place, so it counts as added)
+    assert r.stdout == (f"bake: {len(frames)} frames (1 audited) -> baked\n"
+                        "bake: 1 frames audited, 1 changed; boxes added: CAP 1, RES 1, SCREW 1; "
+                        "relabelled: none; removed: CAP 1, OTHER 1, RES 3; junk regions 0\n")
     names = read_data_yaml(out)["names"]
     assert names == ["CAP", "RES", "OTHER", "SCREW"]  # the audit's new class after the dataset's
     got = (out / "labels" / "scenes" / "scene_001.txt").read_text()
@@ -80,3 +84,25 @@ def test_a_bad_bake_is_one_line_and_writes_nothing(tiny, tmp_path, case, msg):
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # no baked/, no temp folder
     if case == "malformed":
         assert f"{audit}: frame scenes/scene_000.jpg: missing key 'height'" in r.stderr
+
+
+def test_changes_count_relabelled_removed_and_added_boxes(tiny):
+    from dataclasses import replace
+
+    from pickplace.data.bake import changes
+    from pickplace.data.yolo import read_labels
+
+    p = tiny / "images" / "scenes" / "scene_001.jpg"
+    shipped = read_labels(tiny, "scenes", p, 1134, 756, None)
+    names = ["CAP", "RES", "OTHER"]
+    kept = [AuditBox(b.class_name(names), b.bbox, "label") for b in shipped]
+    flip = 0 if kept[0].label != "CAP" else 1  # one box relabelled CAP, the last one dropped
+    was = kept[flip].label
+    kept[flip] = replace(kept[flip], label="CAP" if was != "CAP" else "RES", checked=True)
+    boxes = (*kept[:-1], AuditBox("RES", (5.0, 5.0, 20.0, 10.0), "drawn", None, True))
+    c = changes(tiny, {"scenes/scene_001.jpg": FrameAudit(1134, 756, boxes, ("RES",),
+                                                          ((1.0, 1.0, 4.0, 4.0),))})
+    assert c["frames_audited"] == c["frames_changed"] == 1 and c["rejected"] == 1
+    assert c["added"] == {"RES": 1} and c["checked"] == 2
+    assert c["relabelled"] == {f"{was}->{kept[flip].label}": 1}
+    assert c["removed"] == {kept[-1].label: 1}

@@ -120,3 +120,17 @@ def test_the_queue_over_the_api(ds, tmp_path):
     listed = {f["name"]: f for f in c.get("/api/frames").json()["frames"]}
     assert listed[names[0]]["reviewed"] and listed[names[0]]["open"] == len(
         c.get(f"/api/frames/scenes/{names[0]}").json()["items"])
+
+
+def test_the_array_rule_is_the_pairwise_rule():
+    import random
+
+    r = random.Random(0)
+    a = [[r.uniform(0, 100), r.uniform(0, 100), r.uniform(1, 40), r.uniform(1, 40)]
+         for _ in range(40)]
+    b = [[r.uniform(0, 100), r.uniform(0, 100), r.uniform(1, 40), r.uniform(1, 40)]
+         for _ in range(30)]
+    m = review.same_parts(a, b, 0.3)
+    assert m.shape == (40, 30) and 0 < m.sum() < m.size
+    assert all(m[i, j] == review.same_part(a[i], b[j], 0.3) for i in range(40) for j in range(30))
+    assert review.same_parts([], b, 0.3).shape == (0, 30)

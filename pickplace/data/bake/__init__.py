@@ -10,6 +10,7 @@ whole (pickplace/atomic.py): a failed bake leaves no half a dataset.
 from __future__ import annotations
 
 import shutil
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from pickplace.data.yolo import (
     format_label,
     label_path,
     read_data_yaml,
+    read_labels,
     split_images,
 )
 from pickplace.errors import UserError
@@ -76,3 +78,46 @@ def bake(root: Path, audit: Mapping[str, FrameAudit], out: Path) -> tuple[int, i
                     shutil.copyfile(src, dst)
                 n += 1
     return n, k
+
+
+def changes(root: Path, audit: Mapping[str, FrameAudit]) -> dict:
+    """What an audit changes in a dataset's labels: boxes added per class (by a proposal or by
+    hand), label boxes relabelled (`RES->CAP`) or removed, junk regions, and the frames whose
+    boxes differ from their label file's at all (bake's summary line, the README's audit table)."""
+    names = read_data_yaml(root)["names"]
+    added: Counter = Counter()
+    relabelled: Counter = Counter()
+    removed: Counter = Counter()
+    frames = checked = rejected = 0
+    for key, f in audit.items():
+        split, _, name = key.partition("/")
+        shipped = {tuple(round(v, 1) for v in b.bbox): b.class_name(names) or str(b.cls)
+                   for b in read_labels(root, split, Path(root) / "images" / split / name,
+                                        f.width, f.height)}
+        kept = set()
+        for b in f.boxes:
+            at = tuple(round(v, 1) for v in b.bbox)
+            if b.source == "label" and at in shipped:
+                kept.add(at)
+                if shipped[at] != b.label:
+                    relabelled[f"{shipped[at]}->{b.label}"] += 1
+            else:
+                added[b.label] += 1
+            checked += b.checked
+        removed.update(c for at, c in shipped.items() if at not in kept)
+        rejected += len(f.rejected)
+        was = sorted((c, at) for at, c in shipped.items())
+        frames += was != sorted((b.label, tuple(round(v, 1) for v in b.bbox)) for b in f.boxes)
+    return {"frames_audited": len(audit), "frames_changed": frames,
+            "added": dict(sorted(added.items())), "relabelled": dict(sorted(relabelled.items())),
+            "removed": dict(sorted(removed.items())), "checked": checked, "rejected": rejected}
+
+
+def changes_line(c: Mapping) -> str:
+    """`changes` in one line."""
+    def part(d: Mapping) -> str:
+        return ", ".join(f"{k} {v}" for k, v in d.items()) or "none"
+
+    return (f"{c['frames_audited']} frames audited, {c['frames_changed']} changed; boxes added: "
+            f"{part(c['added'])}; relabelled: {part(c['relabelled'])}; removed: "
+            f"{part(c['removed'])}; junk regions {c['rejected']}")

@@ -9,7 +9,7 @@ from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
 from pickplace.data.audit import read_audit, resolve_audit
-from pickplace.data.bake import bake
+from pickplace.data.bake import bake, changes, changes_line
 from pickplace.data.sources import resolve_root
 from pickplace.errors import UserError
 
@@ -36,6 +36,8 @@ def run(cfg: DictConfig) -> None:
     except ValueError as e:  # a malformed data.yaml
         raise UserError(str(e)) from None
     print(f"bake: {n} frames ({k} audited) -> {cfg.out}")
+    if audit:
+        print(f"bake: {changes_line(changes(root, audit))}")
 
 
 def main() -> None:
