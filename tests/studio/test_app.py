@@ -172,6 +172,52 @@ def test_two_saves_at_once_never_tear_the_audit(client, ds):
     assert sorted(a) == sorted(f"train/{n}" for n in names)
 
 
+def test_a_server_killed_mid_save_leaves_a_whole_audit(ds, tmp_path):
+    """SIGKILL the real server while saves stream in: the audit file is whole JSON with every
+    frame as one of the bodies sent (the rename is the commit)."""
+    import signal
+
+    audit = tmp_path / "a.json"
+    p = subprocess.Popen([sys.executable, "-m", "pickplace.studio", "data=yolo",
+                          f"data.root={ds}", "port=0", f"studio.audit={audit}"], cwd=ROOT,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    url = p.stdout.readline().strip().split(" at ", 1)[1]
+    names = sorted(x.name for x in (ds / "images" / "train").iterdir())
+    sent, tried, stop = [], [], threading.Event()
+
+    def stream():
+        k = 0
+        while not stop.is_set():
+            k += 1
+            body = {"boxes": [{"label": "RES", "bbox": [k % 50, 1, 5 + k % 7, 5]}] * (1 + k % 9),
+                    "exhaustive": ["RES"]}
+            req = urllib.request.Request(url + f"api/frames/train/{names[k % len(names)]}",
+                                         json.dumps(body).encode(), method="PUT",
+                                         headers={"Content-Type": "application/json"})
+            tried.append(body)  # before the request: the server may write it and die unanswering
+            try:
+                urllib.request.urlopen(req, timeout=5).read()
+                sent.append(body)
+            except OSError:  # the server is gone
+                return
+
+    t = threading.Thread(target=stream)
+    t.start()
+    while len(sent) < 20:
+        assert t.is_alive()
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait(10)
+    stop.set()
+    t.join(10)
+    frames = read_audit(audit)  # parses: never a torn file
+    bodies = [[(b["label"], tuple(float(v) for v in b["bbox"])) for b in x["boxes"]]
+              for x in tried]
+    assert len(sent) >= 20 and len(frames) == len(names)
+    for f in frames.values():
+        assert [(b.label, b.bbox) for b in f.boxes] in bodies
+
+
 def test_the_command_listens_prints_its_line_and_serves(ds, tmp_path):
     audit = tmp_path / "a.json"
     p = subprocess.Popen([sys.executable, "-m", "pickplace.studio", "data=yolo",
