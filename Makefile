@@ -102,6 +102,7 @@ real: $(VENV)
 	cp $(REAL_OUT)/holdout_eval_audited/table2.md experiments/results/table2_partscounter_holdout$(REAL_TAG)_scored_audited.md
 	cp $(REAL_OUT)/holdout_labels_eval/table2.md experiments/results/table2_partscounter_holdout$(REAL_TAG)_labels.md
 	cp $(REAL_OUT)/holdout_eval_audited/pr.png experiments/results/figures/pr_partscounter_holdout$(REAL_TAG).png
+	$(PY) benchmarks/real_labels.py --out experiments/results/real_labels.md
 
 # Detections JSONL for the synthetic scenes, with annotated images and the paper's stage pictures.
 extract: $(VENV)
