@@ -120,6 +120,7 @@ bench: $(VENV) checkpoints/demo/pickplace.json
 	@if [ -f checkpoints/partscounter/pickplace.json ]; then $(PY) benchmarks/predict.py --weights checkpoints/partscounter; fi
 	taskset -c 0 $(PY) benchmarks/deploy.py
 	$(PY) benchmarks/calibrate.py --tilt 10
+	$(PY) benchmarks/studio.py --out experiments/results/studio.md
 
 # Sim-to-real transfer: the paper's MLP and the small CNN trained on synthetic look=paper, on the
 # tray look, on the real frames and on tray + real, each tested on the real label boxes (all, and
