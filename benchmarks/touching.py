@@ -1,0 +1,63 @@
+"""Why parts are not found on synthetic scenes: no detection centre in the body box, or two or more.
+
+    .venv/bin/python benchmarks/touching.py --predictions experiments/detect/heatnet_tray.jsonl \
+        [--root data/tray] [--split scenes]
+
+"Found" is evaluate's rule (pickplace.evaluation.score.one_detection: exactly one detection centre
+inside the body box). A part with none is a miss of the detector (merged into a neighbour's peak,
+or never lit); a part with two holds a duplicate peak or, for touching parts, often the centre of
+the neighbour whose axis-aligned box overlaps its own. Split by the generator's `touching` flag
+(meta) and class, so the touching parts' misses can be told apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from pickplace.data.yolo import read_data_yaml, split_images
+from pickplace.detections import read_jsonl
+from pickplace.evaluation.load import match_records, read_frame, read_meta
+
+
+def counts(jsonl: Path, root: Path, split: str, classes: tuple[str, ...]) -> Counter:
+    """(touching|free, class, 0|1|2+) -> parts, over every frame of the split."""
+    names, meta = read_data_yaml(root)["names"], read_meta(root, split)
+    images = split_images(root, split)
+    got, _, _ = match_records(images, read_jsonl(jsonl))
+    out: Counter = Counter()
+    for p in images:
+        frame, warn = read_frame(root, split, p, names, classes, got.get(p.name), meta[p.name])
+        if warn:
+            raise SystemExit(f"touching: {warn}")
+        objs = [o for o in meta[p.name]["objects"] if o["label"] in classes]  # read_frame's order
+        c = np.array([d["center_px"] for d in frame.detections or []], float).reshape(-1, 2)
+        for o, (x, y, w, h) in zip(objs, frame.boxes, strict=True):
+            n = int(((c[:, 0] >= x) & (c[:, 0] < x + w) & (c[:, 1] >= y) & (c[:, 1] < y + h)).sum())
+            out[("touching" if o.get("touching") else "free", o["label"], min(n, 2))] += 1
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--predictions", type=Path, required=True, help="a predict JSONL")
+    ap.add_argument("--root", type=Path, default=Path("data/tray"))
+    ap.add_argument("--split", default="scenes")
+    ap.add_argument("--classes", default="CAP,RES")
+    a = ap.parse_args()
+    classes = tuple(a.classes.split(","))
+    c = counts(a.predictions, a.root, a.split, classes)
+    print(f"{a.predictions} on {a.root} split {a.split}")
+    print("| parts | class | n | found (1 centre) | no centre | 2+ centres |")
+    print("|---|---|---:|---:|---:|---:|")
+    for kind in ("free", "touching"):
+        for k in classes:
+            v = [c[(kind, k, i)] for i in range(3)]
+            print(f"| {kind} | {k} | {sum(v)} | {v[1]} | {v[0]} | {v[2]} |")
+
+
+if __name__ == "__main__":
+    main()
