@@ -205,6 +205,22 @@ def _drop_empty_run_dir() -> None:
         up = up.parent
 
 
+def _scratch_for_other_ranks() -> None:
+    """Under torchrun only rank 0 writes the run folder: the other ranks get a scratch folder,
+    removed at exit, so a `${now:...}` that ticks between the ranks' starts leaves no stray run."""
+    import atexit
+    import os
+    import shutil
+    import tempfile
+
+    if int(os.environ.get("WORLD_SIZE", "1")) <= 1 or int(os.environ.get("RANK", "0")) == 0:
+        return
+    d = tempfile.mkdtemp(prefix="pickplace-rank")
+    atexit.register(shutil.rmtree, d, True)
+    keep = [a for a in sys.argv[1:] if not a.startswith(("hydra.run.dir=", "hydra.output_subdir="))]
+    sys.argv[1:] = [*keep, f"hydra.run.dir={d}", "hydra.output_subdir=null"]
+
+
 def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str) -> None:
     """Run `task` as a Hydra app whose user errors come out as one line.
 
@@ -216,6 +232,7 @@ def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str
     problem = _precheck(config_name, sys.argv[1:])
     if problem:
         fail(prog, problem)
+    _scratch_for_other_ranks()
 
     @hydra.main(config_path=CONFIG_DIR, config_name=config_name, version_base="1.3")
     def _run(cfg: DictConfig):

@@ -40,19 +40,16 @@ def _finished(run_dir: Path, cfg: DictConfig) -> bool:
 def run(cfg: DictConfig) -> float:
     say("train", notes("train", cfg))  # options task=detect ignores (hidden=10 ...)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    if cfg.task.name == "detect":  # heatnet on whole frames, one process or several (torchrun)
+        from pickplace.training.detect import run_task
+
+        return run_task(cfg, run_dir, _finished(run_dir, cfg))
     if _finished(run_dir, cfg):
         m = json.loads((run_dir / "metrics.json").read_text())
-        if m.get("task") == "detect":
-            found = (m.get("held_out") or {}).get("found", 0.0)
-            print(f"train: {run_dir} already finished (held-out found {100 * found:.1f} %), "
-                  "skipped")
-            return found
         print(
             f"train: {run_dir} already finished (cv {100 * m['cv_accuracy_mean']:.2f} %), skipped"
         )
         return m["cv_accuracy_mean"]
-    if cfg.task.name == "detect":
-        return _detect(cfg, run_dir)
     grid = sweep_grid(cfg)
     pre = str(cfg.preprocess.method)
     if grid is None:
@@ -80,20 +77,6 @@ def run(cfg: DictConfig) -> float:
         f"in {res.seconds:.1f} s{batched}{report.stall_note(m['stalled'])} -> {run_dir}"
     )
     return res.mean
-
-
-def _detect(cfg: DictConfig, run_dir: Path) -> float:
-    """task=detect: heatnet on whole frames (training/detect.py); returns held-out found."""
-    from pickplace.training.detect import fit_and_save
-
-    ck = fit_and_save(cfg, run_dir)
-    m, held = ck["metrics"], ck["metrics"]["held_out"]
-    got = (f"held-out found {100 * held['found']:.1f} %, whole system "
-           f"{100 * held['whole_system']:.1f} %, thresholds " + ", ".join(
-               f"{c} {v:.2f}" for c, v in ck["thresholds"].items())) if held else "nothing held out"
-    print(f"train: {cfg.data.name} heatnet {m['steps']} steps in {m['train_seconds']:.0f} s on "
-          f"{m['device']}: {got} -> {run_dir}")
-    return held["found"] if held else 0.0
 
 
 def main() -> None:

@@ -15,6 +15,8 @@ task:
   crop: 256                      # training crops (net pixels, square): 12.8 x 12.8 cm at 20 px/cm
   threshold: 0.3                 # peak threshold before the held-out choice (and where nothing is held out)
   val_every: 500                 # steps between held-out evaluations (TensorBoard val/*)
+  amp: false                     # mixed precision (bf16, else fp16 with loss scaling) on a GPU; the CPU
+                                 #   always trains in float32 (+experiment=heatnet_long turns it on)
   loss_weights:                  # CenterNet's: the heat carries the detection, the rest refine it
     heat: 1.0                    #   focal loss on the class heatmaps
     offset: 1.0                  #   L1 of the centre's sub-cell offset

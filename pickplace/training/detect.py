@@ -26,6 +26,7 @@ from pickplace.evaluation.load import evaluate_split
 from pickplace.evaluation.score import Evaluation, per_class, ratio
 from pickplace.models.heatnet import HeatNet, focal_loss, reg_loss
 from pickplace.runtime.detector import net_input, records
+from pickplace.training import distributed
 from pickplace.training.detect_data import DetectFrame, batch, load_frames
 from pickplace.training.kfold import device_of
 from pickplace.vision.locate import WorkspaceSpec
@@ -125,15 +126,25 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
         raise UserError(f"task=detect trains model=heatnet, not model={cfg.model.name}")
     classes = list(cfg.data.classes)
     t0 = time.perf_counter()
-    frames, held = load_frames(cfg)
+    rank, world, _ = distributed.ranks()
+    frames, held = load_frames(cfg) if rank == 0 else load_frames(cfg, log=None)
     if not frames:
         raise UserError(f"data={cfg.data.name}: no training frames")
-    torch.manual_seed(int(cfg.seed))
-    rng = np.random.default_rng(int(cfg.seed))
+    torch.manual_seed(int(cfg.seed))  # the same initial weights on every rank
+    rng = np.random.default_rng(int(cfg.seed) + rank)  # each rank its own crops
     dev = device_of(cfg)
+    if world > 1:
+        dev = distributed.start(dev)
+        held = held if rank == 0 else []  # rank 0 validates and picks the thresholds
     net = make_net(cfg, len(classes)).to(dev)
+    model = distributed.wrap(net, dev) if world > 1 else net
     o, a, dcfg = cfg.optim, cfg.task.augment, cfg.task
     opt = torch.optim.AdamW(net.parameters(), lr=float(o.lr), weight_decay=float(o.weight_decay))
+    # Mixed precision on a GPU only (task.amp): bf16 where the card has it, else fp16 with loss
+    # scaling; the losses themselves are taken in float32.
+    amp = bool(dcfg.amp) and dev.type == "cuda"
+    half = torch.bfloat16 if amp and torch.cuda.is_bf16_supported() else torch.float16
+    scaler = torch.amp.GradScaler("cuda", enabled=amp and half == torch.float16)
     by_set: dict[str, list[int]] = defaultdict(list)
     for i, f in enumerate(frames):
         by_set[f.set].append(i)
@@ -146,7 +157,9 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
             g["lr"] = _lr(cfg, step)
         b = batch(rng, frames, by_set, int(o.batch), int(dcfg.crop), a, len(classes))
         t = {k: torch.from_numpy(v).to(dev) for k, v in b.items()}
-        z, reg = net(t["x"])
+        with torch.autocast(dev.type, dtype=half, enabled=amp):
+            z, reg = model(t["x"])
+        z, reg = z.float(), reg.float()
         losses = {"heat": focal_loss(z, t["heat"], t["channel_mask"]),
                   **reg_loss(reg, t["reg"], t["reg_mask"], t["angle_mask"])}
         loss = sum(w[k] * v for k, v in losses.items())
@@ -154,8 +167,9 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
             raise UserError(f"task=detect: the loss is {float(loss)} at step {step}; "
                             "try a lower optim.lr")  # the user's setting, not our bug
         opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
+        scaler.scale(loss).backward()
+        scaler.step(opt)
+        scaler.update()
         done = step + 1  # steps taken: val_every=5 validates after 5, 10, ... of them
         last = done == int(o.steps)
         if writer is not None and (step % int(cfg.log_every) == 0 or last):
@@ -181,6 +195,8 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
         elif due:
             log(f"detect: step {done}/{o.steps} loss {loss.item():.3f}")
     seconds = time.perf_counter() - t0
+    if world > 1:
+        distributed.sync_buffers(net)
     thr, held_m = thr0, None
     if held:
         outs = infer(net, held, dev)
@@ -201,7 +217,7 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
                     "held_out_names": sorted(f"{f.set}/{f.name}" for f in held),
                     "held_out": held_m, "history": history,
                     "thresholds": {c: float(v) for c, v in zip(classes, thr, strict=True)},
-                    "device": str(dev)},
+                    "device": str(dev), "processes": world},
     }
 
 
@@ -233,7 +249,47 @@ def fit_and_save(cfg: DictConfig, run_dir: Path) -> dict:
     """The train entry point's task=detect: train with TensorBoard into `run_dir`, save there."""
     from torch.utils.tensorboard import SummaryWriter
 
-    with SummaryWriter(str(run_dir)) as tb:
-        ck = train_detector(cfg, tb)
-    save(run_dir, ck)
+    rank, world, _ = distributed.ranks()
+    if rank > 0:  # under torchrun only rank 0 logs and saves; the others train beside it
+        ck = train_detector(cfg, None, log=lambda *_: None)
+    else:
+        with SummaryWriter(str(run_dir)) as tb:
+            ck = train_detector(cfg, tb)
+        save(run_dir, ck)
+    if world > 1:
+        net = make_net(cfg, len(ck["classes"]))
+        net.load_state_dict(ck["state_dict"])
+        print(f"train: rank {rank} of {world}: weights {distributed.digest(net)}", flush=True)
+        distributed.finish()
     return ck
+
+
+def run_task(cfg: DictConfig, run_dir: Path, finished: bool) -> float:
+    """The train entry point's task=detect: skip a finished run (rank 0's word under torchrun),
+    else train, save and say what it reached. Returns the held-out found share."""
+    import json
+
+    rank, world, _ = distributed.ranks()
+    if world > 1:  # the other ranks run in scratch folders: rank 0's run folder decides
+        distributed.start(device_of(cfg))
+        finished = distributed.from_rank0(finished)
+    if finished:
+        if world > 1:
+            distributed.finish()
+        m = json.loads((run_dir / "metrics.json").read_text()) if rank == 0 else {}
+        found = (m.get("held_out") or {}).get("found", 0.0)
+        if rank == 0:
+            print(f"train: {run_dir} already finished (held-out found {100 * found:.1f} %), "
+                  "skipped")
+        return found
+    ck = fit_and_save(cfg, run_dir)
+    m, held = ck["metrics"], ck["metrics"]["held_out"]
+    if rank > 0:
+        return 0.0
+    got = (f"held-out found {100 * held['found']:.1f} %, whole system "
+           f"{100 * held['whole_system']:.1f} %, thresholds " + ", ".join(
+               f"{c} {v:.2f}" for c, v in ck["thresholds"].items())) if held else "nothing held out"
+    on = f"{world} processes on {m['device']}" if world > 1 else m["device"]
+    print(f"train: {cfg.data.name} heatnet {m['steps']} steps in {m['train_seconds']:.0f} s on "
+          f"{on}: {got} -> {run_dir}")
+    return held["found"] if held else 0.0

@@ -223,3 +223,43 @@ def test_val_every_validates_after_that_many_steps(tray, holdout):
     hist = [r["step"] for r in ck["metrics"]["history"]]
     assert hist == ([5, 10, 12] if holdout else []) and bool(ck["metrics"]["frames"]["held_out"]) \
         == bool(holdout)
+
+
+def test_torchrun_trains_on_two_processes_that_end_with_the_same_weights(tray, tmp_path):
+    """`torchrun --nproc_per_node=2 -m pickplace.train task=detect ...` on gloo: both ranks print
+    the same fingerprint, rank 0 saves exactly those weights, they moved from the initial ones,
+    a finished run is skipped by both ranks, and no other rank leaves a run folder behind."""
+    import subprocess
+    import sys
+
+    from pickplace.training.detect import make_net
+    from pickplace.training.distributed import digest
+
+    run = tmp_path / "run"
+    args = [*TINY, f"data.root={tray}", "optim.steps=20", "optim.warmup=2",
+            "data.holdout=0.34", f"hydra.run.dir={run}", "progress=false"]
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone",
+           "--nproc_per_node=2", "-m", "pickplace.train", *args]
+    env = {**__import__("os").environ, "OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env,
+                       cwd=Path(__file__).resolve().parents[2])
+    assert r.returncode == 0, r.stderr[-3000:]
+    prints = dict(s.split(" of 2: weights ") for s in r.stdout.splitlines()
+                  if " of 2: weights " in s)
+    assert set(prints) == {"train: rank 0", "train: rank 1"}, r.stdout
+    assert len(set(prints.values())) == 1, prints  # the same weights on both ranks
+    ck = torch.load(run / "model.pt", weights_only=False)
+    cfg = compose_cfg("train", args)
+    net = make_net(cfg, 2)
+    torch.manual_seed(int(cfg.seed))
+    first = digest(make_net(cfg, 2))  # the initial weights every rank starts from
+    net.load_state_dict(ck["state_dict"])
+    assert digest(net) == prints["train: rank 0"] != first
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["processes"] == 2 and m["steps"] == 20 and m["held_out"]["objects"] > 0
+    assert "2 processes on cpu" in r.stdout
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env,
+                           cwd=Path(__file__).resolve().parents[2])
+    assert again.returncode == 0 and "already finished" in again.stdout, again.stderr[-2000:]
+    assert " of 2: weights " not in again.stdout  # nothing trained the second time
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
