@@ -99,10 +99,13 @@ def _detector(root: Path, meta: dict, meta_p: Path, sess) -> Bundle:
     if [i.name for i in ins] != ["frame"] or names != ["heat", "reg"]:
         raise BundleError(f"{meta_p}: task detect, but model.onnx maps "
                           f"{[i.name for i in ins]} -> {names}, not frame -> heat, reg")
-    k = outs[0].shape[1]
-    if k != len(meta["classes"]):
-        raise BundleError(f"{meta_p}: {len(meta['classes'])} classes but model.onnx's heat has "
-                          f"{k} channels")
+    k, classes = outs[0].shape[1], list(meta["classes"])
+    chans = list(meta.get("channels", classes))  # the heat channels: the classes, then OTHER
+    if chans not in (classes, [*classes, "OTHER"]) or k != len(chans):
+        what = f"{len(classes)} classes" + (" and OTHER" if chans == [*classes, "OTHER"] else "")
+        raise BundleError(f"{meta_p}: {what} but model.onnx's heat has {k} channels" if k not in (
+            len(classes), len(classes) + 1) or chans in (classes, [*classes, "OTHER"]) else
+            f"{meta_p}: channels {chans} are not the classes {classes} (then OTHER)")
     for key in ("input", "thresholds"):
         if not isinstance(meta.get(key), dict):
             raise BundleError(f"{meta_p}: task detect needs an '{key}' entry")
@@ -111,7 +114,7 @@ def _detector(root: Path, meta: dict, meta_p: Path, sess) -> Bundle:
         raise BundleError(f"{meta_p}: input.px_per_cm={ppcm!r}: the net's scale, must be > 0")
     if outs[1].shape[1] != 6:
         raise BundleError(f"{meta_p}: model.onnx's reg has {outs[1].shape[1]} channels, not 6")
-    missing = [c for c in meta["classes"] if c not in meta["thresholds"]]
+    missing = [c for c in chans if c not in meta["thresholds"]]
     if missing:
         raise BundleError(f"{meta_p}: thresholds name no {missing[0]!r}")
     return Bundle(root, meta, sess)

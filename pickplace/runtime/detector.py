@@ -14,7 +14,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from pickplace.detections import detection
+from pickplace.detections import OTHER, detection
 from pickplace.vision.heatmap import box_of, decode
 from pickplace.vision.locate import WorkspaceSpec, frame_to_cm
 
@@ -40,10 +40,17 @@ def scaled(bgr: np.ndarray, scale: float) -> np.ndarray:
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
-def records(heat: np.ndarray, reg: np.ndarray, classes: list[str], thresholds: np.ndarray,
+def heat_channels(classes: list[str], other: bool) -> list[str]:
+    """The net's heat channels by name: one per class, then OTHER when it has that channel."""
+    return [*classes, OTHER] if other else list(classes)
+
+
+def records(heat: np.ndarray, reg: np.ndarray, channels: list[str], thresholds: np.ndarray,
             scale: tuple[float, float], shape: tuple[int, ...], ws: WorkspaceSpec) -> list[dict]:
-    """The detections JSONL entries of one frame's outputs (heat (K, h, w), reg (6, h, w));
-    `scale` is (x, y) net pixels per frame pixel, `shape` the frame's."""
+    """The detections JSONL entries of one frame's outputs (heat (K, h, w), reg (6, h, w)) for
+    heat channels named `channels` (`heat_channels`); `scale` is (x, y) net pixels per frame
+    pixel, `shape` the frame's. A peak of the OTHER channel is an OTHER detection (left on the
+    table); `probs` holds the classes only, as every export's."""
     out = []
     sx, sy = scale
     for d in decode(heat, reg, thresholds, 1.0):
@@ -52,8 +59,8 @@ def records(heat: np.ndarray, reg: np.ndarray, classes: list[str], thresholds: n
             continue  # a peak in the pad: nothing of the frame is there
         size = (d["size"][0] / sx, d["size"][1] / sy)
         box = box_of(c, size, shape[1], shape[0])
-        probs = dict(zip(classes, d["probs"].tolist(), strict=True))
-        out.append(detection(box, c, frame_to_cm(ws, shape, c), classes[d["cls"]], d["score"],
+        probs = {k: p for k, p in zip(channels, d["probs"].tolist(), strict=True) if k != OTHER}
+        out.append(detection(box, c, frame_to_cm(ws, shape, c), channels[d["cls"]], d["score"],
                              probs, angle_deg=d["angle_deg"]))
     return out
 
@@ -83,11 +90,12 @@ class DetectPredictor:
 
         self.bundle = bundle
         self.classes = list(bundle.meta["classes"])
+        self.channels = list(bundle.meta.get("channels", self.classes))  # + OTHER, if it has one
         self.ws = workspace_from(workspace or bundle.meta["workspace"])
         self.net_ppcm = float(bundle.meta["input"]["px_per_cm"])
         thr = dict(bundle.meta["thresholds"])
         thr.update(thresholds or {})
-        self.thresholds = {c: float(thr[c]) for c in self.classes}
+        self.thresholds = {c: float(thr[c]) for c in self.channels}
         self.classifier = classifier  # a Predictor of a classify export, or None
 
     def outputs(self, bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
@@ -99,8 +107,8 @@ class DetectPredictor:
     def frame(self, bgr: np.ndarray) -> list[dict]:
         """The detections JSONL entries of one frame."""
         heat, reg, scale = self.outputs(bgr)
-        thr = np.array([self.thresholds[c] for c in self.classes], np.float32)
-        dets = records(heat, reg, self.classes, thr, scale, bgr.shape, self.ws)
+        thr = np.array([self.thresholds[c] for c in self.channels], np.float32)
+        dets = records(heat, reg, self.channels, thr, scale, bgr.shape, self.ws)
         if self.classifier is None or not dets:
             return dets
         labels, scores, probs = self.classifier.classify(bgr, [tuple(d["bbox"]) for d in dets])

@@ -114,7 +114,7 @@ MODEL = Pick("name", {
     "mlp": {"name": choice("mlp"), "init": choice("ex4", "torch")},
     "cnn": {"name": choice("cnn"), "channels": Seq(COUNT, n=2)},
     "heatnet": {"name": choice("heatnet"), "px_per_cm": POSITIVE, "channels": Seq(COUNT, n=4),
-                "blocks": Int(0)},
+                "blocks": Int(0), "other": Bool()},
 })
 
 OPTIM = Pick("name", {

@@ -25,7 +25,7 @@ from pickplace.errors import UserError
 from pickplace.evaluation.load import evaluate_split
 from pickplace.evaluation.score import Evaluation, per_class, ratio
 from pickplace.models.heatnet import HeatNet, focal_loss, reg_loss
-from pickplace.runtime.detector import net_input, records
+from pickplace.runtime.detector import heat_channels, net_input, records
 from pickplace.training import distributed
 from pickplace.training.detect_data import DetectFrame, batch, load_frames
 from pickplace.training.kfold import device_of
@@ -50,6 +50,11 @@ def infer(net: HeatNet, frames: list[DetectFrame], dev: torch.device) -> list[tu
     return out
 
 
+def _channels(classes: list[str], outs) -> list[str]:
+    """The heat channels of these outputs: the classes, and OTHER when there is one more."""
+    return heat_channels(list(classes), outs[0][0].shape[0] > len(classes)) if outs else classes
+
+
 def _records(frames, outs, classes, thr, ppcm_net) -> list[dict]:
     recs = []
     for f, (heat, reg) in zip(frames, outs, strict=True):
@@ -57,14 +62,15 @@ def _records(frames, outs, classes, thr, ppcm_net) -> list[dict]:
         ws = WorkspaceSpec(px_per_cm=ppcm_net / f.scale)
         # the actual resize ratios per axis, as deployment divides by them
         scale = (f.image.shape[1] / w, f.image.shape[0] / h)
-        dets = records(heat, reg, classes, thr, scale, (h, w, 3), ws)
+        dets = records(heat, reg, _channels(classes, outs), thr, scale, (h, w, 3), ws)
         recs.append({"image": f.name, "width": w, "height": h, "detections": dets})
     return recs
 
 
 def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, Any]:
-    """metrics of the held-out frames at per-class thresholds `thr`, as `evaluate` computes them,
-    over all their datasets: found, whole system and per class precision / recall."""
+    """metrics of the held-out frames at per-channel thresholds `thr` (the classes', then
+    OTHER's), as `evaluate` computes them over all their datasets: found, whole system and per
+    class precision / recall."""
     groups = defaultdict(list)
     for i, f in enumerate(frames):
         groups[(f.root, f.split)].append(i)
@@ -72,7 +78,8 @@ def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, 
     for (root, split), idx in groups.items():
         recs = _records([frames[i] for i in idx], [outs[i] for i in idx], classes, thr, ppcm_net)
         # Each frame scores the classes it labels exhaustively, as the training masks them.
-        lab = {frames[i].name: [c for c, k in zip(classes, frames[i].labelled, strict=True) if k]
+        lab = {frames[i].name: [c for c, k in zip(classes, frames[i].labelled[:len(classes)],
+                                                  strict=True) if k]
                for i in idx}
         scenes += evaluate_split(recs, root, split, classes, "prefix", lab, only=set(lab)).scenes
     objects = sum(x.objects for x in scenes)
@@ -87,8 +94,9 @@ def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, 
 
 
 def choose_thresholds(frames, outs, classes, start: float, ppcm_net) -> np.ndarray:
-    """Per class the grid threshold of the best F1 of that class, the others held fixed."""
-    thr = np.full(len(classes), start, np.float32)
+    """Per class the grid threshold of the best F1 of that class, the others held fixed; an
+    OTHER channel keeps `start` (no frame scores OTHER: it is never a pick)."""
+    thr = np.full(len(_channels(classes, outs)), start, np.float32)
     for k, c in enumerate(classes):
         best = (0.0, start)  # no grid value better than nothing found: keep the start
         for t in GRID:
@@ -103,11 +111,11 @@ def choose_thresholds(frames, outs, classes, start: float, ppcm_net) -> np.ndarr
 
 
 def _heat_image(heat: np.ndarray) -> np.ndarray:
-    """(K, h, w) heat -> a (3, h, w) picture: CAP red, RES blue, as the annotated frames."""
+    """(K, h, w) heat -> a (3, h, w) picture: CAP red, RES blue, as the annotated frames, and
+    the OTHER channel (the last of three) green."""
     pic = np.zeros((3,) + heat.shape[1:], np.float32)
-    pic[0] = heat[0]
-    if len(heat) > 1:
-        pic[2] = heat[1]
+    for k, rgb in zip(range(len(heat)), (0, 2, 1), strict=False):
+        pic[rgb] = heat[k]
     return pic
 
 
@@ -125,6 +133,7 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
     if cfg.model.name != "heatnet":
         raise UserError(f"task=detect trains model=heatnet, not model={cfg.model.name}")
     classes = list(cfg.data.classes)
+    channels = heat_channels(classes, bool(cfg.model.other))
     t0 = time.perf_counter()
     rank, world, _ = distributed.ranks()
     frames, held = load_frames(cfg) if rank == 0 else load_frames(cfg, log=None)
@@ -136,7 +145,7 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
     if world > 1:
         dev = distributed.start(dev)
         held = held if rank == 0 else []  # rank 0 validates and picks the thresholds
-    net = make_net(cfg, len(classes)).to(dev)
+    net = make_net(cfg, len(channels)).to(dev)
     model = distributed.wrap(net, dev) if world > 1 else net
     o, a, dcfg = cfg.optim, cfg.task.augment, cfg.task
     opt = torch.optim.AdamW(net.parameters(), lr=float(o.lr), weight_decay=float(o.weight_decay))
@@ -150,12 +159,12 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
         by_set[f.set].append(i)
     w = {k: float(v) for k, v in dcfg.loss_weights.items()}
     ppcm = float(cfg.model.px_per_cm)
-    thr0 = np.full(len(classes), float(dcfg.threshold), np.float32)
+    thr0 = np.full(len(channels), float(dcfg.threshold), np.float32)
     history = []
     for step in range(int(o.steps)):
         for g in opt.param_groups:
             g["lr"] = _lr(cfg, step)
-        b = batch(rng, frames, by_set, int(o.batch), int(dcfg.crop), a, len(classes))
+        b = batch(rng, frames, by_set, int(o.batch), int(dcfg.crop), a, len(channels))
         t = {k: torch.from_numpy(v).to(dev) for k, v in b.items()}
         with torch.autocast(dev.type, dtype=half, enabled=amp):
             z, reg = model(t["x"])
@@ -209,14 +218,15 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
         "model": "heatnet",
         "state_dict": net.state_dict(),
         "classes": classes,
+        "channels": channels,
         "config": ck_cfg,
         "px_per_cm": ppcm,
-        "thresholds": {c: float(v) for c, v in zip(classes, thr, strict=True)},
+        "thresholds": {c: float(v) for c, v in zip(channels, thr, strict=True)},
         "metrics": {"task": "detect", "train_seconds": seconds, "steps": int(o.steps),
                     "frames": {"train": len(frames), "held_out": len(held)},
                     "held_out_names": sorted(f"{f.set}/{f.name}" for f in held),
                     "held_out": held_m, "history": history,
-                    "thresholds": {c: float(v) for c, v in zip(classes, thr, strict=True)},
+                    "thresholds": {c: float(v) for c, v in zip(channels, thr, strict=True)},
                     "device": str(dev), "processes": world},
     }
 
@@ -257,7 +267,7 @@ def fit_and_save(cfg: DictConfig, run_dir: Path) -> dict:
             ck = train_detector(cfg, tb)
         save(run_dir, ck)
     if world > 1:
-        net = make_net(cfg, len(ck["classes"]))
+        net = make_net(cfg, len(ck["channels"]))
         net.load_state_dict(ck["state_dict"])
         print(f"train: rank {rank} of {world}: weights {distributed.digest(net)}", flush=True)
         distributed.finish()

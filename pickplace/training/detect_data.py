@@ -27,9 +27,10 @@ from pickplace.data.exhaustive import audit_overrides, exhaustive_classes
 from pickplace.data.folds import capture_runs
 from pickplace.data.sources import resolve_root
 from pickplace.data.yolo import read_data_yaml, read_labels, split_images
+from pickplace.detections import OTHER
 from pickplace.errors import UserError
 from pickplace.evaluation.load import read_meta
-from pickplace.runtime.detector import scaled
+from pickplace.runtime.detector import heat_channels, scaled
 from pickplace.training.data import audit_path, holdout_images
 from pickplace.vision.heatmap import Targets, build_targets
 
@@ -45,9 +46,9 @@ class DetectFrame:
     image: np.ndarray  # (H, W, 3) RGB uint8 at the net's scale
     scale: float  # net pixels per frame pixel
     boxes: np.ndarray  # (n, 4) body boxes [x, y, w, h] in net pixels
-    cls: np.ndarray  # (n,) class index, -1 for none of the classes (OTHER)
+    cls: np.ndarray  # (n,) heat channel index (the OTHER channel, if any, is last), -1 for none
     angles: np.ndarray  # (n,) long-axis degrees, NaN when unknown
-    labelled: np.ndarray  # (K,) bool: the classes this frame labels exhaustively
+    labelled: np.ndarray  # (K,) bool: the heat channels this frame labels exhaustively
     touching: np.ndarray  # (n,) bool: the synthetic meta's touching flag (False when unknown)
     shape: tuple[int, int] = (0, 0)  # the frame's own (h, w) in pixels
 
@@ -84,8 +85,14 @@ def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppc
 
 def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
                 ) -> tuple[list[DetectFrame], list[DetectFrame]]:
-    """(training frames, held-out frames) of every dataset of `cfg.data` at the net's scale."""
+    """(training frames, held-out frames) of every dataset of `cfg.data` at the net's scale.
+
+    With `model.other` the OTHER boxes get the last heat channel, and a frame labels OTHER in
+    full when it labels every class in full and its dataset names OTHER (the synthetic frames);
+    elsewhere (a real frame boxing one class, with a few audited OTHER boxes) its OTHER boxes
+    teach their peaks and nothing there is taught as "no OTHER"."""
     classes = list(cfg.data.classes)
+    channels = heat_channels(classes, bool(cfg.model.other))
     train, held_out = [], []
     for key, d in dataset_configs(cfg).items():
         where = "data" if key == "data" else f"data.sets.{key}"
@@ -95,6 +102,7 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
             raise UserError(f"{where}: {e}") from None
         split = str(d[split_key])
         names = read_data_yaml(root)["names"]
+        names_other = OTHER in (names.values() if isinstance(names, dict) else names)
         files = split_images(root, split)
         if not files:
             raise UserError(f"{where}: no images in {root} split {split}")
@@ -119,7 +127,10 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
         for i, p in enumerate(files):
             if p.stem in bad:
                 continue
-            f = _frame(key, root, split, p, names, classes, lab[p.name], meta,
+            full = lab[p.name]
+            if len(channels) > len(classes) and names_other and len(full) == len(classes):
+                full = (*full, OTHER)
+            f = _frame(key, root, split, p, names, channels, full, meta,
                        float(cfg.model.px_per_cm), float(d.px_per_cm), audit)
             (held_out if i in held else train).append(f)
         n = len(train) + len(held_out) - n0

@@ -25,7 +25,7 @@ PARITY_TOL = 1e-4  # heat and log sizes; float32 convolutions summed in another 
 
 def build_heatnet(ck: dict) -> HeatNet:
     m = ck["config"]["model"]
-    net = HeatNet(len(ck["classes"]), tuple(m["channels"]), int(m["blocks"]))
+    net = HeatNet(len(ck.get("channels", ck["classes"])), tuple(m["channels"]), int(m["blocks"]))
     net.load_state_dict(ck["state_dict"])
     return net.eval().float()
 
@@ -38,13 +38,14 @@ def metadata(ck: dict, run: Path, onnx_path: Path, parity: float, commit: str | 
         "format": FORMAT,
         "task": "detect",
         "classes": ck["classes"],
+        "channels": ck.get("channels", ck["classes"]),  # heat channels: the classes (+ OTHER)
         "model": {"name": "heatnet", "channels": cfg["model"]["channels"],
                   "blocks": cfg["model"]["blocks"]},
         "input": {"name": "frame", "shape": [1, 3, None, None], "range": [0.0, 1.0],
                   "colour": "RGB", "multiple": 16, "px_per_cm": float(ck["px_per_cm"])},
         "output": {"heat": "sigmoid centre probability per class at 1/4",
                    "reg": "offset x, y; log w, log h (input px); sin 2a, cos 2a"},
-        "thresholds": ck["thresholds"],  # a peak of class k counts when its heat >= this
+        "thresholds": ck["thresholds"],  # a peak of channel k counts when its heat >= this
         # classify-export keys the runtime reads: a detector has no crops and no extractor
         "preprocess": None,
         "extractor": None,

@@ -209,6 +209,12 @@ def test_a_detector_export_that_disagrees_with_its_graph_is_one_line(trained, ex
                    f"out={tmp_path / 'x.jsonl'}")
     assert r.returncode != 0 and "3 classes but model.onnx's heat has 2 channels" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+    meta["classes"], meta["channels"] = ["CAP"], ["CAP", "RES"]  # RES is not OTHER
+    (bad / "pickplace.json").write_text(json.dumps(meta))
+    r = run_module("pickplace.predict", f"weights={bad}", f"source={bad}",
+                   f"out={tmp_path / 'x.jsonl'}")
+    assert r.returncode == 2 and "channels ['CAP', 'RES'] are not the classes ['CAP']" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("holdout", [0.0, 0.34], ids=["nothing_held", "held_out"])
@@ -263,3 +269,76 @@ def test_torchrun_trains_on_two_processes_that_end_with_the_same_weights(tray, t
     assert again.returncode == 0 and "already finished" in again.stdout, again.stderr[-2000:]
     assert " of 2: weights " not in again.stdout  # nothing trained the second time
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_the_other_channel_peaks_on_the_other_parts_of_fully_boxed_frames(tray):
+    """model.other=true: OTHER boxes get the third channel, and a synthetic frame (every part
+    boxed, its data.yaml names OTHER) labels OTHER in full; without it they are background."""
+    from pickplace.vision.heatmap import build_targets
+
+    cfg = compose_cfg("train", [*TINY, f"data.root={tray}", "model.other=true"])
+    frames, _ = load_frames(cfg, log=None)
+    plain, _ = load_frames(compose_cfg("train", [*TINY, f"data.root={tray}"]), log=None)
+    n_other = 0
+    for f, g in zip(frames, plain, strict=True):
+        assert f.labelled.tolist() == [True, True, True] and g.labelled.tolist() == [True, True]
+        assert np.array_equal(f.cls == 2, g.cls == -1) and not (f.cls == -1).any()
+        t = build_targets(f.image.shape[:2], f.boxes, f.cls, f.angles, f.labelled, 3)
+        cells = {(int((x + w / 2) // 4), int((y + h / 2) // 4))
+                 for (x, y, w, h), k in zip(f.boxes, f.cls, strict=True) if k == 2}
+        assert int((t.heat[2] == 1).sum()) == len(cells)  # a peak of 1 at every OTHER centre
+        n_other += len(cells)
+    assert n_other >= 3  # the tray frames hold transistors and diodes
+
+
+def test_a_real_frame_teaches_its_audited_other_boxes_but_no_other_background():
+    if not PARTSCOUNTER.is_dir():
+        pytest.skip("../shared/data/partscounter absent")
+    cfg = compose_cfg("train", ["task=detect", "~data.sets.tray", "model.other=true"])
+    frames, held = load_frames(cfg, log=None)
+    every = frames + held
+    assert all(len(f.labelled) == 3 and not f.labelled[2] for f in every)
+    assert sum(int((f.cls == 2).sum()) for f in every) == 30  # the audit's OTHER boxes
+
+
+def test_an_other_peak_is_an_other_detection_with_the_classes_probs_only():
+    from pickplace.runtime.detector import records
+    from pickplace.training.detect import _heat_image
+    from pickplace.vision.locate import WorkspaceSpec
+
+    heat = np.zeros((3, 20, 30), np.float32)
+    heat[:, 5, 5] = (0.45, 0.05, 0.9)  # a transistor: a weak CAP, a strong OTHER
+    heat[:, 15, 20] = (0.8, 0.1, 0.2)  # a capacitor
+    reg = np.zeros((6, 20, 30), np.float32)
+    reg[2:4] = np.log(8.0)
+    dets = records(heat, reg, ["CAP", "RES", "OTHER"], np.array([0.3, 0.3, 0.3], np.float32),
+                   (1.0, 1.0), (80, 120, 3), WorkspaceSpec(px_per_cm=20.0))
+    assert [(d["label"], d["score"]) for d in dets] == [("OTHER", 0.9), ("CAP", 0.8)]
+    assert all(set(d["probs"]) == {"CAP", "RES"} for d in dets)
+    assert dets[0]["probs"]["CAP"] == pytest.approx(0.45)
+    pic = _heat_image(heat)  # TensorBoard's val/heat: CAP red, RES blue, OTHER green
+    assert pic[1, 5, 5] == pytest.approx(0.9) and pic[0, 15, 20] == pytest.approx(0.8)
+
+
+def test_an_other_channel_export_runs_in_predict(tray, tmp_path):
+    torch.set_num_threads(2)
+    cfg = compose_cfg("train", [*TINY, f"data.root={tray}", "model.other=true",
+                                "optim.steps=40"])
+    ck = train_detector(cfg, log=lambda *a: None)
+    assert ck["channels"] == ["CAP", "RES", "OTHER"] and set(ck["thresholds"]) == set(
+        ck["channels"])
+    from pickplace.training.detect import save
+
+    (tmp_path / "run").mkdir()
+    save(tmp_path / "run", ck)
+    r = run_module("pickplace.export", f"run={tmp_path / 'run'}", f"out={tmp_path / 'exp'}")
+    assert r.returncode == 0, r.stderr
+    meta = json.loads((tmp_path / "exp" / "pickplace.json").read_text())
+    assert meta["classes"] == ["CAP", "RES"] and meta["channels"] == ["CAP", "RES", "OTHER"]
+    out = tmp_path / "p.jsonl"
+    p = run_module("pickplace.predict", f"weights={tmp_path / 'exp'}", f"source={tray}",
+                   "split=scenes", "detector=learned", "reject.threshold=0.05", f"out={out}")
+    assert p.returncode == 0, p.stderr
+    dets = [d for line in out.read_text().splitlines() for d in json.loads(line)["detections"]]
+    assert dets and {d["label"] for d in dets} <= {"CAP", "RES", "OTHER"}
+    assert all(set(d["probs"]) == {"CAP", "RES"} for d in dets)
