@@ -81,7 +81,10 @@ def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, 
         lab = {frames[i].name: [c for c, k in zip(classes, frames[i].labelled[:len(classes)],
                                                   strict=True) if k]
                for i in idx}
-        scenes += evaluate_split(recs, root, split, classes, "prefix", lab, only=set(lab)).scenes
+        # An audited set is scored on its audit, the labels it trained on (and the thresholds
+        # are chosen on them), not on the labels as shipped.
+        scenes += evaluate_split(recs, root, split, classes, "prefix", lab, only=set(lab),
+                                 audit=frames[idx[0]].audit).scenes
     objects = sum(x.objects for x in scenes)
     pc = per_class(Evaluation(scenes, list(classes), "prefix"))
     return {

@@ -51,6 +51,7 @@ class DetectFrame:
     labelled: np.ndarray  # (K,) bool: the heat channels this frame labels exhaustively
     touching: np.ndarray  # (n,) bool: the synthetic meta's touching flag (False when unknown)
     shape: tuple[int, int] = (0, 0)  # the frame's own (h, w) in pixels
+    audit: dict | None = None  # its dataset's audit (data.audit), shared: validation scores on it
 
 
 def dataset_configs(cfg: DictConfig) -> dict[str, DictConfig]:
@@ -80,7 +81,7 @@ def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppc
     touch = np.array([bool(o.get("touching")) for o in objs] if objs else [False] * len(boxes))
     lab = np.array([c in labelled for c in classes], bool)
     return DetectFrame(key, path.name, root, split, img, s,
-                       xywh, cls, ang, lab, touch, (h, w))
+                       xywh, cls, ang, lab, touch, (h, w), audit or None)
 
 
 def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr

@@ -342,3 +342,20 @@ def test_an_other_channel_export_runs_in_predict(tray, tmp_path):
     dets = [d for line in out.read_text().splitlines() for d in json.loads(line)["detections"]]
     assert dets and {d["label"] for d in dets} <= {"CAP", "RES", "OTHER"}
     assert all(set(d["probs"]) == {"CAP", "RES"} for d in dets)
+
+
+def test_held_out_real_frames_are_scored_on_the_labels_they_trained_on():
+    """An audited set's validation (and so the threshold choice) counts the audit's boxes: the
+    38 held-out frames hold 290 objects with the audit, 272 as shipped (evaluate's figures)."""
+    if not PARTSCOUNTER.is_dir():
+        pytest.skip("../shared/data/partscounter absent")
+    got = {}
+    for audit in ("data/audits/partscounter.audit.json", "null"):
+        cfg = compose_cfg("train", ["task=detect", "~data.sets.tray",
+                                    f"data.sets.real.audit={audit}"])
+        _, held = load_frames(cfg, log=None)
+        outs = [(np.zeros((2, -(-f.image.shape[0] // 16) * 4, -(-f.image.shape[1] // 16) * 4),
+                          np.float32), np.zeros((6, 1, 1), np.float32)) for f in held]
+        got[audit] = score(held, outs, ["CAP", "RES"], np.array([0.5, 0.5], np.float32), 20.0)
+    assert got["data/audits/partscounter.audit.json"]["objects"] == 290
+    assert got["null"]["objects"] == 272
