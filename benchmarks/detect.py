@@ -1,7 +1,7 @@
 """The learned detector (heatnet) against the robust extractor + CNN: issue 13, item 5, one table.
 
-    .venv/bin/python benchmarks/detect.py [--steps N] [--cnn-epochs N] [--folds K] [--core C]
-        [--workdir experiments/detect] [--out FILE.md]
+    .venv/bin/python benchmarks/detect.py [--steps N] [--set KEY=VALUE ...] [--cnn-epochs N] [--folds K]
+        [--core C] [--rows cnn,heatnet,both] [--workdir experiments/detect] [--out FILE.md]
 
 Rows, each built with the product's own commands (`python -m ...`, printed under the tables):
   1  robust extractor + CNN    train data=mix data.sets.real.holdout=0.2 model=cnn optim=adam
@@ -134,6 +134,9 @@ def num(v: float | None, digits: int) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="another override for heatnet's training (repeatable), e.g. "
+                         "model.other=true: the candidate beside the default")
     ap.add_argument("--steps", type=int, default=None, help="heatnet optim.steps (default: its "
                     "config's schedule)")
     ap.add_argument("--cnn-epochs", type=int, default=30, help="CNN Adam epochs (sim2real's)")
@@ -180,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
              "optim=adam", f"optim.epochs={args.cnn_epochs}", f"folds={args.folds}", *labels,
              f"hydra.run.dir={cnn}", "progress=false"])
         run(["-m", "pickplace.export", f"run={cnn}", f"out={cnn_x}"])
-    steps = [] if args.steps is None else [f"optim.steps={args.steps}"]
+    steps = ([] if args.steps is None else [f"optim.steps={args.steps}"]) + list(args.set)
     run(["-m", "pickplace.train", "task=detect", *steps, *labels, f"hydra.run.dir={hn}",
          "progress=false"])
     run(["-m", "pickplace.export", f"run={hn}", f"out={hn_x}"])
@@ -296,6 +299,7 @@ def main(argv: list[str] | None = None) -> int:
            "OTHER).",
            "- heatnet: " + (f"`optim.steps={args.steps}`" if args.steps is not None
                             else f"the default schedule ({hm['steps']} steps)")
+           + (f" with `{' '.join(args.set)}`" if args.set else "")
            + f", trained on {hm['device']}; its peak thresholds were chosen on the held-out "
            "runs (" + ", ".join(f"{c} {v:.2f}" for c, v in hm["thresholds"].items()) + "), "
            "so its real figures are not fully independent of them.",
