@@ -1,7 +1,8 @@
 """The learned detector (heatnet) against the robust extractor + CNN: issue 13, item 5, one table.
 
-    .venv/bin/python benchmarks/detect.py [--steps N] [--set KEY=VALUE ...] [--cnn-epochs N] [--folds K]
-        [--core C] [--rows cnn,heatnet,both] [--workdir experiments/detect] [--out FILE.md]
+    .venv/bin/python benchmarks/detect.py [--steps N] [--set KEY=VALUE ...] [--cnn-epochs N]
+        [--folds K] [--core C] [--rows cnn,heatnet,both] [--workdir experiments/detect]
+        [--out FILE.md]
 
 Rows, each built with the product's own commands (`python -m ...`, printed under the tables):
   1  robust extractor + CNN    train data=mix data.sets.real.holdout=0.2 model=cnn optim=adam
