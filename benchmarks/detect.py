@@ -63,6 +63,7 @@ from pickplace.data.sources import resolve_root  # noqa: E402
 from pickplace.data.yolo import read_data_yaml, split_images  # noqa: E402
 from pickplace.detections import read_jsonl  # noqa: E402
 from pickplace.evaluation.load import match_records, read_frame, read_meta  # noqa: E402
+from pickplace.evaluation.match import nearest_one  # noqa: E402
 from pickplace.evaluation.score import one_detection  # noqa: E402
 
 ROWS = {"cnn": "1: robust extractor + CNN", "heatnet": "2: heatnet",
@@ -94,14 +95,16 @@ def run(args: list[str], pin: list[str] | None = None) -> str:
     return "".join(out)
 
 
-def tray_extras(jsonl: Path, root: Path, split: str, classes: list[str]) -> dict:
-    """Touching parts found, and centre errors through each frame's own calibration, on the
-    boxes evaluate scores (load.read_frame) and its matching (score.one_detection)."""
+def tray_extras(jsonl: Path | None, root: Path, split: str, classes: list[str]) -> dict:
+    """Touching parts found (by the paper's rule and by the nearest rule), and centre errors
+    through each frame's own calibration, on the boxes evaluate scores (load.read_frame) and its
+    matching (score.one_detection). Without `jsonl`: the same for the true centres as
+    detections, the rules' ceiling."""
     names = read_data_yaml(root)["names"]
     meta = read_meta(root, split)
     images = split_images(root, split)
-    got, _, _ = match_records(images, read_jsonl(jsonl))
-    touch_n = touch_found = 0
+    got = match_records(images, read_jsonl(jsonl))[0] if jsonl else {}
+    touch_n = touch_found = touch_nearest = found = found_nearest = 0
     errs = []
     for p in images:
         m = meta[p.name]
@@ -110,18 +113,21 @@ def tray_extras(jsonl: Path, root: Path, split: str, classes: list[str]) -> dict
             raise SystemExit(f"detect bench: {warn}")
         objs = [o for o in m["objects"] if o["label"] in classes]  # read_frame's boxes, in order
         assert [o["label"] for o in objs] == list(frame.labels), f"{p.name}: meta and labels differ"
-        dets = frame.detections or []
+        dets = (frame.detections or []) if jsonl else [{"center_px": o["center_px"]} for o in objs]
         centres = np.array([d["center_px"] for d in dets], np.float64).reshape(-1, 2)
-        one = one_detection(frame.boxes, centres)
+        one, near = one_detection(frame.boxes, centres), nearest_one(frame.boxes, centres)
         touching = np.array([bool(o.get("touching")) for o in objs], bool)
         touch_n += int(touching.sum())
         touch_found += int((one[touching] >= 0).sum())
+        touch_nearest += int((near[touching] >= 0).sum())
+        found, found_nearest = found + int((one >= 0).sum()), found_nearest + int((near >= 0).sum())
         px_to_cm = np.linalg.inv(np.array(m["cm_to_px"], np.float64))
         for i, j in enumerate(one):
             if j >= 0:
                 q = px_to_cm @ [*centres[j], 1.0]
                 errs.append(float(np.hypot(*(q[:2] / q[2] - objs[i]["center_cm"]))))
-    return {"touch_n": touch_n, "touch_found": touch_found,
+    return {"touch_n": touch_n, "touch_found": touch_found, "touch_nearest": touch_nearest,
+            "found_true": found, "found_nearest_true": found_nearest,
             "cm_calibrated": float(np.median(errs)) if errs else float("nan")}
 
 
@@ -267,16 +273,24 @@ def main(argv: list[str] | None = None) -> int:
 
     t = TARGETS["tray"]
     md += ["", f"## Synthetic tray scenes ({tray.root}, split {tray.scene_split})", "",
-           "| row | found % | found on touching parts % | whole system % | CAP precision % "
-           "| RES precision % | median centre error cm | (evaluate's, one 40 px/cm scale) "
-           "| ms / frame | train s |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
-           f"| target (issue 13) | {t['found']} | {t['touch']} | — | — | — | {t['cm']} | — "
-           f"| {t['ms']} | — |"]
+           "| row | found % | found on touching parts % | found, nearest rule % | touching, "
+           "nearest rule % | whole system % | CAP precision % | RES precision % | median centre "
+           "error cm | (evaluate's, one 40 px/cm scale) | ms / frame | train s |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+           f"| target (issue 13) | {t['found']} | {t['touch']} | — | — | — | — | — | {t['cm']} "
+           f"| — | {t['ms']} | — |"]
+    ceil = tray_extras(None, tray_root, str(tray.scene_split), classes)
+    n_tray = res[(rows[0], "tray")]["objects"]
+    md.append(f"| the true centres as detections (the rules' ceiling) | "
+              f"{pct(ceil['found_true'] / n_tray)} | {pct(ceil['touch_found'] / ceil['touch_n'])} "
+              f"| {pct(ceil['found_nearest_true'] / n_tray)} | "
+              f"{pct(ceil['touch_nearest'] / ceil['touch_n'])} | — | — | — | — | — | — | — |")
     for row in rows:
         name, m = ROWS[row], res[(row, "tray")]
         md.append(f"| {name} | {pct(m['fe_accuracy'])} | "
                   f"{pct(m['touch_found'] / m['touch_n'] if m['touch_n'] else None)} | "
+                  f"{pct(m['fe_accuracy_nearest'])} | "
+                  f"{pct(m['touch_nearest'] / m['touch_n'] if m['touch_n'] else None)} | "
                   f"{pct(m['whole_system_accuracy'])} | "
                   f"{pct(m['per_class']['CAP']['precision'])} | "
                   f"{pct(m['per_class']['RES']['precision'])} | {num(m['cm_calibrated'], 3)} | "
@@ -287,7 +301,10 @@ def main(argv: list[str] | None = None) -> int:
            f"CAP, {r0['non_capacitors']} RES; OTHER parts unscored, a detection on one is "
            f"false), {r0['touch_n']} of them touching another part (meta `touching`; found = "
            "exactly one detection centre in the body box, pickplace.evaluation.score"
-           ".one_detection). Centre error: each found object's detection centre (pixels) through "
+           ".one_detection; the nearest rule, match.nearest_one, counts each centre only for the "
+           "overlapping box whose centre is nearest, so touching parts' axis-aligned boxes stop "
+           "unfinding each other: the ceiling row scores the true centres). Centre error: each "
+           "found object's detection centre (pixels) through "
            "its frame's calibration (meta cm_to_px, inverted) against the true centre_cm; "
            "evaluate's figure maps pixels with the export's one workspace scale instead, while "
            "each tray frame draws its own scale (30-60 px/cm) and tilt.", "",

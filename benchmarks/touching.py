@@ -7,7 +7,10 @@
 inside the body box). A part with none is a miss of the detector (merged into a neighbour's peak,
 or never lit); a part with two holds a duplicate peak or, for touching parts, often the centre of
 the neighbour whose axis-aligned box overlaps its own. Split by the generator's `touching` flag
-(meta) and class, so the touching parts' misses can be told apart.
+(meta) and class, so the touching parts' misses can be told apart. The last column is the nearest
+rule (pickplace.evaluation.match.nearest_one, evaluate's fe_accuracy_nearest): each centre counts
+only for the overlapping box whose centre is nearest, so a neighbour's centre in an overlapping
+axis-aligned box no longer makes "2+".
 """
 
 from __future__ import annotations
@@ -21,10 +24,12 @@ import numpy as np
 from pickplace.data.yolo import read_data_yaml, split_images
 from pickplace.detections import read_jsonl
 from pickplace.evaluation.load import match_records, read_frame, read_meta
+from pickplace.evaluation.match import nearest_one
 
 
 def counts(jsonl: Path, root: Path, split: str, classes: tuple[str, ...]) -> Counter:
-    """(touching|free, class, 0|1|2+) -> parts, over every frame of the split."""
+    """(touching|free, class, 0|1|2+) -> parts, and (touching|free, class, "nearest") -> parts
+    found by the nearest rule, over every frame of the split."""
     names, meta = read_data_yaml(root)["names"], read_meta(root, split)
     images = split_images(root, split)
     got, _, _ = match_records(images, read_jsonl(jsonl))
@@ -35,7 +40,9 @@ def counts(jsonl: Path, root: Path, split: str, classes: tuple[str, ...]) -> Cou
             raise SystemExit(f"touching: {warn}")
         objs = [o for o in meta[p.name]["objects"] if o["label"] in classes]  # read_frame's order
         c = np.array([d["center_px"] for d in frame.detections or []], float).reshape(-1, 2)
-        for o, (x, y, w, h) in zip(objs, frame.boxes, strict=True):
+        near = nearest_one(frame.boxes, c)
+        for o, (x, y, w, h), j in zip(objs, frame.boxes, near, strict=True):
+            out[("touching" if o.get("touching") else "free", o["label"], "nearest")] += int(j >= 0)
             n = int(((c[:, 0] >= x) & (c[:, 0] < x + w) & (c[:, 1] >= y) & (c[:, 1] < y + h)).sum())
             out[("touching" if o.get("touching") else "free", o["label"], min(n, 2))] += 1
     return out
@@ -51,12 +58,13 @@ def main() -> None:
     classes = tuple(a.classes.split(","))
     c = counts(a.predictions, a.root, a.split, classes)
     print(f"{a.predictions} on {a.root} split {a.split}")
-    print("| parts | class | n | found (1 centre) | no centre | 2+ centres |")
-    print("|---|---|---:|---:|---:|---:|")
+    print("| parts | class | n | found (1 centre) | no centre | 2+ centres | found, nearest rule |")
+    print("|---|---|---:|---:|---:|---:|---:|")
     for kind in ("free", "touching"):
         for k in classes:
             v = [c[(kind, k, i)] for i in range(3)]
-            print(f"| {kind} | {k} | {sum(v)} | {v[1]} | {v[0]} | {v[2]} |")
+            print(f"| {kind} | {k} | {sum(v)} | {v[1]} | {v[0]} | {v[2]} | "
+                  f"{c[(kind, k, 'nearest')]} |")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,11 @@
 """The paper's Table 2 for any detections file: per scene FE accuracy, TP, TN, overall accuracy.
 
 An object is FOUND when exactly one detection centre lies inside its body box (`match.py`): that
-detection HITS it. Of the found objects, a capacitor whose one detection says CAP is a TP and a
+detection HITS it. Beside it, `fe_accuracy_nearest` counts found objects by `match.nearest_one`
+(each centre counts only for the overlapping box whose centre is nearest), which stops touching
+parts' overlapping boxes unfinding each other; every other figure keeps the paper's rule.
+
+Of the found objects, a capacitor whose one detection says CAP is a TP and a
 non-capacitor whose one detection says its own class is a TN (one that says OTHER is neither: the
 robot leaves it). Per scene: overall accuracy = (TP + TN) / found; over all scenes the whole
 system = (TP + TN) / objects present (the paper's figures: pickplace/paper.py).
@@ -35,7 +39,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from pickplace.detections import OTHER
-from pickplace.evaluation.match import match_frame
+from pickplace.evaluation.match import match_frame, nearest_one
 from pickplace.evaluation.pr import PR_THRESHOLDS, ClassScores, class_scores, pr_class
 from pickplace.paper import TABLE2_TOTALS, TEXT
 from pickplace.vision.geometry import centres_in_boxes
@@ -127,6 +131,7 @@ class SceneScore:
     detections: int
     false_detections: int
     per_class: dict[str, ClassCount]
+    found_nearest: int  # found by match.nearest_one
     errors_px: np.ndarray
     errors_cm: np.ndarray | None
     pr: dict[str, ClassScores] = field(default_factory=dict)  # the classes the frame labels
@@ -155,6 +160,7 @@ class SceneScore:
             "objects": self.objects,
             "found": self.found,
             "fe_accuracy": self.fe_accuracy,
+            "found_nearest": self.found_nearest,
             "tp": self.tp,
             "tn": self.tn,
             "overall_accuracy": self.overall_accuracy,
@@ -201,6 +207,7 @@ def score_frame(frame: Frame, classes: Sequence[str]) -> SceneScore:
         detections=len(dets),
         false_detections=sum(not h for h in hits),
         per_class={c: count_class(c, truth, right, said, hits) for c in frame.labelled},
+        found_nearest=int((nearest_one(frame.boxes, centres) >= 0).sum()),
         errors_px=centre_errors(box_centres(frame.boxes), dets, one, "center_px"),
         errors_cm=None
         if frame.centers_cm is None
@@ -304,6 +311,8 @@ def summarize(
         "tp": sum(x.tp for x in s),
         "tn": sum(x.tn for x in s),
         "fe_accuracy": ratio(found, objects),
+        "found_nearest": sum(x.found_nearest for x in s),
+        "fe_accuracy_nearest": ratio(sum(x.found_nearest for x in s), objects),
         "classifier_accuracy": ratio(right, found),
         "whole_system_accuracy": ratio(right, objects),
         "fe_accuracy_scene_mean": ratio(

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from pickplace.evaluation.match import match_frame, score
+from pickplace.evaluation.match import match_frame, nearest_one, score
 
 BOXES = np.array([[10, 10, 20, 10], [50, 50, 10, 30], [100, 0, 5, 5]])
 
@@ -33,3 +33,27 @@ def test_empty_frames():
     assert m.found == 0 and len(m.owner) == 0
     s = score([m], [0])
     assert np.isnan(s.recall) and np.isnan(s.precision)
+
+
+def test_the_nearest_rule_gives_each_centre_to_its_own_part_where_boxes_overlap():
+    # Two tilted parts side by side: each axis-aligned box holds both true centres.
+    boxes = np.array([[0, 0, 40, 40], [20, 10, 40, 40]])
+    centres = np.array([[20, 20], [40, 30]])
+    assert match_frame(boxes, centres).found == 0  # the strict rule: two centres in each box
+    assert nearest_one(boxes, centres).tolist() == [0, 1]
+    # a second centre on part 0 (nearer its centre than part 1's) unfinds part 0 only
+    assert nearest_one(boxes, np.array([[20, 20], [40, 30], [15, 18]])).tolist() == [-1, 1]
+    # a centre outside every box counts for none; a box with no centre is not found
+    assert nearest_one(boxes, np.array([[20, 20], [200, 200]])).tolist() == [0, -1]
+
+
+def test_the_nearest_rule_weighs_distance_by_box_size_and_agrees_where_boxes_do_not_overlap():
+    # a long thin box and a small one overlapping at the long box's end: a centre 12 px from the
+    # long box's centre (a fifth of its half length) and 4 px from the small box's centre (two
+    # fifths of its half width) goes to the long box
+    boxes = np.array([[0, 0, 120, 10], [66, 0, 20, 10]])
+    assert nearest_one(boxes, np.array([[72, 5]])).tolist() == [0, -1]
+    dets = np.array([[20, 15], [55, 60], [55, 70], [300, 300]])
+    assert nearest_one(BOXES, dets).tolist() == [0, -1, -1]
+    assert nearest_one(np.zeros((0, 4)), np.zeros((0, 2))).tolist() == []
+    assert nearest_one(BOXES, np.zeros((0, 2))).tolist() == [-1, -1, -1]

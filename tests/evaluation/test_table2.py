@@ -85,6 +85,21 @@ def test_two_centres_in_one_box_find_it_not():
     assert (s.found, s.false_detections) == (0, 2)
 
 
+def test_overlapping_boxes_of_touching_parts_are_found_by_the_nearest_rule_only():
+    # Two tilted parts side by side, each centre inside both axis-aligned boxes, plus a part
+    # found by both rules and one with two centres (found by neither).
+    boxes = [[0, 0, 40, 40], [20, 10, 40, 40], [100, 0, 10, 10], [200, 0, 10, 10]]
+    dets = [det(20, 20, "CAP"), det(40, 30, "CAP"), det(105, 5, "CAP"), det(202, 5, "CAP"),
+            det(208, 5, "CAP")]
+    f = frame(boxes, ["CAP"] * 4, dets)
+    s = score_frame(f, CLASSES)
+    assert (s.found, s.found_nearest) == (1, 3)
+    m = metrics(f, f)
+    assert (m["found"], m["found_nearest"], m["objects"]) == (2, 6, 8)
+    assert (m["fe_accuracy"], m["fe_accuracy_nearest"]) == (0.25, 0.75)
+    assert m["scenes"][0]["found_nearest"] == 3
+
+
 def test_a_partially_labelled_frame_scores_only_its_class():
     # 3_a labels CAP only: a RES detection on an unboxed resistor must not hurt RES precision;
     # a CAP detection on nothing is a CAP false positive. 1_b labels RES only.
