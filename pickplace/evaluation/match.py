@@ -8,8 +8,9 @@ That rule counts a neighbour's centre against a part whenever their boxes overla
 side by side each hold the other's centre in their axis-aligned box, so even the true centres find
 only 146 of the 196 touching parts of the synthetic tray scenes. `nearest_one` is the rule without
 that flaw, reported beside it (evaluate's `fe_accuracy_nearest`): each centre counts for the one box
-it lies in whose centre is nearest (in box-relative units), and an object is found when exactly
-one centre counts for it; a second centre on one part still unfinds it.
+it lies in whose centre is nearest (in pixels: relative to the box's size a large box would take
+a small neighbour's centre), and an object is found when exactly one centre counts for it; a second
+centre on one part still unfinds it.
 """
 
 from __future__ import annotations
@@ -51,15 +52,14 @@ def match_frame(boxes, centres) -> FrameMatch:
 
 def nearest_one(boxes, centres) -> np.ndarray:
     """(n_boxes,) the index of the one detection centre that counts for each box, or -1: every
-    centre counts for the box containing it whose centre is nearest relative to the box's size."""
+    centre counts for the box containing it whose centre is nearest."""
     inside = centres_in_boxes(boxes, centres)
     b = np.asarray(boxes, np.float64).reshape(-1, 4)
     c = np.asarray(centres, np.float64).reshape(-1, 2)
     out = np.full(len(b), -1, int)
     if not inside.size:
         return out
-    half = np.maximum(b[:, None, 2:] / 2, 1e-9)
-    d = (((c[None] - (b[:, None, :2] + half)) / half) ** 2).sum(-1)  # (n_boxes, n_dets)
+    d = ((c[None] - (b[:, None, :2] + b[:, None, 2:] / 2)) ** 2).sum(-1)  # (n_boxes, n_dets)
     owner = np.where(inside, d, np.inf).argmin(axis=0)  # each centre's box (if any)
     counted = inside[owner, np.arange(len(c))]
     for i in range(len(b)):

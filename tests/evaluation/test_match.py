@@ -47,12 +47,12 @@ def test_the_nearest_rule_gives_each_centre_to_its_own_part_where_boxes_overlap(
     assert nearest_one(boxes, np.array([[20, 20], [200, 200]])).tolist() == [0, -1]
 
 
-def test_the_nearest_rule_weighs_distance_by_box_size_and_agrees_where_boxes_do_not_overlap():
-    # a long thin box and a small one overlapping at the long box's end: a centre 12 px from the
-    # long box's centre (a fifth of its half length) and 4 px from the small box's centre (two
-    # fifths of its half width) goes to the long box
-    boxes = np.array([[0, 0, 120, 10], [66, 0, 20, 10]])
-    assert nearest_one(boxes, np.array([[72, 5]])).tolist() == [0, -1]
+def test_the_nearest_rule_measures_pixels_and_agrees_where_boxes_do_not_overlap():
+    # a thin resistor's box across a large can's: a centre 2.5 px off the resistor's centre line
+    # and 18.5 px from the can's centre goes to the resistor, the nearer in pixels
+    boxes = np.array([[0, 0, 40, 6], [0, 4, 40, 40]])  # centres (20, 3) and (20, 24)
+    assert nearest_one(boxes, np.array([[20, 5.5]])).tolist() == [0, -1]
+    assert nearest_one(boxes, np.array([[20, 5.5], [20, 24]])).tolist() == [0, 1]
     dets = np.array([[20, 15], [55, 60], [55, 70], [300, 300]])
     assert nearest_one(BOXES, dets).tolist() == [0, -1, -1]
     assert nearest_one(np.zeros((0, 4)), np.zeros((0, 2))).tolist() == []
