@@ -91,7 +91,8 @@ def untrained_exports(base: Path) -> dict[str, Path]:
     (base / "run").mkdir(parents=True)
     torch.save(ck, base / "run" / "model.pt")
     mlp = export(base / "run", base / "mlp")
-    dcfg = _train_config(["task=detect", "model.channels=[4,8,8,8]", "model.blocks=0"])
+    dcfg = _train_config(["task=detect", "model.channels=[4,8,8,8]", "model.blocks=0",
+                          "model.other=false"])  # the two channels of this state_dict
     dk = {"state_dict": HeatNet(2, (4, 8, 8, 8), 0).state_dict(), "classes": ["CAP", "RES"],
           "config": dcfg, "px_per_cm": 20.0, "thresholds": {"CAP": 0.3, "RES": 0.3},
           "metrics": {"steps": 0, "held_out": None, "train_seconds": 0.0}}

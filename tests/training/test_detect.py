@@ -59,8 +59,8 @@ def test_a_crop_s_targets_sit_on_its_parts(tray):
     assert abs(f.scale - 20.0 / json.loads((tray / "meta" / "train.json").read_text())
                ["images"][0]["px_per_cm"]) < 1e-3  # each synthetic frame by its own scale
     a = cfg.task.augment
-    x, t = sample(np.random.default_rng(0), f, 96, a, 2)
-    assert x.shape == (3, 96, 96) and t.heat.shape == (2, 24, 24)
+    x, t = sample(np.random.default_rng(0), f, 96, a, 3)  # CAP, RES and (the default) OTHER
+    assert x.shape == (3, 96, 96) and t.heat.shape == (3, 24, 24)
     # every peak cell holds a box centre of its class within its cell
     for k, iy, ix in zip(*np.nonzero(t.heat == 1), strict=True):
         c = np.array([ix, iy]) + t.reg[0:2, iy, ix]
@@ -108,14 +108,14 @@ def test_heatnet_learns_the_parts_of_its_frames(trained):
     from pickplace.training.detect import make_net
 
     frames, _ = load_frames(cfg, log=None)
-    net = make_net(cfg, 2)
+    net = make_net(cfg, 3)  # CAP, RES and OTHER (model.other, the default)
     net.load_state_dict(ck["state_dict"])
     m = score(frames, infer(net, frames, torch.device("cpu")), ["CAP", "RES"],
-              np.array([0.3, 0.3], np.float32), 20.0)
+              np.array([0.3, 0.3, 0.3], np.float32), 20.0)
     assert m["objects"] > 25
     # An untrained net finds none; 220 steps on these 6 frames find about two thirds of them.
     assert m["found"] >= 0.5, m
-    assert ck["metrics"]["steps"] == 220 and set(ck["thresholds"]) == {"CAP", "RES"}
+    assert ck["metrics"]["steps"] == 220 and set(ck["thresholds"]) == {"CAP", "RES", "OTHER"}
 
 
 def test_export_has_parity_and_predict_runs_it_without_torch(trained, exported, tray):
@@ -124,6 +124,7 @@ def test_export_has_parity_and_predict_runs_it_without_torch(trained, exported, 
     assert r.returncode == 0, r.stderr
     meta = json.loads((work / "exp" / "pickplace.json").read_text())
     assert meta["task"] == "detect" and meta["classes"] == ["CAP", "RES"]
+    assert meta["channels"] == ["CAP", "RES", "OTHER"]
     assert meta["parity_max_abs_diff"] < 1e-4 and meta["input"]["px_per_cm"] == 20.0
     # parity here too, on a frame size the export never traced
     import onnxruntime as ort
@@ -136,7 +137,7 @@ def test_export_has_parity_and_predict_runs_it_without_torch(trained, exported, 
     got = sess.run(["heat", "reg"], {"frame": x.numpy()})
     with torch.no_grad():
         want = HeatNetOutputs(build_heatnet(ck)).eval()(x)
-    assert got[0].shape == (1, 2, 36, 52) and got[1].shape == (1, 6, 36, 52)
+    assert got[0].shape == (1, 3, 36, 52) and got[1].shape == (1, 6, 36, 52)
     for g, w in zip(got, want, strict=True):
         np.testing.assert_allclose(g, w.numpy(), atol=1e-4)
     out = work / "p.jsonl"
@@ -146,7 +147,8 @@ def test_export_has_parity_and_predict_runs_it_without_torch(trained, exported, 
     recs = [json.loads(line) for line in out.read_text().splitlines()]
     dets = [d for rec in recs for d in rec["detections"]]
     assert len(recs) == 2 and dets
-    assert all(d["label"] in ("CAP", "RES") and 0 <= d["angle_deg"] < 180 for d in dets)
+    assert all(d["label"] in ("CAP", "RES", "OTHER") and 0 <= d["angle_deg"] < 180 for d in dets)
+    assert all(set(d["probs"]) == {"CAP", "RES"} for d in dets)
     thr = meta["thresholds"]
     assert all(d["score"] >= thr[d["label"]] for d in dets)
     r = run_module("pickplace.evaluate", f"predictions={out}", f"source={tray}", "split=scenes",
@@ -202,18 +204,21 @@ def test_a_detector_export_that_disagrees_with_its_graph_is_one_line(trained, ex
     bad = tmp_path / "bad"
     shutil.copytree(work / "exp", bad)
     meta = json.loads((bad / "pickplace.json").read_text())
-    meta["classes"] = ["CAP", "RES", "LED"]
-    meta["thresholds"]["LED"] = 0.5
+    meta["classes"] = ["CAP", "RES", "LED", "DIODE"]
+    meta["channels"] = [*meta["classes"], "OTHER"]
+    meta["thresholds"].update(LED=0.5, DIODE=0.5)
     (bad / "pickplace.json").write_text(json.dumps(meta))
     r = run_module("pickplace.predict", f"weights={bad}", f"source={bad}",
                    f"out={tmp_path / 'x.jsonl'}")
-    assert r.returncode != 0 and "3 classes but model.onnx's heat has 2 channels" in r.stderr
+    assert r.returncode != 0 and "4 classes and OTHER but model.onnx's heat has 3 channels" \
+        in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
-    meta["classes"], meta["channels"] = ["CAP"], ["CAP", "RES"]  # RES is not OTHER
+    meta["classes"], meta["channels"] = ["CAP", "RES"], ["CAP", "RES", "LED"]  # LED is not OTHER
     (bad / "pickplace.json").write_text(json.dumps(meta))
     r = run_module("pickplace.predict", f"weights={bad}", f"source={bad}",
                    f"out={tmp_path / 'x.jsonl'}")
-    assert r.returncode == 2 and "channels ['CAP', 'RES'] are not the classes ['CAP']" in r.stderr
+    assert r.returncode == 2 and \
+        "channels ['CAP', 'RES', 'LED'] are not the classes ['CAP', 'RES']" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
 
 
@@ -256,9 +261,9 @@ def test_torchrun_trains_on_two_processes_that_end_with_the_same_weights(tray, t
     assert len(set(prints.values())) == 1, prints  # the same weights on both ranks
     ck = torch.load(run / "model.pt", weights_only=False)
     cfg = compose_cfg("train", args)
-    net = make_net(cfg, 2)
+    net = make_net(cfg, 3)
     torch.manual_seed(int(cfg.seed))
-    first = digest(make_net(cfg, 2))  # the initial weights every rank starts from
+    first = digest(make_net(cfg, 3))  # the initial weights every rank starts from
     net.load_state_dict(ck["state_dict"])
     assert digest(net) == prints["train: rank 0"] != first
     m = json.loads((run / "metrics.json").read_text())
@@ -278,7 +283,8 @@ def test_the_other_channel_peaks_on_the_other_parts_of_fully_boxed_frames(tray):
 
     cfg = compose_cfg("train", [*TINY, f"data.root={tray}", "model.other=true"])
     frames, _ = load_frames(cfg, log=None)
-    plain, _ = load_frames(compose_cfg("train", [*TINY, f"data.root={tray}"]), log=None)
+    plain, _ = load_frames(compose_cfg("train", [*TINY, f"data.root={tray}", "model.other=false"]),
+                           log=None)
     n_other = 0
     for f, g in zip(frames, plain, strict=True):
         assert f.labelled.tolist() == [True, True, True] and g.labelled.tolist() == [True, True]
@@ -320,13 +326,14 @@ def test_an_other_peak_is_an_other_detection_with_the_classes_probs_only():
     assert pic[1, 5, 5] == pytest.approx(0.9) and pic[0, 15, 20] == pytest.approx(0.8)
 
 
-def test_an_other_channel_export_runs_in_predict(tray, tmp_path):
+def test_without_the_other_channel_an_export_has_the_classes_channels_only(tray, tmp_path):
+    """model.other=false (the recipe before it was measured): OTHER parts are background, the
+    net has a channel per class, and predict says CAP or RES only."""
     torch.set_num_threads(2)
-    cfg = compose_cfg("train", [*TINY, f"data.root={tray}", "model.other=true",
+    cfg = compose_cfg("train", [*TINY, f"data.root={tray}", "model.other=false",
                                 "optim.steps=40"])
     ck = train_detector(cfg, log=lambda *a: None)
-    assert ck["channels"] == ["CAP", "RES", "OTHER"] and set(ck["thresholds"]) == set(
-        ck["channels"])
+    assert ck["channels"] == ["CAP", "RES"] and set(ck["thresholds"]) == {"CAP", "RES"}
     from pickplace.training.detect import save
 
     (tmp_path / "run").mkdir()
@@ -334,13 +341,13 @@ def test_an_other_channel_export_runs_in_predict(tray, tmp_path):
     r = run_module("pickplace.export", f"run={tmp_path / 'run'}", f"out={tmp_path / 'exp'}")
     assert r.returncode == 0, r.stderr
     meta = json.loads((tmp_path / "exp" / "pickplace.json").read_text())
-    assert meta["classes"] == ["CAP", "RES"] and meta["channels"] == ["CAP", "RES", "OTHER"]
+    assert meta["classes"] == ["CAP", "RES"] and meta["channels"] == ["CAP", "RES"]
     out = tmp_path / "p.jsonl"
     p = run_module("pickplace.predict", f"weights={tmp_path / 'exp'}", f"source={tray}",
                    "split=scenes", "detector=learned", "reject.threshold=0.05", f"out={out}")
     assert p.returncode == 0, p.stderr
     dets = [d for line in out.read_text().splitlines() for d in json.loads(line)["detections"]]
-    assert dets and {d["label"] for d in dets} <= {"CAP", "RES", "OTHER"}
+    assert dets and {d["label"] for d in dets} <= {"CAP", "RES"}
     assert all(set(d["probs"]) == {"CAP", "RES"} for d in dets)
 
 
