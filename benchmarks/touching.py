@@ -10,7 +10,9 @@ the neighbour whose axis-aligned box overlaps its own. Split by the generator's 
 (meta) and class, so the touching parts' misses can be told apart. The last column is the nearest
 rule (pickplace.evaluation.match.nearest_one, evaluate's fe_accuracy_nearest): each centre counts
 only for the overlapping box whose centre is nearest, so a neighbour's centre in an overlapping
-axis-aligned box no longer makes "2+".
+axis-aligned box no longer makes "2+". Then the parts of neither class (the generator's transistors
+and diodes, meta label OTHER) by what the detections inside their box say: with heatnet's OTHER
+channel most should say OTHER (left on the table), not CAP or RES (a wrong bin).
 """
 
 from __future__ import annotations
@@ -45,6 +47,12 @@ def counts(jsonl: Path, root: Path, split: str, classes: tuple[str, ...]) -> Cou
             out[("touching" if o.get("touching") else "free", o["label"], "nearest")] += int(j >= 0)
             n = int(((c[:, 0] >= x) & (c[:, 0] < x + w) & (c[:, 1] >= y) & (c[:, 1] < y + h)).sum())
             out[("touching" if o.get("touching") else "free", o["label"], min(n, 2))] += 1
+        for o in meta[p.name]["objects"]:
+            if o["label"] not in classes:
+                x, y, w, h = o["bbox"]
+                said = sorted(d["label"] for d in frame.detections or [] if
+                              x <= d["center_px"][0] <= x + w and y <= d["center_px"][1] <= y + h)
+                out[("neither", o["kind"], "+".join(said) or "nothing")] += 1
     return out
 
 
@@ -65,6 +73,12 @@ def main() -> None:
             v = [c[(kind, k, i)] for i in range(3)]
             print(f"| {kind} | {k} | {sum(v)} | {v[1]} | {v[0]} | {v[2]} | "
                   f"{c[(kind, k, 'nearest')]} |")
+    print("\n| part of neither class | n | the detections in its box say |")
+    print("|---|---:|---|")
+    for kind in sorted({k[1] for k in c if k[0] == "neither"}):
+        said = {k[2]: v for k, v in c.items() if k[:2] == ("neither", kind)}
+        print(f"| {kind} | {sum(said.values())} | " + ", ".join(
+            f"{s} {v}" for s, v in sorted(said.items(), key=lambda kv: -kv[1])) + " |")
 
 
 if __name__ == "__main__":
