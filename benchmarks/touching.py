@@ -1,7 +1,7 @@
 """Why parts are not found on synthetic scenes: no detection centre in the body box, or two or more.
 
     .venv/bin/python benchmarks/touching.py --predictions experiments/detect/heatnet_tray.jsonl \
-        [--root data/tray] [--split scenes]
+        [--root data/tray] [--split scenes] [--weights experiments/detect/heatnet_export]
 
 "Found" is evaluate's rule (pickplace.evaluation.score.one_detection: exactly one detection centre
 inside the body box). A part with none is a miss of the detector (merged into a neighbour's peak,
@@ -13,6 +13,12 @@ only for the overlapping box whose centre is nearest, so a neighbour's centre in
 axis-aligned box no longer makes "2+". Then the parts of neither class (the generator's transistors
 and diodes, meta label OTHER) by what the detections inside their box say: with heatnet's OTHER
 channel most should say OTHER (left on the table), not CAP or RES (a wrong bin).
+
+With `--weights` (the heatnet export that made the predictions) each part the nearest rule does not
+find is told by its heatmap: two or more centres count for it (a duplicate peak); its class's heat
+reaches the threshold inside its box but no peak of its own does (merged: the 3x3 peak rule gave
+it to a neighbour's peak, or a stronger cell beside it won); or its heat stays under the threshold
+everywhere in its box (faint).
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ import numpy as np
 from pickplace.data.yolo import read_data_yaml, split_images
 from pickplace.detections import read_jsonl
 from pickplace.evaluation.load import match_records, read_frame, read_meta
-from pickplace.evaluation.match import nearest_one
+from pickplace.evaluation.match import nearest_one, nearest_owner
 
 
 def counts(jsonl: Path, root: Path, split: str, classes: tuple[str, ...]) -> Counter:
@@ -56,12 +62,46 @@ def counts(jsonl: Path, root: Path, split: str, classes: tuple[str, ...]) -> Cou
     return out
 
 
+def why_missed(weights: Path, jsonl: Path, root: Path, split: str, classes: tuple[str, ...]
+               ) -> Counter:
+    """(touching|free, class, duplicate|merged|faint) -> parts the nearest rule does not find."""
+    import cv2
+
+    from pickplace.runtime.bundle import load_bundle
+    from pickplace.runtime.detector import DetectPredictor
+    from pickplace.vision.heatmap import STRIDE
+
+    pred = DetectPredictor(load_bundle(weights, 1))  # the export's own workspace, as predict's
+    names, meta = read_data_yaml(root)["names"], read_meta(root, split)
+    images = split_images(root, split)
+    got, _, _ = match_records(images, read_jsonl(jsonl))
+    out: Counter = Counter()
+    for p in images:
+        frame, _ = read_frame(root, split, p, names, classes, got.get(p.name), meta[p.name])
+        objs = [o for o in meta[p.name]["objects"] if o["label"] in classes]
+        c = np.array([d["center_px"] for d in frame.detections or []], float).reshape(-1, 2)
+        near, owner = nearest_one(frame.boxes, c), nearest_owner(frame.boxes, c)
+        heat, _, (sx, sy) = pred.outputs(cv2.imread(str(p)))
+        for i, (o, (x, y, w, h), j) in enumerate(zip(objs, frame.boxes, near, strict=True)):
+            if j >= 0:
+                continue
+            k = pred.channels.index(o["label"])
+            cells = heat[k, int(y * sy // STRIDE): int(np.ceil((y + h) * sy / STRIDE)) + 1,
+                         int(x * sx // STRIDE): int(np.ceil((x + w) * sx / STRIDE)) + 1]
+            why = ("duplicate" if (owner == i).sum() >= 2 else "merged"
+                   if cells.size and cells.max() >= pred.thresholds[o["label"]] else "faint")
+            out[("touching" if o.get("touching") else "free", o["label"], why)] += 1
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--predictions", type=Path, required=True, help="a predict JSONL")
     ap.add_argument("--root", type=Path, default=Path("data/tray"))
     ap.add_argument("--split", default="scenes")
     ap.add_argument("--classes", default="CAP,RES")
+    ap.add_argument("--weights", type=Path, default=None,
+                    help="the heatnet export that made the predictions: why each miss is one")
     a = ap.parse_args()
     classes = tuple(a.classes.split(","))
     c = counts(a.predictions, a.root, a.split, classes)
@@ -79,6 +119,15 @@ def main() -> None:
         said = {k[2]: v for k, v in c.items() if k[:2] == ("neither", kind)}
         print(f"| {kind} | {sum(said.values())} | " + ", ".join(
             f"{s} {v}" for s, v in sorted(said.items(), key=lambda kv: -kv[1])) + " |")
+    if a.weights is None:
+        return
+    why = why_missed(a.weights, a.predictions, a.root, a.split, classes)
+    print(f"\n| parts the nearest rule misses ({a.weights}) | class | duplicate | merged | faint |")
+    print("|---|---|---:|---:|---:|")
+    for kind in ("free", "touching"):
+        for k in classes:
+            print(f"| {kind} | {k} | " + " | ".join(
+                str(why[(kind, k, w)]) for w in ("duplicate", "merged", "faint")) + " |")
 
 
 if __name__ == "__main__":

@@ -50,20 +50,26 @@ def match_frame(boxes, centres) -> FrameMatch:
     return FrameMatch(hits=hits, owner=owner, center_err=np.asarray(errs, np.float64))
 
 
-def nearest_one(boxes, centres) -> np.ndarray:
-    """(n_boxes,) the index of the one detection centre that counts for each box, or -1: every
-    centre counts for the box containing it whose centre is nearest."""
+def nearest_owner(boxes, centres) -> np.ndarray:
+    """(n_dets,) the box each detection centre counts for under the nearest rule, or -1: of the
+    boxes containing it, the one whose centre is nearest."""
     inside = centres_in_boxes(boxes, centres)
     b = np.asarray(boxes, np.float64).reshape(-1, 4)
     c = np.asarray(centres, np.float64).reshape(-1, 2)
-    out = np.full(len(b), -1, int)
     if not inside.size:
-        return out
+        return np.full(len(c), -1, int)
     d = ((c[None] - (b[:, None, :2] + b[:, None, 2:] / 2)) ** 2).sum(-1)  # (n_boxes, n_dets)
-    owner = np.where(inside, d, np.inf).argmin(axis=0)  # each centre's box (if any)
-    counted = inside[owner, np.arange(len(c))]
-    for i in range(len(b)):
-        mine = np.nonzero(counted & (owner == i))[0]
+    owner = np.where(inside, d, np.inf).argmin(axis=0)
+    return np.where(inside.any(axis=0), owner, -1)
+
+
+def nearest_one(boxes, centres) -> np.ndarray:
+    """(n_boxes,) the index of the one detection centre that counts for each box, or -1: every
+    centre counts for the box containing it whose centre is nearest (`nearest_owner`)."""
+    owner = nearest_owner(boxes, centres)
+    out = np.full(len(np.asarray(boxes).reshape(-1, 4)), -1, int)
+    for i in range(len(out)):
+        mine = np.nonzero(owner == i)[0]
         if len(mine) == 1:
             out[i] = int(mine[0])
     return out
