@@ -167,7 +167,8 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
     for step in range(int(o.steps)):
         for g in opt.param_groups:
             g["lr"] = _lr(cfg, step)
-        b = batch(rng, frames, by_set, int(o.batch), int(dcfg.crop), a, len(channels))
+        b = batch(rng, frames, by_set, int(o.batch), int(dcfg.crop), a, len(channels),
+                  float(dcfg.peak_spread))
         t = {k: torch.from_numpy(v).to(dev) for k, v in b.items()}
         with torch.autocast(dev.type, dtype=half, enabled=amp):
             z, reg = model(t["x"])

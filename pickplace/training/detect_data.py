@@ -175,9 +175,10 @@ def _flip_turn(rng, img, boxes, angles):
     return np.ascontiguousarray(img), boxes, angles
 
 
-def sample(rng: np.random.Generator, f: DetectFrame, crop: int, a: DictConfig, n_classes: int
-           ) -> tuple[np.ndarray, Targets]:
-    """One augmented crop (3, crop, crop) float32 of a frame and its targets."""
+def sample(rng: np.random.Generator, f: DetectFrame, crop: int, a: DictConfig, n_classes: int,
+           spread: float) -> tuple[np.ndarray, Targets]:
+    """One augmented crop (3, crop, crop) float32 of a frame and its targets (Gaussian peaks of
+    `spread`, task.peak_spread)."""
     s = float(np.exp(rng.uniform(-np.log(a.scale), np.log(a.scale))))
     boxes = f.boxes * s
     h, w = f.image.shape[0] * s, f.image.shape[1] * s
@@ -197,12 +198,13 @@ def sample(rng: np.random.Generator, f: DetectFrame, crop: int, a: DictConfig, n
     boxes = boxes - [x0, y0, 0, 0]
     img, boxes, angles = _flip_turn(rng, img, boxes, f.angles)
     x = _jitter_colour(rng, img, a)
-    t = build_targets((crop, crop), boxes, f.cls, angles, f.labelled, n_classes)
+    t = build_targets((crop, crop), boxes, f.cls, angles, f.labelled, n_classes, spread)
     return x.transpose(2, 0, 1), t
 
 
 def batch(rng: np.random.Generator, frames: list[DetectFrame], by_set: dict[str, list[int]],
-          n: int, crop: int, a: DictConfig, n_classes: int) -> dict[str, np.ndarray]:
+          n: int, crop: int, a: DictConfig, n_classes: int, spread: float
+          ) -> dict[str, np.ndarray]:
     """n crops, each from a dataset drawn uniformly, then a frame of it drawn uniformly (a mix's
     small real set weighs as much as its large synthetic one)."""
     sets = sorted(by_set)
@@ -211,7 +213,7 @@ def batch(rng: np.random.Generator, frames: list[DetectFrame], by_set: dict[str,
     xs, ts = [], []
     for _ in range(n):
         idx = by_set[sets[int(rng.integers(len(sets)))]]
-        x, t = sample(rng, frames[idx[int(rng.integers(len(idx)))]], crop, a, n_classes)
+        x, t = sample(rng, frames[idx[int(rng.integers(len(idx)))]], crop, a, n_classes, spread)
         xs.append(x)
         ts.append(t)
     return {

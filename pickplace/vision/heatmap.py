@@ -37,10 +37,11 @@ def out_shape(h: int, w: int, stride: int = STRIDE) -> tuple[int, int]:
     return -(-h // stride), -(-w // stride)
 
 
-def sigmas(w: float, h: float, stride: int = STRIDE) -> tuple[float, float]:
-    """Per-axis Gaussian spread in output cells (TTFNet's elliptical kernel: alpha = 0.54 of a
-    sixth of the box): a long resistor's peak is long too, so neighbours side by side stay apart."""
-    return (max(MIN_SIGMA, 0.54 * w / stride / 6), max(MIN_SIGMA, 0.54 * h / stride / 6))
+def sigmas(w: float, h: float, spread: float, stride: int = STRIDE) -> tuple[float, float]:
+    """Per-axis Gaussian spread in output cells (TTFNet's elliptical kernel: `spread` (its alpha,
+    0.54 there) of a sixth of the box): a long resistor's peak is long too, so neighbours side by
+    side stay apart; a smaller spread leaves a deeper saddle between touching parts' peaks."""
+    return (max(MIN_SIGMA, spread * w / stride / 6), max(MIN_SIGMA, spread * h / stride / 6))
 
 
 def build_targets(
@@ -50,13 +51,15 @@ def build_targets(
     angles_deg: np.ndarray,
     labelled: np.ndarray,
     n_classes: int,
+    spread: float,
     stride: int = STRIDE,
 ) -> Targets:
     """Targets for an input of `shape` (h, w) pixels.
 
     boxes: (n, 4) body boxes [x, y, w, h] in input pixels; cls: (n,) class index, < 0 for none;
     angles_deg: (n,) long-axis angle (NaN: unknown, e.g. a real frame's axis-aligned label);
-    labelled: (K,) bool, the classes this frame labels exhaustively.
+    labelled: (K,) bool, the classes this frame labels exhaustively; spread: the Gaussians'
+    (`sigmas`, the config's task.peak_spread).
     """
     oh, ow = out_shape(*shape, stride)
     heat = np.zeros((n_classes, oh, ow), np.float32)
@@ -72,7 +75,7 @@ def build_targets(
         ix, iy = int(np.floor(cx)), int(np.floor(cy))
         if not (0 <= ix < ow and 0 <= iy < oh):
             continue
-        sx, sy = sigmas(bw, bh, stride)
+        sx, sy = sigmas(bw, bh, spread, stride)
         # Centred on the peak cell (not the exact centre), so the peak is exactly 1 there.
         g = np.exp(-((xs - ix) ** 2) / (2 * sx * sx) - ((ys - iy) ** 2) / (2 * sy * sy))
         np.maximum(heat[k], g, out=heat[k])

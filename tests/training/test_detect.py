@@ -59,7 +59,7 @@ def test_a_crop_s_targets_sit_on_its_parts(tray):
     assert abs(f.scale - 20.0 / json.loads((tray / "meta" / "train.json").read_text())
                ["images"][0]["px_per_cm"]) < 1e-3  # each synthetic frame by its own scale
     a = cfg.task.augment
-    x, t = sample(np.random.default_rng(0), f, 96, a, 3)  # CAP, RES and (the default) OTHER
+    x, t = sample(np.random.default_rng(0), f, 96, a, 3, cfg.task.peak_spread)  # + OTHER
     assert x.shape == (3, 96, 96) and t.heat.shape == (3, 24, 24)
     # every peak cell holds a box centre of its class within its cell
     for k, iy, ix in zip(*np.nonzero(t.heat == 1), strict=True):
@@ -289,7 +289,8 @@ def test_the_other_channel_peaks_on_the_other_parts_of_fully_boxed_frames(tray):
     for f, g in zip(frames, plain, strict=True):
         assert f.labelled.tolist() == [True, True, True] and g.labelled.tolist() == [True, True]
         assert np.array_equal(f.cls == 2, g.cls == -1) and not (f.cls == -1).any()
-        t = build_targets(f.image.shape[:2], f.boxes, f.cls, f.angles, f.labelled, 3)
+        t = build_targets(f.image.shape[:2], f.boxes, f.cls, f.angles, f.labelled, 3,
+                          cfg.task.peak_spread)
         cells = {(int((x + w / 2) // 4), int((y + h / 2) // 4))
                  for (x, y, w, h), k in zip(f.boxes, f.cls, strict=True) if k == 2}
         assert int((t.heat[2] == 1).sum()) == len(cells)  # a peak of 1 at every OTHER centre

@@ -8,12 +8,13 @@ import numpy as np
 from pickplace.vision.heatmap import STRIDE, box_of, build_targets, decode, out_shape
 
 NAN = np.nan
+SPREAD = 0.54  # configs/task/detect.yaml task.peak_spread
 
 
 def test_a_peak_of_one_sits_at_each_centre_cell_of_its_class_channel():
     boxes = np.array([[40, 20, 16, 8], [100, 60, 10, 30]], float)  # centres (48, 24), (105, 75)
     t = build_targets((128, 160), boxes, np.array([0, 1]), np.array([30.0, NAN]),
-                      np.array([True, True]), 2)
+                      np.array([True, True]), 2, SPREAD)
     assert t.heat.shape == (2, 32, 40)
     assert t.heat[0, 6, 12] == 1.0 and t.heat[1, 18, 26] == 1.0  # 48/4=12, 24/4=6; 105/4=26.25
     assert t.heat[0].max() == 1.0 and (t.heat[0] == 1).sum() == 1
@@ -29,7 +30,7 @@ def test_a_peak_of_one_sits_at_each_centre_cell_of_its_class_channel():
 
 def test_a_gaussian_falls_off_from_the_peak_and_is_longer_along_a_long_body():
     t = build_targets((128, 128), np.array([[20, 56, 88, 16]], float), np.array([1]),
-                      np.array([0.0]), np.array([True, True]), 2)
+                      np.array([0.0]), np.array([True, True]), 2, SPREAD)
     h = t.heat[1]
     iy, ix = np.unravel_index(h.argmax(), h.shape)
     assert (iy, ix) == (16, 16)
@@ -39,7 +40,7 @@ def test_a_gaussian_falls_off_from_the_peak_and_is_longer_along_a_long_body():
 def test_partial_labels_mask_a_channel_and_other_parts_draw_no_peak():
     boxes = np.array([[10, 10, 12, 12], [60, 60, 12, 12]], float)
     t = build_targets((96, 96), boxes, np.array([0, -1]), np.array([NAN, NAN]),
-                      np.array([True, False]), 2)
+                      np.array([True, False]), 2, SPREAD)
     np.testing.assert_array_equal(t.channel_mask, [1.0, 0.0])  # RES is not labelled in full here
     assert t.heat[:, 16, 16].max() < 1e-3  # the OTHER part (cls -1) is background for both
     assert t.reg_mask.sum() == 1
@@ -47,7 +48,7 @@ def test_partial_labels_mask_a_channel_and_other_parts_draw_no_peak():
 
 def test_centres_off_the_input_are_skipped():
     t = build_targets((64, 64), np.array([[70, 10, 8, 8], [-20, 10, 8, 8]], float),
-                      np.array([0, 0]), np.array([NAN, NAN]), np.array([True, True]), 2)
+                      np.array([0, 0]), np.array([NAN, NAN]), np.array([True, True]), 2, SPREAD)
     assert t.heat.max() == 0 and t.reg_mask.sum() == 0
 
 
@@ -104,3 +105,12 @@ def test_box_of_stays_inside_the_frame():
     assert box_of((5.0, 5.0), (20.0, 10.0), 100, 50) == (0, 0, 15, 10)
     assert box_of((98.0, 48.0), (10.0, 10.0), 100, 50) == (93, 43, 7, 7)
     assert box_of((50.5, 20.5), (0.1, 0.1), 100, 50) == (50, 20, 1, 1)
+
+
+def test_a_smaller_peak_spread_narrows_the_peak_along_a_long_body_only_down_to_min_sigma():
+    box = np.array([[20, 56, 88, 16]], float)  # 22 x 4 cells: peak at (16, 16)
+    h = {s: build_targets((128, 128), box, np.array([1]), np.array([0.0]),
+                          np.array([True, True]), 2, s).heat[1] for s in (0.54, 0.3)}
+    assert h[0.3][16, 16] == h[0.54][16, 16] == 1.0
+    assert h[0.3][16, 18] < h[0.54][16, 18] - 0.3  # two cells along: 0.19 vs 0.60
+    assert h[0.3][17, 16] == h[0.54][17, 16]  # across a 4-cell body both spreads sit at MIN_SIGMA
