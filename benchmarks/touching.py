@@ -35,25 +35,32 @@ from pickplace.evaluation.load import match_records, read_frame, read_meta
 from pickplace.evaluation.match import nearest_one, nearest_owner
 
 
-def counts(jsonl: Path, root: Path, split: str, classes: tuple[str, ...]) -> Counter:
-    """(touching|free, class, 0|1|2+) -> parts, and (touching|free, class, "nearest") -> parts
-    found by the nearest rule, over every frame of the split."""
+def frames(jsonl: Path, root: Path, split: str, classes: tuple[str, ...]):
+    """Per frame of the split: its path, evaluate's frame, its meta, the meta objects of
+    `classes` in read_frame's (the boxes') order and the detection centres (n, 2)."""
     names, meta = read_data_yaml(root)["names"], read_meta(root, split)
     images = split_images(root, split)
     got, _, _ = match_records(images, read_jsonl(jsonl))
-    out: Counter = Counter()
     for p in images:
         frame, warn = read_frame(root, split, p, names, classes, got.get(p.name), meta[p.name])
         if warn:
             raise SystemExit(f"touching: {warn}")
-        objs = [o for o in meta[p.name]["objects"] if o["label"] in classes]  # read_frame's order
+        objs = [o for o in meta[p.name]["objects"] if o["label"] in classes]
         c = np.array([d["center_px"] for d in frame.detections or []], float).reshape(-1, 2)
+        yield p, frame, meta[p.name], objs, c
+
+
+def counts(jsonl: Path, root: Path, split: str, classes: tuple[str, ...]) -> Counter:
+    """(touching|free, class, 0|1|2+) -> parts, and (touching|free, class, "nearest") -> parts
+    found by the nearest rule, over every frame of the split."""
+    out: Counter = Counter()
+    for _, frame, m, objs, c in frames(jsonl, root, split, classes):
         near = nearest_one(frame.boxes, c)
         for o, (x, y, w, h), j in zip(objs, frame.boxes, near, strict=True):
             out[("touching" if o.get("touching") else "free", o["label"], "nearest")] += int(j >= 0)
             n = int(((c[:, 0] >= x) & (c[:, 0] < x + w) & (c[:, 1] >= y) & (c[:, 1] < y + h)).sum())
             out[("touching" if o.get("touching") else "free", o["label"], min(n, 2))] += 1
-        for o in meta[p.name]["objects"]:
+        for o in m["objects"]:
             if o["label"] not in classes:
                 x, y, w, h = o["bbox"]
                 said = sorted(d["label"] for d in frame.detections or [] if
@@ -72,14 +79,8 @@ def why_missed(weights: Path, jsonl: Path, root: Path, split: str, classes: tupl
     from pickplace.vision.heatmap import STRIDE
 
     pred = DetectPredictor(load_bundle(weights, 1))  # the export's own workspace, as predict's
-    names, meta = read_data_yaml(root)["names"], read_meta(root, split)
-    images = split_images(root, split)
-    got, _, _ = match_records(images, read_jsonl(jsonl))
     out: Counter = Counter()
-    for p in images:
-        frame, _ = read_frame(root, split, p, names, classes, got.get(p.name), meta[p.name])
-        objs = [o for o in meta[p.name]["objects"] if o["label"] in classes]
-        c = np.array([d["center_px"] for d in frame.detections or []], float).reshape(-1, 2)
+    for p, frame, _, objs, c in frames(jsonl, root, split, classes):
         near, owner = nearest_one(frame.boxes, c), nearest_owner(frame.boxes, c)
         heat, _, (sx, sy) = pred.outputs(cv2.imread(str(p)))
         for i, (o, (x, y, w, h), j) in enumerate(zip(objs, frame.boxes, near, strict=True)):
