@@ -17,6 +17,7 @@ labelled_classes:           # image-name pattern (glob 3_* or prefix 3_; longest
   "3_": [CAP]               # classes such frames label: 3_* frames box every capacitor, no resistor
   "1_": [RES]               # 1_* frames box every resistor and no capacitor
 pr_thresholds: [0.5, 0.9, 0.99]  # precision-recall table rows: called c when argmax and p_c >= t
+montage: false              # true: also misses.png and false_picks.png, crops of what it got wrong
 
 hydra:
   output_subdir: null       # no .hydra folder: the command line says it all

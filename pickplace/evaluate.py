@@ -1,10 +1,12 @@
 """`python -m pickplace.evaluate predictions=FILE.jsonl source=YOLO_ROOT [split=NAME] [out=DIR]
-[classes=[CAP,RES]] [partial=auto|none|prefix] [pr_thresholds=[0.5,0.9,0.99]]`: the paper's Table 2
-for a detections file, each class's precision-recall curve and what a sorting robot would do.
+[classes=[CAP,RES]] [partial=auto|none|prefix] [pr_thresholds=[0.5,0.9,0.99]] [montage=true]`: the
+paper's Table 2 for a detections file, each class's precision-recall curve and what a sorting robot
+would do.
 
 Writes `table2.md`, `metrics.json`, `table2.png` and `pr.png` to `out` (default `<stem>_eval/`
-beside the predictions). Scoring, loading and rendering live in `pickplace.evaluation` (`score.py`,
-`load.py`, `render.py`); this file only wires them to Hydra.
+beside the predictions); `montage=true` adds `misses.png` and `false_picks.png`. Scoring,
+loading and rendering live in `pickplace.evaluation` (`score.py`, `load.py`, `render.py`,
+`montage.py`); this file only wires them to Hydra.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pickplace.data.sources import list_source, read_names
 from pickplace.detections import read_jsonl
 from pickplace.errors import UserError
 from pickplace.evaluation.load import evaluate_split
+from pickplace.evaluation.montage import write_montages
 from pickplace.evaluation.pr import PR_THRESHOLDS
 from pickplace.evaluation.render import pct, write_outputs
 from pickplace.evaluation.score import summarize
@@ -95,9 +98,13 @@ def run(cfg: DictConfig) -> None:
     m = summarize(ev, extra, thresholds(cfg))
     try:
         write_outputs(out, m)
+        if cfg.montage:
+            write_montages(out, ev.frames, ev.paths, classes)
     except OSError as e:
         raise UserError(f"out={out}: cannot write there ({e.strerror or e})") from None
     print(summary(m, out))
+    if cfg.montage:
+        print(f"  montages of the misses and false picks: {out}/misses.png, {out}/false_picks.png")
 
 
 def main() -> None:

@@ -112,6 +112,9 @@ def read_frame(
         labelled=labelled,
         detections=None if rec is None else rec["detections"],
         centers_cm=centers,
+        unscored=np.array([pixel_box(boxes[k].bbox, w, h) for k in range(len(boxes))
+                           if k not in keep], np.float64).reshape(-1, 4),
+        unscored_labels=tuple(str(label_of[k]) for k in range(len(boxes)) if k not in keep),
     )
     return frame, warning
 
@@ -143,17 +146,18 @@ def evaluate_split(
             labelled[p.name] = tuple(c for c in classes if c in fa.exhaustive)
     got, warnings, unknown = match_records(images, records)
     meta = read_meta(root, split)
-    scenes = []
+    scenes, frames = [], []
     for p in images:
         m = None if meta is None else meta.get(p.name)
         frame, warn = read_frame(root, split, p, names, labelled[p.name], got.get(p.name), m,
                                  audit)
         warnings += [warn] if warn else []
         scenes.append(score_frame(frame, classes))
+        frames.append(frame)
     missing = [p.name for p in images if p.name not in got]
     if missing:
         warnings.append(
             f"{len(missing)} image(s) without a predictions line, counted as all "
             f"missed: " + ", ".join(missing[:3]) + (" ..." if len(missing) > 3 else "")
         )
-    return Evaluation(scenes, list(classes), mode, warnings, missing, unknown)
+    return Evaluation(scenes, list(classes), mode, warnings, missing, unknown, frames, images)

@@ -60,6 +60,10 @@ class Frame:
     labelled: tuple[str, ...]  # the classes this frame labels (all of them unless partial)
     detections: list[dict] | None  # None: the predictions file has no line for this image
     centers_cm: np.ndarray | None = None  # (n, 2) true centres from meta, when known
+    # boxes of the classes the frame does not score (an audit's OTHER, a 3_* frame's resistors):
+    # they score nothing, they only say what a false pick lies on
+    unscored: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    unscored_labels: tuple[str, ...] = ()
 
 
 def add_counts(into, other) -> None:
@@ -76,6 +80,7 @@ class ClassCount:
     correct: int = 0  # of those, found and their one detection carries the class
     detections: int = 0  # detections carrying the class
     hits: int = 0  # of those, the one hit of an object of the class
+    false: Counter = field(default_factory=Counter)  # the others by what they lie on (false_picks)
 
     def add(self, other: ClassCount) -> None:
         add_counts(self, other)
@@ -206,7 +211,9 @@ def score_frame(frame: Frame, classes: Sequence[str]) -> SceneScore:
         tn=int((right & ~is_cap).sum()),
         detections=len(dets),
         false_detections=sum(not h for h in hits),
-        per_class={c: count_class(c, truth, right, said, hits) for c in frame.labelled},
+        per_class={c: count_class(c, truth, right, said, hits,
+                                  Counter(r for _, r in false_picks(frame, centres, said, hits, c)))
+                   for c in frame.labelled},
         found_nearest=int((nearest_one(frame.boxes, centres) >= 0).sum()),
         errors_px=centre_errors(box_centres(frame.boxes), dets, one, "center_px"),
         errors_cm=None
@@ -227,16 +234,37 @@ def hit_classes(one: np.ndarray, truth: np.ndarray, n_dets: int) -> list[set[str
     return out
 
 
+def false_picks(frame: Frame, centres: np.ndarray, said: Sequence, hits: Sequence[set[str]],
+                c: str) -> list[tuple[int, str]]:
+    """(index, what it lies on) of each detection saying c that hits no object of c: a box of c
+    itself ("shared": it holds two or more centres, so by the paper's rule none of them finds
+    it), a box of another class, scored or not (its name: OTHER is a transistor or diode an
+    audit boxed), or "no box" (junk, or a part nobody boxed)."""
+    out = []
+    boxes = np.vstack([frame.boxes.reshape(-1, 4), frame.unscored.reshape(-1, 4)])
+    labels = (*frame.labels, *frame.unscored_labels)
+    inside = centres_in_boxes(boxes, centres)  # (boxes, detections)
+    for j, (s, h) in enumerate(zip(said, hits, strict=True)):
+        if s != c or c in h:
+            continue
+        on = [labels[i] for i in np.nonzero(inside[:, j])[0]] if inside.size else []
+        out.append((j, "shared" if c in on else min(on) if on else "no box"))
+    return out
+
+
 def count_class(
-    c: str, truth: np.ndarray, right: np.ndarray, said: Sequence, hits: Sequence[set[str]]
+    c: str, truth: np.ndarray, right: np.ndarray, said: Sequence, hits: Sequence[set[str]],
+    false: Counter | None = None,
 ) -> ClassCount:
-    """Precision and recall counts of class c on a frame that labels c."""
+    """Precision and recall counts of class c on a frame that labels c (`false`: its false
+    picks by what they lie on, `false_picks`)."""
     # Precision is counted per detection, recall per object: one detection can hit two boxes.
     return ClassCount(
         objects=int((truth == c).sum()),
         correct=int((right & (truth == c)).sum()),
         detections=sum(s == c for s in said),
         hits=sum(s == c and c in h for s, h in zip(said, hits, strict=True)),
+        false=false if false is not None else Counter(),
     )
 
 
@@ -284,6 +312,8 @@ class Evaluation:
     warnings: list[str] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)  # images with no predictions line
     unknown: list[str] = field(default_factory=list)  # predictions lines for no image of the split
+    frames: list[Frame] = field(default_factory=list)  # what was scored, for montage.py
+    paths: list = field(default_factory=list)  # each frame's image file
 
 
 def summarize(
@@ -346,6 +376,7 @@ def per_class(ev: Evaluation) -> dict[str, dict]:
             "detections": tot.detections,
             "correct": tot.correct,
             "frames": frames,
+            "false_picks": dict(sorted(tot.false.items())),
         }
     return out
 

@@ -329,6 +329,7 @@ COMMANDS: Mapping[str, Table] = {
         "partial": choice("none", "prefix", "auto"),
         "labelled_classes": Each(Seq(Text()), null=True),
         "pr_thresholds": Seq(SHARE, min_n=1),  # the precision-recall table's rows
+        "montage": Bool(),
     },
     "export": {
         "run": MAYBE, "out": OUT_SWAP,

@@ -246,6 +246,7 @@ def test_split_with_meta_gives_cm_errors_and_partial_prefix(tmp_path):
         "detections": 1,
         "correct": 1,
         "frames": 1,
+        "false_picks": {},
     }
     assert [s["center_error_cm_median"] for s in m["scenes"]] == pytest.approx([0.2, 0.6])
     assert m["center_error_cm_median"] == pytest.approx(0.4)
@@ -260,3 +261,23 @@ def test_bad_labels_and_classes_are_named(tmp_path):
         evaluate_split([rec("a.jpg", [])], root, "s", CLASSES)
     with pytest.raises(ValueError, match=r"classes=\['CAP', 'DIODE'\]"):
         evaluate_split([], root, "s", ["CAP", "DIODE"])
+
+
+def test_false_picks_say_what_they_lie_on(tmp_path):
+    # a 3_* frame boxes every CAP: two CAP boxes, a RES box (unscored there); an audit would add
+    # OTHER the same way (unscored_labels)
+    labels = {"3_a": "0 0.15 0.15 0.1 0.1\n0 0.55 0.55 0.1 0.1\n1 0.85 0.15 0.1 0.1\n"}
+    root = _dataset(tmp_path, labels)
+    records = [rec("3_a.jpg", [
+        det(15, 15, "CAP"),                       # hits the first CAP box
+        det(54, 54, "CAP"), det(56, 56, "CAP"),   # two centres in the second: neither finds it
+        det(85, 15, "CAP"),                       # on the resistor
+        det(85, 85, "CAP"),                       # on nothing
+        det(15, 85, "RES"),                       # RES is not scored on a 3_* frame
+    ])]
+    m = summarize(evaluate_split(records, root, "s", CLASSES, "prefix", {"3_": ["CAP"]}))
+    cap = m["per_class"]["CAP"]
+    assert (cap["detections"], cap["precision"]) == (5, pytest.approx(1 / 5))
+    assert cap["false_picks"] == {"RES": 1, "no box": 1, "shared": 2}
+    assert sum(cap["false_picks"].values()) == cap["detections"] - 1
+    assert "RES" not in m["per_class"] or m["per_class"]["RES"]["false_picks"] == {}
