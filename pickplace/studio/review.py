@@ -109,7 +109,12 @@ def items(frame: FrameAudit, proposals: Sequence[Mapping], classes: Sequence[str
             out.append({"kind": "unsupported", "bbox": list(b.bbox), "label": b.label,
                         "score": sup, "severity": 1.0 - sup, "box": j})
     for i, p in enumerate(proposals):
-        k, v = _best(scored[i], [c for c in classes if c in frame.exhaustive])
+        if p.get("label") == OTHER and frame.exhaustive and p.get("score") is not None:
+            # the model says a part of neither class (heatnet's OTHER channel): its class probs
+            # would show a doubtful CAP, so the reviewer would not see what the model said
+            k, v = OTHER, float(p["score"])
+        else:
+            k, v = _best(scored[i], [c for c in classes if c in frame.exhaustive])
         if k is None or v < confidence:
             continue
         if on_box[i].any() or on_junk[i]:

@@ -56,6 +56,15 @@ def test_two_proposals_on_one_unboxed_part_are_one_item():
         ("missing", 0.9)]
 
 
+def test_a_proposal_the_model_calls_other_is_missing_as_other_not_as_its_best_class():
+    other = {**_p((200, 200, 30, 30), CAP=0.45, RES=0.05), "label": "OTHER", "score": 0.6}
+    low = {**_p((400, 400, 30, 30), CAP=0.45, RES=0.05), "label": "OTHER", "score": 0.4}
+    got = [it for it in _items(FRAME, [other, low]) if it["kind"] == "missing"]
+    assert [(it["label"], it["score"], it["proposal"]) for it in got] == [("OTHER", 0.6, 0)]
+    none_full = FrameAudit(640, 480, FRAME.boxes, ())  # a frame that boxes no class in full
+    assert not [it for it in _items(none_full, [other]) if it["kind"] == "missing"]
+
+
 @pytest.mark.parametrize("decision, label, boxes, rejected", [
     ("add", None, [("CAP", False)] * 2 + [("RES", False), ("CAP", True)], 0),
     ("add", "RES", [("CAP", False)] * 2 + [("RES", False), ("RES", True)], 0),
