@@ -235,8 +235,11 @@ def test_data_audit_reaches_the_detector_s_frames(tmp_path, tiny):
                                 "data.split=scenes", f"data.audit={a}"])
     frames, _ = load_frames(cfg, log=None)
     f0, f1 = sorted(frames, key=lambda f: f.name)
-    assert f0.cls.tolist() == [0, 0, -1, -1]  # OTHER and SCREW: none of the classes
-    assert f0.labelled.tolist() == [False, True]  # the audit's RES, not data.exhaustive=all
+    # CAP, RES and (heatnet's default, model.other=true) OTHER; SCREW is none of them
+    assert f0.cls.tolist() == [0, 0, 2, -1]
+    # the audit's RES, not data.exhaustive=all; OTHER is background only where every part is boxed
+    assert f0.labelled.tolist() == [False, True, False]
     assert np.isnan(f0.angles).all()  # the generator's angles describe other boxes now
-    assert f1.cls.tolist() == [0, 0, 1, 1, 1, 1, -1, 1] and f1.labelled.tolist() == [True, True]
+    assert f1.cls.tolist() == [0, 0, 1, 1, 1, 1, 2, 1]
+    assert f1.labelled.tolist() == [True, True, True]  # a synthetic frame boxes every part
     np.testing.assert_allclose(f0.boxes[3] / f0.scale, [500, 500, 30, 20], rtol=0, atol=0.5)
