@@ -16,8 +16,8 @@ task:
   threshold: 0.3                 # peak threshold before the held-out choice (and where nothing is held out)
   val_every: 500                 # steps between held-out evaluations (TensorBoard val/*)
   peak_spread: 0.54              # the target peaks' Gaussian spread per axis, a share of a sixth of the
-                                 #   body box (TTFNet's alpha; heatmap.py sigmas): at 20 px/cm 96 % of
-                                 #   the real boxes already sit at its floor, MIN_SIGMA (0.6 cells)
+                                 #   body box (TTFNet's alpha; heatmap.py sigmas): at 20 px/cm almost
+                                 #   every part's spread already sits at its floor, MIN_SIGMA (0.6 cells)
   amp: false                     # mixed precision (bf16, else fp16 with loss scaling) on a GPU; the CPU
                                  #   always trains in float32 (+experiment=heatnet_long turns it on)
   loss_weights:                  # CenterNet's: the heat carries the detection, the rest refine it
