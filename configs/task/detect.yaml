@@ -18,6 +18,8 @@ task:
   peak_spread: 0.54              # the target peaks' Gaussian spread per axis, a share of a sixth of the
                                  #   body box (TTFNet's alpha; heatmap.py sigmas): at 20 px/cm almost
                                  #   every part's spread already sits at its floor, MIN_SIGMA (0.6 cells)
+  init_seed: null                # initial weights and crops; null: `seed`. The held-out runs always
+                                 #   follow `seed`, so this measures a training's own luck
   amp: false                     # mixed precision (bf16, else fp16 with loss scaling) on a GPU; the CPU
                                  #   always trains in float32 (+experiment=heatnet_long turns it on)
   loss_weights:                  # CenterNet's: the heat carries the detection, the rest refine it

@@ -142,8 +142,10 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
     frames, held = load_frames(cfg) if rank == 0 else load_frames(cfg, log=None)
     if not frames:
         raise UserError(f"data={cfg.data.name}: no training frames")
-    torch.manual_seed(int(cfg.seed))  # the same initial weights on every rank
-    rng = np.random.default_rng(int(cfg.seed) + rank)  # each rank its own crops
+    # task.init_seed varies the weights and crops alone: the held-out runs follow `seed`
+    init = int(cfg.seed if cfg.task.init_seed is None else cfg.task.init_seed)
+    torch.manual_seed(init)  # the same initial weights on every rank
+    rng = np.random.default_rng(init + rank)  # each rank its own crops
     dev = device_of(cfg)
     if world > 1:
         dev = distributed.start(dev)

@@ -236,6 +236,19 @@ def test_val_every_validates_after_that_many_steps(tray, holdout):
         == bool(holdout)
 
 
+def test_init_seed_changes_the_weights_but_not_the_held_out_frames(tray):
+    runs = {}
+    for extra in ([], ["task.init_seed=0"], ["task.init_seed=7"]):
+        cfg = compose_cfg("train", [*TINY, f"data.root={tray}", "optim.steps=3", "optim.warmup=1",
+                                    "data.holdout=0.34", *extra])
+        ck = train_detector(cfg, log=lambda *a: None)
+        runs[tuple(extra)] = (ck["metrics"]["held_out_names"], ck["state_dict"])
+    (h0, w0), (h1, w1), (h7, w7) = runs.values()
+    assert h0 == h1 == h7 and h0  # the held-out frames follow `seed` alone
+    assert all(torch.equal(w0[k], w1[k]) for k in w0)  # init_seed=0 is `seed` 0
+    assert not all(torch.equal(w0[k], w7[k]) for k in w0)
+
+
 def test_torchrun_trains_on_two_processes_that_end_with_the_same_weights(tray, tmp_path):
     """`torchrun --nproc_per_node=2 -m pickplace.train task=detect ...` on gloo: both ranks print
     the same fingerprint, rank 0 saves exactly those weights, they moved from the initial ones,
