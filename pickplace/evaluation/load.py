@@ -97,6 +97,7 @@ def read_frame(
             raise ValueError(f"{lp}: class id {b.cls} is not among data.yaml names {names}")
     label_of = [b.class_name(names) for b in boxes]
     keep = [k for k, c in enumerate(label_of) if c in labelled]
+    drop = [k for k, c in enumerate(label_of) if c not in labelled]  # what false picks lie on
     centers, warning = None, None
     if meta is not None:
         objs = meta.get("objects", [])
@@ -112,9 +113,9 @@ def read_frame(
         labelled=labelled,
         detections=None if rec is None else rec["detections"],
         centers_cm=centers,
-        unscored=np.array([pixel_box(boxes[k].bbox, w, h) for k in range(len(boxes))
-                           if k not in keep], np.float64).reshape(-1, 4),
-        unscored_labels=tuple(str(label_of[k]) for k in range(len(boxes)) if k not in keep),
+        unscored=np.array([pixel_box(boxes[k].bbox, w, h) for k in drop],
+                          np.float64).reshape(-1, 4),
+        unscored_labels=tuple(str(label_of[k]) for k in drop),
     )
     return frame, warning
 

@@ -53,7 +53,7 @@ def blocks(frames: list[Frame], paths: list[Path], classes: list[str]):
             miss[(f.labels[i], why)].append(_mark(crop(img, f.boxes[i].astype(int), MARGIN)))
         for c, picks in wrong.items():
             for j, why in picks:
-                x, y, w, h = dets[j]["bbox"]
+                _, _, w, h = dets[j]["bbox"]
                 cx, cy = centres[j]
                 s = max(w, h, 8)
                 box = (int(round(cx - s / 2)), int(round(cy - s / 2)), s, s)

@@ -35,6 +35,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
@@ -313,7 +314,7 @@ class Evaluation:
     missing: list[str] = field(default_factory=list)  # images with no predictions line
     unknown: list[str] = field(default_factory=list)  # predictions lines for no image of the split
     frames: list[Frame] = field(default_factory=list)  # what was scored, for montage.py
-    paths: list = field(default_factory=list)  # each frame's image file
+    paths: list[Path] = field(default_factory=list)  # each frame's image file
 
 
 def summarize(

@@ -280,4 +280,4 @@ def test_false_picks_say_what_they_lie_on(tmp_path):
     assert (cap["detections"], cap["precision"]) == (5, pytest.approx(1 / 5))
     assert cap["false_picks"] == {"RES": 1, "no box": 1, "shared": 2}
     assert sum(cap["false_picks"].values()) == cap["detections"] - 1
-    assert "RES" not in m["per_class"] or m["per_class"]["RES"]["false_picks"] == {}
+    assert m["per_class"]["RES"]["false_picks"] == {}  # RES is not scored on this frame
