@@ -24,6 +24,8 @@ look:
   lead_w_cm: 0.05            # lead thickness (0.5 mm wire)
   lead_kink_deg: 35.0        # each lead bends by up to this much part-way along (handled parts)
   blue_resistor_share: 0.35  # share of blue 5-band resistors; the rest beige 4-band
+  resistor_saturation: [1.0, 1.0]  # a beige body's colour saturation, a share of the paper
+                             #   look's drawn in [min, max]; [1, 1]: as drawn (no draw at all)
   cap_kinds: [0.75, 0.15, 0.1]  # capacitors: electrolytic lying, standing, ceramic disc (shares)
   train_objects: [8, 28]     # CAP + RES parts per train frame, uniform in [min, max]
   pile_depth: [0.5, 1.0]     # a touching part's distance, in mean radii: < 0.8 piles bodies

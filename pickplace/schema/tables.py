@@ -244,6 +244,7 @@ LOOK_TRAY: Table = {
     "lead_w_cm": NONNEG,
     "lead_kink_deg": Float(0, 90),
     "blue_resistor_share": SHARE,
+    "resistor_saturation": pair(NONNEG),
     "cap_kinds": Seq(SHARE, n=3),  # sums to 1: checked by TrayLook.validate
     "train_objects": pair(Int(0)),
     "pile_depth": pair(NONNEG),

@@ -14,6 +14,8 @@ from pickplace.data.gap import (
     HEADER,
     LABEL_W,
     PAD,
+    contrast,
+    contrast_line,
     crop,
     cut_crops,
     montage,
@@ -78,6 +80,31 @@ def test_a_crop_is_the_box_and_its_margin_scaled_to_the_cell():
     assert edge[0, 0].tolist() == [GREY] * 3 and edge[15, 15].tolist() == [0] * 3
 
 
+def _lstar(v: float) -> float:
+    """CIE L* of an sRGB grey level (D65): the sRGB curve, then L* = 116 f(Y) - 16."""
+    c = v / 255
+    y = c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+    return 116 * y ** (1 / 3) - 16 if y > 0.008856 else 903.3 * y
+
+
+def test_contrast_is_the_lab_distance_of_the_body_core_to_its_surround():
+    img = np.full((120, 120, 3), 230, np.uint8)
+    img[50:60, 30:90] = 200  # a grey body 60 x 10 on a lighter tray
+    got = contrast(img, (30, 50, 60, 10))
+    assert got == pytest.approx(_lstar(230) - _lstar(200), abs=0.6)  # greys: L* alone
+    img[50:60, 30:90] = (140, 188, 215)  # the paper look's beige resistor (BGR)
+    beige = contrast(img, (30, 50, 60, 10))
+    img[50:60, 30:90] = (35, 35, 35)  # a black can's sleeve
+    assert got < beige < contrast(img, (30, 50, 60, 10))
+    # a body along the box's diagonal: the core is body, the ring (outside the box) is tray
+    diag = np.full((120, 120, 3), 230, np.uint8)
+    cv2.line(diag, (30, 30), (90, 90), (200, 200, 200), 12)
+    assert contrast(diag, (30, 30, 60, 60)) == pytest.approx(got, abs=0.6)
+    assert np.isnan(contrast(img, (200, 200, 10, 10)))  # nothing of it in the image
+    line = contrast_line("RES", np.array([5.0, 10.0, 20.0, 30.0]), np.array([40.0, 50.0]))
+    assert "real 6 / 15 / 27, 50 % under 15; synthetic 41 / 45 / 49, 0 % under 15" in line
+
+
 def test_the_montage_has_a_row_block_per_class_and_side():
     tile = np.full((30, 30, 3), 200, np.uint8)
     blocks = [((f"{c} {s}", "n boxes"), [tile] * k)
@@ -138,3 +165,5 @@ def test_real_photos_beside_synthetic(tiny, tmp_path):
         n = len(sides(real, name))
         line = next(ln for ln in r.stdout.splitlines() if ln.startswith(f"gap {name}: "))
         assert n > 100 and " real " in line and f"px ({n} boxes), synthetic" in line, line
+        faint = next(ln for ln in r.stdout.splitlines() if ln.startswith(f"gap {name}: contrast"))
+        assert " real " in faint and " synthetic " in faint, faint

@@ -206,12 +206,38 @@ def test_long_bodies_box_their_projected_rectangle(tilted):
     assert n >= 8
 
 
+def test_resistor_saturation_pales_the_beige_bodies_only():
+    from pickplace.data.synth.tray import TrayLook, sample_tray_part
+
+    def parts(look):
+        rng = np.random.default_rng(3)
+        return [sample_tray_part(rng, "RES", look, 20.0) for _ in range(40)]
+
+    def sat(c):  # how far a colour lies from its own grey
+        return float(np.abs(c - c.mean()).max())
+
+    base, same = parts(TrayLook()), parts(TrayLook(resistor_saturation=(1.0, 1.0)))
+    # (1, 1) draws nothing: the same parts, byte for byte
+    assert all(np.array_equal(a.colours, b.colours) for a, b in zip(base, same, strict=True))
+    pale = parts(TrayLook(resistor_saturation=(0.2, 0.2)))
+    beige = [(a, b) for a, b in zip(base, pale, strict=True) if a.colours[0][0] < a.colours[0][2]]
+    assert 10 < len(beige) < 40  # both kinds drawn
+    first = beige[0]  # the streams agree up to the first beige body's extra draw
+    assert sat(first[1].colours[0]) == pytest.approx(0.2 * sat(first[0].colours[0]), rel=1e-5)
+    assert np.allclose(first[1].colours[0].mean(), first[0].colours[0].mean())  # same grey
+    assert np.median([sat(b.colours[0]) for _, b in beige]) < \
+        0.4 * np.median([sat(a.colours[0]) for a, _ in beige])
+    blue = next(b for b in pale if b.colours[0][0] > b.colours[0][2])
+    assert sat(blue.colours[0]) > 50  # a blue body keeps its colour
+
+
 # -- 4. config errors --------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("override, culprit", [
     ("look.tilt_deg=45", "look.tilt_deg=45"),
     ("look.cap_kinds=[0.5,0.5,0.5]", "look.cap_kinds="),
+    ("look.resistor_saturation=[0.5,0.2]", "look.resistor_saturation="),
 ])
 def test_bad_tray_settings_are_one_line(tmp_path, override, culprit):
     r = run_module("pickplace.data.synth", f"out={tmp_path}/ds", "look=tray", override)

@@ -101,6 +101,64 @@ def cut_crops(bodies: Sequence[Body], margin: float = MARGIN, cell: int = CELL) 
     return out
 
 
+def contrast(img: np.ndarray, box, core: float = 0.4, ring: float = 0.25) -> float:
+    """How far a part stands out from what lies around it: the CIE76 colour distance (Lab,
+    Delta E) between the median colour of the box's core (the central `core` of its width and
+    height, body even for a tilted resistor) and that of a ring `ring` of its long side wide
+    just outside the box. A beige resistor on a white tray is ~10; a black can on it ~60.
+    NaN where the ring leaves the image entirely."""
+    x, y, w, h = (float(v) for v in box)
+    H, W = img.shape[:2]
+    lab = cv2.cvtColor(img, cv2.COLOR_BGR2LAB).astype(np.float32)
+    lab[..., 0] *= 100 / 255  # OpenCV's 8-bit Lab: L scaled to 0..255, a and b offset by 128
+    lab[..., 1:] -= 128
+    cx, cy = x + w / 2, y + h / 2
+    c0 = lab[int(max(cy - h * core / 2, 0)):int(min(cy + h * core / 2, H)) + 1,
+             int(max(cx - w * core / 2, 0)):int(min(cx + w * core / 2, W)) + 1]
+    m = max(w, h) * ring
+    X0, Y0, X1, Y1 = (int(round(v)) for v in (x - m, y - m, x + w + m, y + h + m))
+    X0, Y0, X1, Y1 = max(X0, 0), max(Y0, 0), min(X1, W), min(Y1, H)
+    if X1 <= X0 or Y1 <= Y0 or not c0.size:
+        return float("nan")
+    outer = np.ones((Y1 - Y0, X1 - X0), bool)
+    bx0, by0 = int(round(x)) - X0, int(round(y)) - Y0
+    outer[max(by0, 0):max(by0 + int(round(h)), 0), max(bx0, 0):max(bx0 + int(round(w)), 0)] = False
+    around = lab[Y0:Y1, X0:X1][outer]
+    if not len(around):
+        return float("nan")
+    d = np.median(c0.reshape(-1, 3), axis=0) - np.median(around, axis=0)
+    return float(np.sqrt((d**2).sum()))
+
+
+def contrasts(bodies: Sequence[Body], name: str) -> np.ndarray:
+    """`contrast` of every box of class `name`, each image read once."""
+    frames: dict[Path, np.ndarray] = {}
+    out = []
+    for b in bodies:
+        if b.name != name:
+            continue
+        if b.image not in frames:
+            frames[b.image] = read_image(b.image)
+        out.append(contrast(frames[b.image], pixel_box(b.bbox, b.width, b.height)))
+    v = np.array(out, float)
+    return v[np.isfinite(v)]
+
+
+def contrast_line(name: str, real: np.ndarray | None, synth: np.ndarray) -> str:
+    """One line: the class's part-to-surround contrast (Delta E) at the 10th percentile, the
+    median and the 90th, and the share under 15 (faint), each side."""
+
+    def side(v: np.ndarray) -> str:
+        if not len(v):
+            return "no boxes"
+        p10, p50, p90 = np.percentile(v, [10, 50, 90])
+        return f"{p10:.0f} / {p50:.0f} / {p90:.0f}, {100 * np.mean(v < 15):.0f} % under 15"
+
+    line = f"gap {name}: contrast Delta E p10 / median / p90 "
+    return line + (f"synthetic {side(synth)}; no real set" if real is None
+                   else f"real {side(real)}; synthetic {side(synth)}")
+
+
 def _text(img: np.ndarray, s: str, org: tuple[int, int], scale: float, bold: bool = False):
     cv2.putText(img, s, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (235, 235, 235), 1 + bold,
                 cv2.LINE_AA)

@@ -1,6 +1,7 @@
 """`python -m pickplace.data.gap synth=DIR real=DIR out=DIR` (configs/gap.yaml): the sim-to-real
 gap as pictures, `<out>/gap_crops.jpg` (real and synthetic crops of each class side by side) and
-`<out>/gap_sizes.png` (their box sizes), and one line per class of median sizes on stdout.
+`<out>/gap_sizes.png` (their box sizes), and per class a line of median sizes and one of how far
+the parts stand out from their surround (`contrast`: a faint part is a low one) on stdout.
 
 The real photos stay where they are: only these two pictures are made from them, under `out`.
 """
@@ -16,7 +17,17 @@ from omegaconf import DictConfig
 
 from pickplace.atomic import write_file
 from pickplace.cli import hydra_main
-from pickplace.data.gap import cut_crops, montage, pick, read_bodies, sides, size_png, summary
+from pickplace.data.gap import (
+    contrast_line,
+    contrasts,
+    cut_crops,
+    montage,
+    pick,
+    read_bodies,
+    sides,
+    size_png,
+    summary,
+)
 from pickplace.data.sources import resolve_root
 from pickplace.errors import UserError
 
@@ -71,6 +82,7 @@ def run(cfg: DictConfig) -> None:
     write_file(out / "gap_sizes.png", size_png(classes, real_sides, synth_sides))
     for c in classes:
         print(summary(c, None if real_sides is None else real_sides[c], synth_sides[c]))
+        print(contrast_line(c, None if real is None else contrasts(real, c), contrasts(synth, c)))
     print(f"gap: wrote {out}/gap_crops.jpg ({img.shape[1]}x{img.shape[0]}) and gap_sizes.png")
 
 

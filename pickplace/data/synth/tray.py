@@ -37,6 +37,7 @@ class TrayLook:
     lead_w_cm: float = 0.05
     lead_kink_deg: float = 35.0
     blue_resistor_share: float = 0.35
+    resistor_saturation: tuple[float, float] = (1.0, 1.0)
     cap_kinds: tuple[float, float, float] = (0.75, 0.15, 0.1)
     train_objects: tuple[int, int] = (8, 28)
     pile_depth: tuple[float, float] = (0.5, 1.0)
@@ -63,10 +64,10 @@ class TrayLook:
 
     def validate(self) -> None:
         """Raise ValueError naming the first setting that cannot make a frame."""
-        pairs = ("scale_px_per_cm", "lead_len_cm", "train_objects", "pile_depth", "tray_cm",
-                 "tray_rim_cm", "scratches", "reflections", "fingers", "shadow",
-                 "shadow_offset_px", "shadow_blur_px", "white_balance", "exposure", "focus_blur",
-                 "motion_blur_px", "noise", "jpeg_quality")
+        pairs = ("scale_px_per_cm", "lead_len_cm", "resistor_saturation", "train_objects",
+                 "pile_depth", "tray_cm", "tray_rim_cm", "scratches", "reflections", "fingers",
+                 "shadow", "shadow_offset_px", "shadow_blur_px", "white_balance", "exposure",
+                 "focus_blur", "motion_blur_px", "noise", "jpeg_quality")
         for k in pairs:
             lo, hi = getattr(self, k)
             if not 0 <= lo <= hi:
@@ -88,6 +89,11 @@ def sample_tray_part(rng: np.random.Generator, label: str, look: TrayLook, scale
     # printed stripe is grey, not white, and whose sleeve is nearer black than blue.
     if p.kind == "resistor":
         p.length, p.width = (float(scale * rng.uniform(*r)) for r in ((0.6, 0.8), (0.2, 0.28)))
+        if tuple(look.resistor_saturation) != (1.0, 1.0) and p.colours[0][0] < p.colours[0][2]:
+            # A beige body (bluer ones are the 5-band kind) towards its own grey: real tray
+            # resistors are pale (gap's contrast). (1, 1) draws nothing: today's frames exactly.
+            grey = p.colours[0].mean()
+            p.colours[0] = grey + (p.colours[0] - grey) * rng.uniform(*look.resistor_saturation)
     elif p.kind == "electrolytic_lying":
         p.length, p.width = (float(scale * rng.uniform(*r)) for r in ((0.8, 1.2), (0.42, 0.6)))
     if p.kind.startswith("electrolytic"):
