@@ -36,4 +36,5 @@ speed: 3000.0               # requested feed, mm/min (descents and lifts use slo
 speed_cap: 3000.0           # never exceeded; a planned move above it is rejected
 slow_share: 0.5             # share of `speed` used near the table and the bins
 orient: true                # grip across the body (a detection's angle_deg); false: today's fixed yaw
-home_yaw: 0.0               # wrist yaw at home, kept for every place; inside limits.a
+home_yaw: 0.0               # wrist yaw at home and after every place; inside limits.a
+carry_yaw: grip             # grip: the wrist keeps the grip's yaw until the part is let go; home: turns back on the carry

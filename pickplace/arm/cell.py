@@ -357,7 +357,7 @@ class Cell:
         picks, skipped = plan(dets, self.transform, a["bins"], self.heights, a["speed"],
                               a["speed_cap"], a["slow_share"], self.o.min_score,
                               bool(a.get("orient", True)), self.limits.a,
-                              float(a.get("home_yaw", 0.0)))
+                              float(a.get("home_yaw", 0.0)), a["carry_yaw"])
         try:
             check(picks, self.limits, a["home"])
         except LimitError as e:

@@ -125,18 +125,27 @@ def grasp_yaw(angle_deg: float, transform: Transform, wrist: Sequence[float],
     return round(best, 3) + 0.0  # no -0.0 on the wire
 
 
+CARRY_YAWS = ("home", "grip")
+
+
 def pick_moves(target, bin_xyz, h: Heights, speed: float, slow: float,
-               yaw: float | None = None, home_yaw: float = 0.0) -> tuple[Move, ...]:
-    """The steps of one pick; with a yaw the wrist turns above the part and back for the carry.
+               yaw: float | None = None, home_yaw: float = 0.0,
+               carry_yaw: str = "home") -> tuple[Move, ...]:
+    """The steps of one pick; with a yaw the wrist turns above the part and back to `home_yaw`.
 
     The yaw rides on every motion line near the part (approach, descend, lift), so each of
-    them says the grasp it belongs to; the carry turns the wrist back to `home_yaw`, so that the
-    place and the next pick start from the yaw an unoriented pick has. Without one no move
-    names the wrist and the wire is today's, byte for byte.
+    them says the grasp it belongs to. `carry_yaw` says when the wrist turns back: "home" on
+    the carry (the place and the next pick start from the yaw an unoriented pick has), "grip"
+    only once the part is let go (the clear): a wrist that turns while carrying swings what it
+    holds, and a part held by friction alone (a ceramic disc by its rim) can pivot out.
+    Without a yaw no move names the wrist and the wire is today's, byte for byte.
     """
+    if carry_yaw not in CARRY_YAWS:
+        raise ValueError(f"carry_yaw must be one of {CARRY_YAWS}, got {carry_yaw!r}")
     tx, ty, _ = target
     bx, by, bz = bin_xyz
     back = None if yaw is None else home_yaw
+    late = carry_yaw == "grip"
     return (
         Move("rise", "move", z=h.travel_z, speed=speed),
         Move("approach", "move", tx, ty, h.approach_z, speed, a=yaw),
@@ -144,10 +153,10 @@ def pick_moves(target, bin_xyz, h: Heights, speed: float, slow: float,
         Move("descend", "move", tx, ty, h.pick_z, slow, a=yaw),
         Move("grip", "grip", close=True),
         Move("lift", "move", tx, ty, h.lift_z, slow, a=yaw),
-        Move("carry", "move", bx, by, max(h.lift_z, bz), speed, a=back),
+        Move("carry", "move", bx, by, max(h.lift_z, bz), speed, a=yaw if late else back),
         Move("lower", "move", bx, by, bz, slow),
         Move("release", "grip", close=False),
-        Move("clear", "move", bx, by, max(h.lift_z, bz), slow),
+        Move("clear", "move", bx, by, max(h.lift_z, bz), slow, a=back if late else None),
         Move("settle", "wait"),
     )
 
@@ -197,12 +206,14 @@ def plan(
     orient: bool = True,
     wrist: Sequence[float] | None = None,
     home_yaw: float = 0.0,
+    carry_yaw: str = "home",
 ) -> tuple[list[Pick], list[str]]:
     """Picks for the detections with a bin, in a stable order; and why any were skipped.
 
     With `orient` and a wrist (`wrist`: its yaw range in degrees, the arm's `limits.a`) a
     detection with an `angle_deg` is gripped across its body (`grasp_yaw`); one without (an
-    old JSONL), `orient=False` or an arm without a wrist gets today's fixed yaw.
+    old JSONL), `orient=False` or an arm without a wrist gets today's fixed yaw. `carry_yaw`
+    (`arm.carry_yaw`) says when the wrist turns back (`pick_moves`).
 
     A detection labelled OTHER (rejected as neither class) has no bin unless `bins` gives it one,
     so it stays on the table. Picks go highest score first (the surest parts before a nudge can
@@ -230,7 +241,7 @@ def plan(
         tx, ty = transform.apply(c)
         target = (tx, ty, heights.pick_z)
         b = tuple(float(v) for v in bins[lab])
-        moves = pick_moves(target, b, heights, speed, slow, yaw, home_yaw)
+        moves = pick_moves(target, b, heights, speed, slow, yaw, home_yaw, carry_yaw)
         picks.append(Pick(f"p{k:03d}", lab, c, target, b, moves, yaw))
     return picks, skipped
 

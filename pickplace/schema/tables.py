@@ -188,6 +188,7 @@ ARM: Table = {
     "slow_share": Float(gt=0, hi=1),
     "orient": Bool(),  # grip across the body (angle_deg); false: today's fixed yaw
     "home_yaw": Float(),  # the wrist's yaw at home and for every place, degrees
+    "carry_yaw": choice("grip", "home"),  # when the wrist turns back to home_yaw (planner)
     "world": choice("point", "physics"),  # the simulated controller's world (arm=sim)
     "sim": {
         "transport": choice("pty", "socket"),

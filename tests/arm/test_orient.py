@@ -97,6 +97,21 @@ def test_grbl_lines_carry_the_yaw_as_a():
     check(picks, LIMITS, HOME)
 
 
+def test_carry_yaw_grip_turns_the_wrist_back_only_once_the_part_is_let_go():
+    picks = oriented(ONE, carry_yaw="grip")
+    lines = wire("grbl", picks)
+    assert lines[:8] == wire("grbl", oriented(ONE))[:8]  # the grasp itself is the same
+    assert lines[8] == "G1 X-250 Y80 Z60 A-60 F3000"  # carried at the grip's yaw
+    assert lines[9:11] == ["G1 X-250 Y80 Z40 F1500", "M5"]  # lowered and let go, unturned
+    assert lines[12] == "G1 X-250 Y80 Z60 A0 F1500"  # the clear turns it home
+    check(picks, LIMITS, HOME)
+    plain = plan(ONE, TRANSFORM, BINS, HEIGHTS, 3000.0, 3000.0, orient=False, wrist=WRIST,
+                 carry_yaw="grip")[0]
+    assert wire("grbl", plain) == GRBL_TODAY  # no yaw, nothing to turn back: today's bytes
+    with pytest.raises(ValueError, match="carry_yaw"):
+        oriented(ONE, carry_yaw="later")
+
+
 def test_acl_sets_the_roll_of_its_point():
     lines = wire("acl", oriented(ONE))
     assert lines[5:10] == [*ACL_TODAY_MOVE[:3], "SETPVC P1 R -600", "MOVED P1"]
@@ -114,10 +129,11 @@ def test_yaw_outside_the_wrist_is_refused_before_sending():
     assert LIMITS.problem(Move("m", "move", a=float("nan")), HOME) is not None
 
 
+@pytest.mark.parametrize("carry_yaw", ["home", "grip"])
 @pytest.mark.parametrize("protocol", ["grbl", "acl"])
-def test_sim_records_the_yaw(tmp_path, protocol):
+def test_sim_records_the_yaw(tmp_path, protocol, carry_yaw):
     dets = [ONE[0], {"label": "RES", "center_cm": [12, 8], "angle_deg": 100.0}]
-    picks = oriented(dets)
+    picks = oriented(dets, carry_yaw=carry_yaw)
     want = {p.label: p.yaw for p in picks}
     assert want == {"CAP": -60.0, "RES": 10.0}
     sim = Sim(tmp_path, protocol, dets, None, "--wrist=-90,90")
