@@ -16,6 +16,8 @@ parts. `python -m pickplace.data.gap` prints the same contrast over a whole set,
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -88,8 +90,7 @@ def main() -> None:
             cells = [f"{got[r][(cls, b, 'found')]} = {100 * got[r][(cls, b, 'found')] / k:.1f} %"
                      for r in runs]
             print(f"| {cls}, {b} | {k} | " + " | ".join(cells) + " |")
-    print("\ncommand: .venv/bin/python benchmarks/faint.py "
-          + " ".join(f"{n}={p}" for n, p in runs.items()))
+    print("\ncommand: .venv/bin/python benchmarks/faint.py " + shlex.join(sys.argv[1:]))
 
 
 if __name__ == "__main__":
