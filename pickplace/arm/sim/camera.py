@@ -77,8 +77,11 @@ class Camera:
         for k, (x, y, ang) in poses.items():
             parts[k] = dataclasses.replace(parts[k], cx=x * s, cy=y * s, angle=math.radians(ang))
         w, h = _size_px(self.cfg.workspace_cm, s)
-        # a part pushed off the workspace is out of the picture (it stays on the table)
-        seen = sorted(k for k in poses if window(parts[k], h, w) is not None)
+        # a part pushed off the workspace is out of the picture (it stays on the table): its
+        # centre outside the frame, since one just over the edge may have leads in view and not
+        # a pixel of body, which the generator never draws
+        seen = sorted(k for k in poses if 0 <= parts[k].cx < w and 0 <= parts[k].cy < h
+                      and window(parts[k], h, w) is not None)
         _, img, _, q = draw_scene(self.cfg, i, lay._replace(parts=parts), seen)
         return self._jpeg(img, q)
 

@@ -114,6 +114,10 @@ def test_capture_at_draws_a_moved_part_where_it_lies_now(ds):
     off = dict(poses)
     off[0] = (-10.0, -10.0, 0.0)  # pushed off the workspace: out of the picture, no error
     assert cam.capture_at(off).shape == stored.shape
+    r = lay.parts[0].length / 2 / s
+    for edge in ((-r - 0.05, 5.0), (5.0, -r - 0.05), (30.0 + r + 0.05, 5.0)):
+        off[0] = (*edge, 0.0)  # just over an edge: leads in view, no body (a make cell crash)
+        assert cam.capture_at(off).shape == stored.shape
 
 
 def test_poses_in_image_inverts_the_transform_that_placed_the_parts():
