@@ -14,6 +14,8 @@ marker_cm: 3.0              # a marker's side in cm, black border included, as m
 workspace:
   size_cm: [30.0, 20.0]     # [w, h] between the markers' outer corners (the synthetic workspace's)
 out: experiments/calibrate/calibration.json   # the calibration JSON (written atomically)
+print: null                 # FILE.pdf or FILE.png: write the four markers to print instead (no source)
+paper: a4                   # the printed page: a4 or letter
 
 hydra:
   output_subdir: null       # no .hydra folder: the file records its settings

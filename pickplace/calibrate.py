@@ -1,5 +1,7 @@
 """`python -m pickplace.calibrate source=IMAGE|CAMERA_INDEX markers=aruco_4x4_50 marker_cm=3
 workspace.size_cm=[30,20] out=FILE`: the camera's pixels -> workspace cm from four ArUco markers.
+`python -m pickplace.calibrate print=markers.pdf|markers.png [paper=a4|letter]`: the four markers
+to print first, at their true size (pickplace/vision/marker_sheet.py).
 
 The markers' convention is in `pickplace/vision/calibration.py` (and configs/calibrate.yaml); the
 file written is what extract, predict and deploy take as `workspace.calibration=FILE`. The second
@@ -8,6 +10,7 @@ step, workspace cm -> arm coordinates, stays the point-pair fit of `arm.transfor
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
@@ -19,6 +22,7 @@ from pickplace.cli import hydra_main
 from pickplace.errors import UserError
 from pickplace.vision.calibration import detect_markers, fit_calibration
 from pickplace.vision.image import read_image
+from pickplace.vision.marker_sheet import DPI, sheet
 
 SETTLE_FRAMES = 10  # a webcam's first frames are dark or unsharp while its exposure settles
 
@@ -53,7 +57,26 @@ def grab(source: str) -> np.ndarray:
         cap.release()
 
 
+def print_sheet(cfg: DictConfig) -> None:
+    """The marker page as PNG (its dpi recorded, so a viewer prints it at size) or PDF (one
+    page of exactly the paper's size): either prints true to size at 100 %."""
+    from PIL import Image
+
+    out = Path(cfg["print"])
+    page = Image.fromarray(sheet(cfg.markers, float(cfg.marker_cm), str(cfg.paper), DPI))
+    buf = io.BytesIO()
+    if out.suffix.lower() == ".pdf":
+        page.save(buf, format="PDF", resolution=float(DPI))
+    else:
+        page.save(buf, format="PNG", dpi=(DPI, DPI))
+    write_file(out, buf.getvalue())
+    print(f"calibrate: markers 0-3 of {cfg.markers} at {float(cfg.marker_cm):g} cm on "
+          f"{cfg.paper} -> {out} (print at 100 %, then check the 5 cm bar)")
+
+
 def run(cfg: DictConfig) -> None:
+    if cfg.get("print"):
+        return print_sheet(cfg)
     if cfg.source is None:
         raise UserError("source=IMAGE|CAMERA_INDEX is required")
     source = str(cfg.source)

@@ -76,3 +76,38 @@ def test_bad_input_is_one_line_and_no_file(tmp_path, what, args, names):
     assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("calibrate: error: ")
     assert names in lines[0], lines[0]
     assert not (tmp_path / "c.json").exists() and "Traceback" not in r.stderr
+
+
+def test_print_writes_the_markers_true_to_size_as_png_and_pdf(tmp_path):
+    from PIL import Image
+
+    from pickplace.vision.calibration import detect_markers
+
+    r = run_module("pickplace.calibrate", "print=sheets/m.png", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "markers 0-3 of aruco_4x4_50 at 3 cm on a4 -> sheets/m.png" in r.stdout
+    with Image.open(tmp_path / "sheets" / "m.png") as im:
+        assert im.size == (2480, 3508) and round(im.info["dpi"][0]) == 300
+        page = np.asarray(im.convert("L"))
+    assert sorted(detect_markers(cv2.cvtColor(page, cv2.COLOR_GRAY2BGR), "aruco_4x4_50")) == \
+        [0, 1, 2, 3]
+    r = run_module("pickplace.calibrate", "print=m.pdf", "paper=letter", "marker_cm=4",
+                   cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    pdf = (tmp_path / "m.pdf").read_bytes()
+    assert pdf.startswith(b"%PDF") and pdf.count(b"/MediaBox") == 1  # one page
+    box = [float(v) for v in pdf.split(b"/MediaBox [")[1].split(b"]")[0].split()]
+    assert box[2:] == pytest.approx([8.5 * 72, 11 * 72], abs=0.5)  # Letter in points, 1:1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.pdf", "sheets"]
+
+
+@pytest.mark.parametrize("args, names", [
+    (["print=m.jpg"], "print=m.jpg"),
+    (["print=m.pdf", "paper=a3"], "paper=a3"),
+    (["print=m.pdf", "marker_cm=8"], "marker_cm=8: four markers with their margins do not fit"),
+])
+def test_a_sheet_that_cannot_be_printed_is_one_line_and_no_file(tmp_path, args, names):
+    r = run_module("pickplace.calibrate", *args, cwd=tmp_path)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and names in lines[0], r.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -357,6 +357,9 @@ COMMANDS: Mapping[str, Table] = {
         "marker_cm": POSITIVE,
         "workspace": {"size_cm": Seq(POSITIVE, n=2)},
         "out": OUT_FILE,
+        "print": Out(null=True, pattern=r".+\.(pdf|png|PDF|PNG)",
+                     hint="a file to write, FILE.pdf or FILE.png"),
+        "paper": choice("a4", "letter"),
     },
     "preview": {
         "root": PATH, "out": OUT_DIR, "scene": Int(0),
