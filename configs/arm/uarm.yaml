@@ -45,4 +45,4 @@ speed_cap: 5000.0           # never exceeded; a planned move above it is rejecte
 slow_share: 0.5             # share of `speed` used near the table and the bins
 orient: true                # grip across the body (a detection's angle_deg); false: today's fixed yaw
 home_yaw: 0.0               # wrist yaw at home and after every place; inside limits.a
-carry_yaw: grip             # grip: the wrist keeps the grip's yaw until the part is let go; home: turns back on the carry
+carry_yaw: home             # home: the wrist turns back on the carry; grip: keeps the grip's yaw until the part is let go
