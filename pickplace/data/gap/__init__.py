@@ -109,21 +109,25 @@ def contrast(img: np.ndarray, box, core: float = 0.4, ring: float = 0.25) -> flo
     NaN where the ring leaves the image entirely."""
     x, y, w, h = (float(v) for v in box)
     H, W = img.shape[:2]
-    lab = cv2.cvtColor(img, cv2.COLOR_BGR2LAB).astype(np.float32)
-    lab[..., 0] *= 100 / 255  # OpenCV's 8-bit Lab: L scaled to 0..255, a and b offset by 128
-    lab[..., 1:] -= 128
-    cx, cy = x + w / 2, y + h / 2
-    c0 = lab[int(max(cy - h * core / 2, 0)):int(min(cy + h * core / 2, H)) + 1,
-             int(max(cx - w * core / 2, 0)):int(min(cx + w * core / 2, W)) + 1]
     m = max(w, h) * ring
     X0, Y0, X1, Y1 = (int(round(v)) for v in (x - m, y - m, x + w + m, y + h + m))
     X0, Y0, X1, Y1 = max(X0, 0), max(Y0, 0), min(X1, W), min(Y1, H)
-    if X1 <= X0 or Y1 <= Y0 or not c0.size:
+    if X1 <= X0 or Y1 <= Y0:
+        return float("nan")
+    # only the box and its ring in Lab: the whole frame per box costs 100x
+    lab = cv2.cvtColor(np.ascontiguousarray(img[Y0:Y1, X0:X1]), cv2.COLOR_BGR2LAB)
+    lab = lab.astype(np.float32)
+    lab[..., 0] *= 100 / 255  # OpenCV's 8-bit Lab: L scaled to 0..255, a and b offset by 128
+    lab[..., 1:] -= 128
+    cx, cy = x + w / 2 - X0, y + h / 2 - Y0
+    c0 = lab[int(max(cy - h * core / 2, 0)):int(min(cy + h * core / 2, Y1 - Y0)) + 1,
+             int(max(cx - w * core / 2, 0)):int(min(cx + w * core / 2, X1 - X0)) + 1]
+    if not c0.size:
         return float("nan")
     outer = np.ones((Y1 - Y0, X1 - X0), bool)
     bx0, by0 = int(round(x)) - X0, int(round(y)) - Y0
     outer[max(by0, 0):max(by0 + int(round(h)), 0), max(bx0, 0):max(bx0 + int(round(w)), 0)] = False
-    around = lab[Y0:Y1, X0:X1][outer]
+    around = lab[outer]
     if not len(around):
         return float("nan")
     d = np.median(c0.reshape(-1, 3), axis=0) - np.median(around, axis=0)
