@@ -27,7 +27,6 @@ from pickplace.data.synth.generate import (
     scene_layout,
     scene_seeds,
 )
-from pickplace.data.synth.parts import window
 
 
 class Camera:
@@ -80,8 +79,7 @@ class Camera:
         # a part pushed off the workspace is out of the picture (it stays on the table): its
         # centre outside the frame, since one just over the edge may have leads in view and not
         # a pixel of body, which the generator never draws
-        seen = sorted(k for k in poses if 0 <= parts[k].cx < w and 0 <= parts[k].cy < h
-                      and window(parts[k], h, w) is not None)
+        seen = sorted(k for k in poses if 0 <= parts[k].cx < w and 0 <= parts[k].cy < h)
         _, img, _, q = draw_scene(self.cfg, i, lay._replace(parts=parts), seen)
         return self._jpeg(img, q)
 
