@@ -52,11 +52,11 @@ def tally(jsonl: Path, a: argparse.Namespace, cache: dict) -> Counter:
             continue
         c = np.array([d["center_px"] for d in f.detections], float).reshape(-1, 2)
         one = one_detection(f.boxes, c)
-        for i, (box, lab) in enumerate(zip(f.boxes, f.labels, strict=True)):
-            key = (p, i)
-            if key not in cache:  # the same parts in every file: each contrast measured once
-                cache[key] = contrast(read_image(p), box)
-            b = band(cache[key])
+        if p not in cache:  # the same parts in every file: each frame read and measured once
+            img = read_image(p)
+            cache[p] = [contrast(img, box) for box in f.boxes]
+        for i, lab in enumerate(f.labels):
+            b = band(cache[p][i])
             out[(lab, b, "parts")] += 1
             out[(lab, b, "found")] += int(one[i] >= 0)
     return out

@@ -134,18 +134,17 @@ def contrast(img: np.ndarray, box, core: float = 0.4, ring: float = 0.25) -> flo
     return float(np.sqrt((d**2).sum()))
 
 
-def contrasts(bodies: Sequence[Body], name: str) -> np.ndarray:
-    """`contrast` of every box of class `name`, each image read once."""
-    frames: dict[Path, np.ndarray] = {}
-    out = []
-    for b in bodies:
-        if b.name != name:
+def contrasts(bodies: Sequence[Body], names: Sequence[str]) -> dict[str, np.ndarray]:
+    """`contrast` of every box of each class in `names` (finite ones), each image read once."""
+    out: dict[str, list[float]] = {n: [] for n in names}
+    last, img = None, None
+    for b in bodies:  # read_bodies lists an image's boxes together
+        if b.name not in out:
             continue
-        if b.image not in frames:
-            frames[b.image] = read_image(b.image)
-        out.append(contrast(frames[b.image], pixel_box(b.bbox, b.width, b.height)))
-    v = np.array(out, float)
-    return v[np.isfinite(v)]
+        if b.image != last:
+            last, img = b.image, read_image(b.image)
+        out[b.name].append(contrast(img, pixel_box(b.bbox, b.width, b.height)))
+    return {n: (v := np.array(c, float))[np.isfinite(v)] for n, c in out.items()}
 
 
 def contrast_line(name: str, real: np.ndarray | None, synth: np.ndarray) -> str:

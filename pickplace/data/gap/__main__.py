@@ -80,9 +80,11 @@ def run(cfg: DictConfig) -> None:
     synth_sides = {c: sides(synth, c) for c in classes}
     real_sides = None if real is None else {c: sides(real, c) for c in classes}
     write_file(out / "gap_sizes.png", size_png(classes, real_sides, synth_sides))
+    real_c = None if real is None else contrasts(real, classes)
+    synth_c = contrasts(synth, classes)
     for c in classes:
         print(summary(c, None if real_sides is None else real_sides[c], synth_sides[c]))
-        print(contrast_line(c, None if real is None else contrasts(real, c), contrasts(synth, c)))
+        print(contrast_line(c, None if real_c is None else real_c[c], synth_c[c]))
     print(f"gap: wrote {out}/gap_crops.jpg ({img.shape[1]}x{img.shape[0]}) and gap_sizes.png")
 
 
