@@ -190,10 +190,15 @@ def main() -> None:
           "", *[ln for ln in cal if ln.startswith("|") or ln.startswith("target")], "",
           f"command: .venv/bin/python benchmarks/cell.py --scenes {a.scenes}  (this machine, "
           f"{sum(r['took'] for r in {**seen, **truth}.values()):.0f} s of deploys)"]
+    emit(md, a.out)
+
+
+def emit(md: list[str], out: Path | None) -> None:
+    """The markdown lines on stdout, and into `out` when given (benchmarks/grasps.py too)."""
     print("\n".join(md))
-    if a.out:
-        a.out.parent.mkdir(parents=True, exist_ok=True)
-        a.out.write_text("\n".join(md) + "\n")
+    if out:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text("\n".join(md) + "\n")
 
 
 if __name__ == "__main__":

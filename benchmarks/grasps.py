@@ -100,10 +100,7 @@ def main() -> None:
         md.append(f"| {n} | **{s['sim_right']}/{s['sim_present']} = "
                   f"{100 * s['sim_right_share']:.1f} %** | " + " | ".join(cells) + " |")
     md += ["", f"command: .venv/bin/python benchmarks/grasps.py --scenes {a.scenes}"]
-    print("\n".join(md))
-    if a.out:
-        a.out.parent.mkdir(parents=True, exist_ok=True)
-        a.out.write_text("\n".join(md) + "\n")
+    cell.emit(md, a.out)
 
 
 if __name__ == "__main__":

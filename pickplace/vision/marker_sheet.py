@@ -68,8 +68,8 @@ def sheet(markers: str, marker_cm: float, paper: str, dpi: int = DPI) -> np.ndar
     _text(page, f"pickplace calibration markers: {markers}, {marker_cm:g} cm a side "
                 "- print at 100 % (no fit-to-page)", (m, m + line), round(0.3 * px_cm))
     for k, i in enumerate(IDS):
-        # ids 0, 1 on top, 3, 2 below: the page reads like the workspace
-        col, row = {0: (0, 0), 1: (1, 0), 2: (1, 1), 3: (0, 1)}[i]
+        dx, dy = OUTWARD[i]
+        col, row = int(dx > 0), int(dy > 0)  # at its own corner: the page reads like the workspace
         cx = m + col * cell_w + cell_w // 2
         cy = m + head + row * cell_h + cell_h // 2
         x0, y0 = round(cx - side / 2), round(cy - side / 2)
@@ -85,7 +85,6 @@ def sheet(markers: str, marker_cm: float, paper: str, dpi: int = DPI) -> np.ndar
               (cx, round(top - 1.6 * cap)), cap, centre=True)
         # the outer corner, marked by a grey bracket one cell outside it (in the white margin,
         # which ArUco needs clear only next to the border: the test detects all four)
-        dx, dy = OUTWARD[i]
         c = side / cells
         px_ = round((x0 + n if dx > 0 else x0) + dx * c)
         py_ = round((y0 + n if dy > 0 else y0) + dy * c)
