@@ -21,9 +21,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from pickplace.arm.cell import Cell, Faulted, Options
-from pickplace.arm.layout import arm_from, limits_from, transform_from
-from pickplace.arm.limits import LimitError, check_layout
-from pickplace.arm.planner import Heights
+from pickplace.arm.layout import layout_from
 from pickplace.arm.sim.process import read_truth
 from pickplace.arm.source import is_stream, jobs
 from pickplace.cli import hydra_main
@@ -40,13 +38,7 @@ def run(cfg: DictConfig) -> None:
         raise UserError(f"passes={passes!r}: a whole number of looks >= 1")
     # scene= is read now, resuming or not: a bad file is said before anything opens
     truth = read_truth(str(cfg.scene)) if cfg.scene not in (None, "auto") else None
-    arm = arm_from(cfg)
-    transform, limits = transform_from(arm["transform"]), limits_from(arm)
-    heights = Heights(**{k: float(v) for k, v in arm["heights"].items()})
-    try:
-        check_layout(limits, arm["home"], arm["bins"], float(arm.get("home_yaw", 0.0)))
-    except LimitError as e:
-        raise UserError(str(e)) from None
+    lay = layout_from(cfg)
     say("deploy", detections_unused(cfg))  # a .jsonl source runs no model: its settings unused
     predictor = None
     if not str(cfg.source).endswith(".jsonl") and cfg.weights is not None:
@@ -63,7 +55,7 @@ def run(cfg: DictConfig) -> None:
                    bool(cfg.resume), bool(cfg["yes"]), cfg.scene, record,
                    tuple(truth) if truth is not None else None)
     try:
-        Cell(arm, transform, limits, heights, opts, predictor).run(
+        Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, predictor).run(
             todo, is_stream(cfg.source), skipped)
     except Faulted:  # the cell has said what stopped and how to resume
         raise SystemExit(3) from None

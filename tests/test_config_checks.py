@@ -181,7 +181,7 @@ BAD = [
     ("extract", ["workspace.calibration=3"], "workspace.calibration=3"),
     # studio
     ("studio", ["port=70000"], "port=70000: expected an integer in [0, 65535]"),
-    ("studio", ["page=cell"], "page=cell: choose one of frames, editor, review, capture"),
+    ("studio", ["page=cells"], "page=cells: choose one of frames, editor, review, capture, cell"),
     ("studio", ["studio.review.iou=0"], "studio.review.iou=0: expected a number in (0, 1]"),
     ("studio", ["studio.review.confidence=2"], "studio.review.confidence=2: expected a number"),
     ("studio", ["host=0.0.0.0"], "host=0.0.0.0: another address than this machine's needs"),

@@ -104,7 +104,7 @@ class Session:
     confirmed by `open_arm`): hello, home."""
 
     def __init__(self, arm: Mapping, opts: Options, journal, state: Path, scene: Path | None,
-                 port=None):
+                 port=None, watch=None):
         self.sim, self.link = None, None
         if port is None:
             self.sim = SimProcess(arm["protocol"], state, scene, arm)
@@ -117,6 +117,8 @@ class Session:
         protocol = make_protocol(arm["protocol"], settings_for(arm))
         self.runner = Runner(self.link, protocol, journal, arm["home"], int(arm["query_retries"]))
         try:
+            if watch is not None:  # the console: its pause gate and its abort, before homing
+                watch.runner(self.runner)
             self.runner.connect()
         except ArmFault:
             self.close()
@@ -148,6 +150,7 @@ class Cell:
         self.last_left: Counter = Counter()
         self.latencies: list[float] = []
         self.sims: list[dict] = []
+        self.watch = None  # the console (arm/console.py): told of each session and look
         self.rec = None  # a dry run records nothing, as it writes nothing
         if opts.record and not opts.dry_run:
             from pickplace.arm.record import Recorder
@@ -320,7 +323,7 @@ class Cell:
 
     def connect(self, state: Path, scene: Path | None, port=None) -> None:
         try:
-            self.session = Session(self.arm, self.o, self.journal, state, scene, port)
+            self.session = Session(self.arm, self.o, self.journal, state, scene, port, self.watch)
         except ArmFault as e:
             print(f"deploy: fault: {e}; no pick was started (journal {self.journal_path}); "
                   "fix the cause and run again", file=sys.stderr)
@@ -363,6 +366,8 @@ class Cell:
         except LimitError as e:
             raise UserError(f"{name}: {e}") from None
         job = job_id(name, picks)
+        if self.watch is not None:
+            self.watch.looked(name, job, frame, dets, picks)
         # Left on the table: OTHER (rejected as neither class) and any label without a bin.
         self.last_left = Counter(d.get("label") for d in dets) - Counter(p.label for p in picks)
         print(f"deploy: {name}: {len(dets)} detections, {len(picks)} picks"

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import time
 from pathlib import Path
 
@@ -22,17 +23,23 @@ class Journal:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.f = open(self.path, "a")  # closed in close()
+        # an abort from the console's thread journals its fault while the job's thread writes
+        self.lock = threading.Lock()
 
     def write(self, sync: bool = True, **rec) -> None:
         """Append a record; `sync` makes it durable now (before a command leaves, say)."""
         rec = {"t": round(time.time(), 6), **rec}
-        self.f.write(json.dumps(rec, default=list) + "\n")
-        self.f.flush()
-        if sync:
-            os.fsync(self.f.fileno())
+        with self.lock:
+            if self.f.closed:  # a late abort after the job ended: nothing left to journal
+                return
+            self.f.write(json.dumps(rec, default=list) + "\n")
+            self.f.flush()
+            if sync:
+                os.fsync(self.f.fileno())
 
     def close(self) -> None:
-        self.f.close()
+        with self.lock:
+            self.f.close()
 
 
 def read(path: str | Path) -> list[dict]:

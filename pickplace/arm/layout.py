@@ -3,13 +3,14 @@ transform (given, or fitted from touched point pairs) and the limits, before any
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.arm.cell import settings_for
-from pickplace.arm.limits import Limits
-from pickplace.arm.planner import FitError, Transform, fit
+from pickplace.arm.limits import LimitError, Limits, check_layout
+from pickplace.arm.planner import FitError, Heights, Transform, fit
 from pickplace.arm.protocols import NAMES, make_protocol
 from pickplace.errors import UserError
 
@@ -49,3 +50,27 @@ def arm_from(cfg: DictConfig) -> dict[str, Any]:
     except (TypeError, ValueError) as e:
         raise UserError(f"arm.settings.{arm['protocol']}: {e}") from None
     return arm
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Everything the cell needs of the arm, checked: its settings, the workspace -> arm
+    transform, the limits and the heights."""
+
+    arm: dict[str, Any]
+    transform: Transform
+    limits: Limits
+    heights: Heights
+
+
+def layout_from(cfg: DictConfig) -> Layout:
+    """The arm's layout from deploy's (or the Cell page's) config; home and bins inside the
+    limits, or a UserError, before anything opens."""
+    arm = arm_from(cfg)
+    transform, limits = transform_from(arm["transform"]), limits_from(arm)
+    heights = Heights(**{k: float(v) for k, v in arm["heights"].items()})
+    try:
+        check_layout(limits, arm["home"], arm["bins"], float(arm.get("home_yaw", 0.0)))
+    except LimitError as e:
+        raise UserError(str(e)) from None
+    return Layout(arm, transform, limits, heights)

@@ -31,15 +31,19 @@ COLS = 4  # tiles per row of the contact sheet
 HOLD_S = 1.0  # how long the video shows each look
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 DONE, UNDONE = (40, 150, 40), (30, 30, 210)  # a pick done / planned but not done (BGR)
+ACTIVE = (0, 200, 255)  # the pick in progress (the live view)
 RING = 8  # radius of the ring round a pick's part, in tile pixels
 LEGEND = ["ring: a planned pick, green done, red not", "n: x,y = its order, its target (arm mm)"]
 
 
 def draw_look(bgr: np.ndarray, dets: Sequence[Mapping], picks: Sequence[Pick],
-              done: Collection[str], scale: float = 1.0) -> np.ndarray:
+              done: Collection[str], scale: float = 1.0, active: str | None = None,
+              scores: bool = False) -> np.ndarray:
     """The frame at `scale` with each detection's box, centre and label, and each planned pick
     ringed and numbered in the order it is run, beside its planned target (arm x,y): green when
-    done, red when planned but not done. Drawn after resizing: the text stays sharp on a tile."""
+    done, red when planned but not done, and `active` (the pick in progress, live) yellow and
+    bold. `scores`: each label with its score, OTHER's too. Drawn after resizing: the text stays
+    sharp on a tile."""
     h, w = bgr.shape[:2]
     size = (max(1, round(w * scale)), max(1, round(h * scale)))
     out = cv2.resize(bgr, size, interpolation=cv2.INTER_AREA) if scale != 1.0 else bgr.copy()
@@ -49,9 +53,11 @@ def draw_look(bgr: np.ndarray, dets: Sequence[Mapping], picks: Sequence[Pick],
         if d.get("bbox") is not None:
             x, y, bw, bh = (round(v * scale) for v in d["bbox"])
             cv2.rectangle(out, (x, y), (x + bw - 1, y + bh - 1), col, 1, cv2.LINE_AA)
-            if d.get("label") not in (None, OTHER):
-                cv2.putText(out, str(d["label"]), (x, max(y - 3, 9)), FONT, 0.33, col, 1,
-                            cv2.LINE_AA)
+            text = str(d.get("label"))
+            if scores and d.get("score") is not None:
+                text += f" {float(d['score']):.2f}"
+            if d.get("label") not in (None, OTHER) or scores:
+                cv2.putText(out, text, (x, max(y - 3, 9)), FONT, 0.33, col, 1, cv2.LINE_AA)
         if d.get("center_px") is not None:
             c = (round(d["center_px"][0] * scale), round(d["center_px"][1] * scale))
             cv2.drawMarker(out, c, col, cv2.MARKER_CROSS, 5, 1)
@@ -60,9 +66,9 @@ def draw_look(bgr: np.ndarray, dets: Sequence[Mapping], picks: Sequence[Pick],
         at = px.get(tuple(float(v) for v in p.source_cm))
         if at is None:  # a detection without pixels (a hand-written JSONL): nothing to point at
             continue
-        col = DONE if p.id in done else UNDONE
+        col = ACTIVE if p.id == active else DONE if p.id in done else UNDONE
         # a ring, not a disc: the part and its centre stay visible inside it
-        cv2.circle(out, at, RING, col, 2, cv2.LINE_AA)
+        cv2.circle(out, at, RING + 3 * (p.id == active), col, 2 + (p.id == active), cv2.LINE_AA)
         _label(out, f"{k}: {p.target[0]:.0f},{p.target[1]:.0f}", (at[0] + RING + 2, at[1] + 4),
                col)
     return out

@@ -42,12 +42,27 @@ class Runner:
         self.job = ""
         self.pick = ""
         self.step = ""  # the name of the pick's step in flight (journalled with its commands)
+        # What a watcher (the cell console) reads from another thread: the line in flight, the
+        # jaws as last commanded, the picks of the job done so far
+        self.in_flight: str | None = None
+        self.gripper: str | None = None  # "open" | "closed"; None before the first grip
+        self.done_ids: list[str] = []
+        # Called before each move of a pick (the console's pause holds here: the move in flight
+        # finishes first); it raises to stop the job
+        self.gate: Callable[[], None] | None = None
 
     def _j(self, sync: bool = True, **rec) -> None:
         # Synced where it matters: before a command leaves and when a pick is done; the
         # records between ride on the next sync (a lost "ok" only makes resume more careful).
         if self.journal:
             self.journal.write(sync, job=self.job, **rec)
+
+    def interrupt(self, reason: str) -> None:
+        """Abort from another thread (the console's Abort): the protocol's stop goes out now,
+        the fault is latched with `reason`, and a wait for a reply ends at once, so the job's
+        thread stops with this fault; the move in flight is of unknown outcome, never retried."""
+        self.stop(reason)
+        self.link.interrupt()
 
     def stop(self, reason: str) -> ArmFault:
         """Send the abort, latch the fault, forget homing; returns the exception to raise."""
@@ -97,6 +112,7 @@ class Runner:
                     **({"step": self.step} if self.pick else {}))  # did the jaws close?
             if self.pick and self.first_move_t is None:
                 self.first_move_t = time.perf_counter()
+            self.in_flight = text
             self.link.write(wire)
             deadline = time.monotonic() + step.timeout_s + step.motion_s
             need = list(step.expect)
@@ -127,6 +143,7 @@ class Runner:
         except Disconnected as e:
             raise self.stop(f"disconnected during {text!r}: {e}") from None
         self._j(False, event="cmd", pick=self.pick or None, n=self.seq, line=text, state="ok")
+        self.in_flight = None
         return last, ""
 
     def _unprompted(self, r: Reply, before: str) -> None:
@@ -163,6 +180,7 @@ class Runner:
         self._j(False, event="pick", pick=None, state="planned", image=image,
                 picks=[p.summary() for p in picks])
         done = []
+        self.done_ids = []
         for p in picks:
             if p.id in skip:
                 self.say(f"arm: {p.id} already done (journal); not repeated")
@@ -170,6 +188,8 @@ class Runner:
             if p.id in unknown:
                 self.say(f"arm: {p.id} left out: its outcome is unknown (journal); not retried")
                 continue
+            if self.gate is not None:  # held before a pick journals itself sent: none left
+                self.gate()
             self.pick = p.id
             self._j(False, event="pick", pick=p.id, state="sent", label=p.label)
             *body, last = p.moves
@@ -179,13 +199,20 @@ class Runner:
             self._move(last)
             self._j(event="pick", pick=p.id, state="done", label=p.label, bin=p.bin)
             done.append(p)
+            self.done_ids.append(p.id)
         self.pick = self.step = ""
         return done
 
     def _move(self, m) -> None:
+        if self.gate is not None:
+            self.gate()
+        if self.fault:  # aborted while held
+            raise ArmFault(self.fault)
         self.step = m.name
         for s in self.p.steps(m, self.pos):
             self.transact(s)
+            if s.role == "grip" and s.move is not None and s.move.close is not None:
+                self.gripper = "closed" if s.move.close else "open"
             if s.role == "move" and s.move is not None and s.move.kind == "move":
                 for i, v in enumerate((s.move.x, s.move.y, s.move.z)):
                     if v is not None:

@@ -6,6 +6,7 @@ replayed byte by byte. Reads are polled in short slices so that any wait has a h
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -41,22 +42,28 @@ class Link:
         self.port = port
         self.buf = b""
         self.log: IO[str] | None = None
+        self.lock = threading.RLock()  # an abort writes from another thread than the job's
+        # Set by `interrupt` (an abort from another thread): a wait for a reply ends at once
+        self.interrupted = threading.Event()
         if log:
             Path(log).parent.mkdir(parents=True, exist_ok=True)
             self.log = open(log, "a")  # closed in close()
 
     def _note(self, way: str, data: bytes) -> None:
-        if self.log and data:
-            self.log.write(f"{time.time():.6f} {way} {data.hex(' ')}  {data!r}\n")
-            self.log.flush()
+        with self.lock:
+            if self.log and data:
+                self.log.write(f"{time.time():.6f} {way} {data.hex(' ')}  {data!r}\n")
+                self.log.flush()
 
     def write(self, data: bytes) -> None:
-        try:
-            self.port.write(data)
-            self.port.flush()
-        except (serial.SerialException, OSError) as e:
-            raise Disconnected(f"write failed: {e}") from None
-        self._note("TX", data)
+        with self.lock:  # one writer at a time: an abort's bytes never split a command's
+            try:
+                self.port.write(data)
+                self.port.flush()
+            except (serial.SerialException, OSError, TypeError, AttributeError) as e:
+                # TypeError / AttributeError: pyserial's answer once the port has been closed
+                raise Disconnected(f"write failed: {e}") from None
+            self._note("TX", data)
 
     def _fill(self) -> None:
         try:
@@ -88,7 +95,7 @@ class Link:
             line = self._cut(partial)
             if line is not None:
                 return line
-            if time.monotonic() >= deadline:
+            if time.monotonic() >= deadline or self.interrupted.is_set():
                 return None
             self._fill()
 
@@ -114,11 +121,17 @@ class Link:
                 out, self.buf = self.buf, b""
                 return out
 
+    def interrupt(self) -> None:
+        """End the wait for a reply now (from another thread): the runner, finding no reply,
+        stops with the fault already latched, never retrying the command."""
+        self.interrupted.set()
+
     def close(self) -> None:
         try:
             self.port.close()
         except Exception:  # closing a dead port must not mask the fault being reported
             pass
-        if self.log:
-            self.log.close()
-            self.log = None
+        with self.lock:
+            if self.log:
+                self.log.close()
+                self.log = None

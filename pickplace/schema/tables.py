@@ -277,6 +277,20 @@ MARKERS = choice(*(f"aruco_{g}_{n}" for g in ("4x4", "5x5", "6x6", "7x7")
                    for n in (50, 100, 250, 1000)))
 REJECT = {"enabled": Bool(), "threshold": Float(0, 1, null=True)}
 
+# configs/cell/default.yaml: what deploy and the studio's Cell page share
+CELL: Table = {
+    "split": MAYBE, "classifier": MAYBE,
+    "source": Text(null=True, numbers=True, hint="a path or a camera index"),
+    "frames": COUNT,
+    "passes": COUNT,
+    "min_score": SHARE,
+    "dry_run": Bool(), "resume": Bool(), "yes": Bool(), "record": Bool(),
+    "planner": {"orient": Bool(null=True)},  # an alias of arm.orient
+    "reject": REJECT,
+    "out": OUT_DIR,
+    "scene": MAYBE,
+}
+
 COMMANDS: Mapping[str, Table] = {
     "train": {
         "task": TASK, "data": DATA, "preprocess": PREPROCESS, "model": MODEL, "optim": OPTIM,
@@ -337,20 +351,8 @@ COMMANDS: Mapping[str, Table] = {
         "run": MAYBE, "out": OUT_SWAP,
         "opset": Int(7, 20),  # the range of torch's TorchScript-based ONNX exporter
     },
-    "deploy": {
-        "arm": ARM, "extractor": EXTRACTOR, "workspace": WORKSPACE,
-        "weights": MAYBE, "split": MAYBE, "classifier": MAYBE,
-        "source": Text(null=True, numbers=True, hint="a path or a camera index"),
-        "frames": COUNT,
-        "passes": COUNT,
-        "min_score": SHARE,
-        "dry_run": Bool(), "resume": Bool(), "yes": Bool(), "record": Bool(),
-        "planner": {"orient": Bool(null=True)},  # an alias of arm.orient
-        "threads": THREADS,
-        "reject": REJECT,
-        "out": OUT_DIR,
-        "scene": MAYBE,
-    },
+    "deploy": {"arm": ARM, "extractor": EXTRACTOR, "workspace": WORKSPACE, "weights": MAYBE,
+               "threads": THREADS, **CELL},
     "calibrate": {
         "source": Text(null=True, numbers=True, hint="an image path or a camera index"),
         "markers": MARKERS,
@@ -379,8 +381,10 @@ COMMANDS: Mapping[str, Table] = {
         "host": Text(numbers=True, hint="an address to listen on"),
         "port": Int(0, 65535),
         "weights": MAYBE, "threads": THREADS,
-        "page": choice("frames", "editor", "review", "capture"),
+        "page": choice("frames", "editor", "review", "capture", "cell"),
+        "arm": ARM, "workspace": WORKSPACE, **CELL,  # the Cell page's (configs/cell/default.yaml)
         "studio": {"audit": OUT_FILE, "token": Text(null=True, numbers=True, hint="a secret"),
+                   "cell": {"fps": Float(1, 60), "lease_s": POSITIVE, "tail": COUNT},
                    "proposals": Text(null=True, hint="a proposals file"),
                    "review": {"confidence": Float(0, 1), "support": Float(0, 1),
                               "iou": Float(hi=1, gt=0)}},

@@ -1,6 +1,8 @@
 """`python -m pickplace.studio [data=...] [weights=DIR] [host=127.0.0.1] [port=8765]
 [studio.audit=FILE] [studio.proposals=FILE] [studio.token=T]` (configs/studio.yaml): the studio's
-web app over a dataset, until Ctrl-C.
+web app over a dataset, until Ctrl-C. `page=cell weights=DIR arm=sim|grbl|acl|uarm source=...`
+adds the Cell page (the arm run from the browser, studio/cell.py); its dataset pages are there
+when its dataset is.
 
 It prints one line, `studio: <root> (<n> frames) at http://HOST:PORT/`, once it listens. Another
 host than this machine's loopback needs `studio.token=` (anyone who can reach the port could
@@ -12,31 +14,15 @@ from __future__ import annotations
 
 import socket
 import threading
-from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
 from pickplace.errors import UserError
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
-PAGES = {"frames": "/", "editor": "/editor", "review": "/review", "capture": "/capture"}
-
-
-def _proposer(cfg: DictConfig):
-    """weights= as predict loads it, else the extractor's blobs."""
-    from pickplace.studio.proposals import export_proposals, extractor_proposals
-
-    if cfg.weights is not None:
-        from pickplace.runtime.load import predictor_from
-
-        pred = predictor_from(OmegaConf.create({"weights": cfg.weights, "threads": cfg.threads,
-                                                "detector": "auto"}), "studio")
-        return export_proposals(pred)
-    from pickplace.vision.extractors import make_extractor
-
-    return extractor_proposals(make_extractor(OmegaConf.to_container(cfg.extractor, resolve=True),
-                                              float(cfg.data.px_per_cm)))
+PAGES = {"frames": "/", "editor": "/editor", "review": "/review", "capture": "/capture",
+         "cell": "/cell"}
 
 
 def _listen(host: str, port: int) -> socket.socket:
@@ -56,40 +42,39 @@ def _listen(host: str, port: int) -> socket.socket:
 def run(cfg: DictConfig) -> None:
     import uvicorn
 
-    from pickplace.data.sources import resolve_root
     from pickplace.studio.app import make_app
-    from pickplace.studio.dataset import ReviewRule, StudioData
-    from pickplace.studio.proposals import read_proposals
+    from pickplace.studio.build import console_from, data_from
 
-    host, token, s = str(cfg.host), cfg.studio.token, cfg.studio
+    host, token = str(cfg.host), cfg.studio.token
     if host not in LOOPBACK and not token:
         raise UserError(f"host={host}: another address than this machine's needs "
                         "studio.token=SECRET (anyone who reaches the port could edit the labels)")
-    if "root" not in cfg.data:  # data=mix: several roots
-        raise UserError(f"data={cfg.data.name}: the studio serves one dataset; choose one of its "
-                        "sets' data configs")
-    root = resolve_root(cfg.data.root, cfg.data.name)
-    try:
-        fixed = read_proposals(s.proposals) if s.proposals is not None else None
-        data = StudioData(root, Path(s.audit), cfg.data.exhaustive,
-                          None if fixed is not None else _proposer(cfg),
-                          ReviewRule(float(s.review.confidence), float(s.review.support),
-                                     float(s.review.iou)), fixed)
-        data.audit()  # a malformed audit file is said now, not on the first request
-    except ValueError as e:
-        raise UserError(str(e)) from None
+    console = cell = None
+    if cfg.page == "cell":
+        from pickplace.studio.cell import make_cell_router
+
+        console = console_from(cfg)
+        cell = make_cell_router(console, float(cfg.studio.cell.lease_s), float(cfg.studio.cell.fps))
+    data = data_from(cfg)
     sock = _listen(host, int(cfg.port))
     port = sock.getsockname()[1]
     q = f"?token={token}" if token else ""
-    print(f"studio: {root} ({len(data.index)} frames) at http://{host}:{port}"
-          f"{PAGES[cfg.page]}{q}", flush=True)
+    what = (f"{data.root} ({len(data.index)} frames)" if data is not None else "no dataset")
+    if console is not None:
+        what = f"cell on arm port {cfg.arm.port} ({cfg.arm.protocol}), source={cfg.source}; {what}"
+    print(f"studio: {what} at http://{host}:{port}{PAGES[cfg.page]}{q}", flush=True)
     stop = threading.Event()
-    threading.Thread(target=data.warm, args=(stop,), daemon=True).start()
-    server = uvicorn.Server(uvicorn.Config(make_app(data, token), log_level="warning"))
+    if data is not None:
+        threading.Thread(target=data.warm, args=(stop,), daemon=True).start()
+    server = uvicorn.Server(uvicorn.Config(make_app(data, token, cell), log_level="warning",
+                                           timeout_graceful_shutdown=2))
     try:
         server.run(sockets=[sock])
     finally:
         stop.set()
+        if console is not None and console.abort():  # the server goes: the arm stops with it
+            console.wait(10)
+            print(f"studio: the cell was stopped with the server: {console.state()['fault']}")
 
 
 def main() -> None:

@@ -4,7 +4,7 @@
 the classes the frame boxes in full, into the audit file), `GET /api/review` (every open
 disagreement, worst first), `POST /api/review` (one decision: `{"id", "decision":
 add|junk|other|skip, "label"}`), `GET /image/{split}/{name}`, and the pages `/`, `/editor`,
-`/review`.
+`/review`; with a cell (page=cell), `/cell` and `/api/cell/*` (studio/cell.py).
 With a token, every request must carry it (`Authorization: Bearer T`, or `?token=T` for what a
 page loads by URL, such as its images): 401 otherwise. A frame not in the dataset's index is 404
 (so no path outside the root is ever served); a malformed PUT is 400 and writes nothing.
@@ -25,7 +25,9 @@ STATIC = Path(__file__).resolve().parent / "static"
 PAGES = {"/": "frames.html", "/editor": "editor.html", "/review": "review.html"}
 
 
-def make_app(data: StudioData, token: str | None = None) -> FastAPI:
+def make_app(data: StudioData | None, token: str | None = None, cell=None) -> FastAPI:
+    """The app over `data` (None: no dataset, the Cell page alone) and, with `cell` (an
+    APIRouter from studio/cell.py), the Cell page."""
     app = FastAPI(title="pickplace studio", docs_url=None, redoc_url=None, openapi_url=None)
 
     @app.middleware("http")
@@ -39,6 +41,17 @@ def make_app(data: StudioData, token: str | None = None) -> FastAPI:
                 return JSONResponse({"error": "a token is required"}, status_code=401)
         return await call_next(request)
 
+    app.get("/studio.js")(lambda: FileResponse(STATIC / "studio.js",
+                                                media_type="text/javascript"))
+    if cell is not None:
+        app.include_router(cell)
+    if data is None:
+        return app
+    _dataset_routes(app, data)
+    return app
+
+
+def _dataset_routes(app: FastAPI, data: StudioData) -> None:
     def missing(split: str, name: str) -> JSONResponse:
         return JSONResponse({"error": f"no frame {split}/{name}"}, status_code=404)
 
@@ -98,7 +111,3 @@ def make_app(data: StudioData, token: str | None = None) -> FastAPI:
 
     for url, file in PAGES.items():
         app.get(url, response_class=HTMLResponse)(page(file))
-    app.get("/studio.js")(lambda: FileResponse(STATIC / "studio.js",
-                                                media_type="text/javascript"))
-
-    return app

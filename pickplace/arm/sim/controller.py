@@ -234,6 +234,18 @@ class AclSim(Controller):
     def empty_ok(self) -> bool:
         return True
 
+    def feed(self, data: bytes) -> None:
+        super().feed(data)
+        # `A` aborts at once, as Controller-A does, even while a MOVED waits for its motion:
+        # the waiting command never completes (no "Done.") and the lines queued behind go
+        if self.blocked is not None and any(ln.strip().upper() == b"A" for ln in self.lines):
+            self.lines.clear()
+            self.blocked = None
+            self.w.busy_until = time.monotonic()
+            self.w.abort()
+            self.record("A", "abort (during motion)", True)
+            self.prompt()
+
     def injected_error(self) -> str:
         return "*** COMMAND FAILED"
 

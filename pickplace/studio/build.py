@@ -1,0 +1,86 @@
+"""The studio's parts from its config (configs/studio.yaml): the dataset served, with what
+proposes boxes on it, and the Cell page's console."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from omegaconf import DictConfig, OmegaConf
+
+from pickplace.errors import UserError
+
+if TYPE_CHECKING:  # the arm's code loads only for page=cell
+    from pickplace.arm.console import Console
+
+
+def proposer_from(cfg: DictConfig):
+    """weights= as predict loads it, else the extractor's blobs."""
+    from pickplace.studio.proposals import export_proposals, extractor_proposals
+
+    if cfg.weights is not None:
+        from pickplace.runtime.load import predictor_from
+
+        pred = predictor_from(OmegaConf.create({"weights": cfg.weights, "threads": cfg.threads,
+                                                "detector": "auto"}), "studio")
+        return export_proposals(pred)
+    from pickplace.vision.extractors import make_extractor
+
+    return extractor_proposals(make_extractor(OmegaConf.to_container(cfg.extractor, resolve=True),
+                                              float(cfg.data.px_per_cm)))
+
+
+def data_from(cfg: DictConfig):
+    """The dataset served, its audit checked now; None for page=cell with no dataset there."""
+    from pickplace.data.sources import REPO, resolve_root
+    from pickplace.studio.dataset import ReviewRule, StudioData
+    from pickplace.studio.proposals import read_proposals
+
+    s = cfg.studio
+    if "root" not in cfg.data:  # data=mix: several roots
+        raise UserError(f"data={cfg.data.name}: the studio serves one dataset; choose one of its "
+                        "sets' data configs")
+    if cfg.page == "cell" and not any((Path(b) / str(cfg.data.root) / "data.yaml").is_file()
+                                      for b in (Path.cwd(), REPO)):
+        return None  # the Cell page alone: no dataset is made for it
+    root = resolve_root(cfg.data.root, cfg.data.name)
+    try:
+        fixed = read_proposals(s.proposals) if s.proposals is not None else None
+        data = StudioData(root, Path(s.audit), cfg.data.exhaustive,
+                          None if fixed is not None else proposer_from(cfg),
+                          ReviewRule(float(s.review.confidence), float(s.review.support),
+                                     float(s.review.iou)), fixed)
+        data.audit()  # a malformed audit file is said now, not on the first request
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    return data
+
+
+def console_from(cfg: DictConfig) -> Console:
+    """The Cell page's console from the studio's config: the arm's layout checked, the model
+    loaded as deploy loads it (the export's own extractor: the studio's `extractor` proposes
+    boxes, it is not the cell's), the source opened. UserError for the user's mistakes."""
+    from pickplace.arm.cell import Options
+    from pickplace.arm.console import Console
+    from pickplace.arm.layout import layout_from
+    from pickplace.arm.sim.process import read_truth
+
+    if cfg.source is None:
+        raise UserError("page=cell needs source=IMAGE|FOLDER|CAMERA_INDEX|VIDEO|FILE.jsonl")
+    passes = cfg.passes
+    lay = layout_from(cfg)
+    predictor = None
+    if not str(cfg.source).endswith(".jsonl"):
+        if cfg.weights is None:
+            raise UserError("page=cell: weights=DIR (an export folder) is required unless "
+                            "source= is a .jsonl")
+        from pickplace.runtime.load import predictor_from
+
+        keys = ("weights", "threads", "classifier", "reject", "workspace", "arm")
+        predictor = predictor_from(OmegaConf.create({k: cfg[k] for k in keys}), "studio")
+        predictor.warm()
+    truth = read_truth(str(cfg.scene)) if cfg.scene not in (None, "auto") else None
+    opts = Options(Path(cfg.out), int(passes), float(cfg.min_score), False, bool(cfg.resume),
+                   bool(cfg["yes"]), cfg.scene, False, tuple(truth) if truth else None)
+    return Console(lay, predictor, str(cfg.source), opts, cfg.split, int(cfg.frames),
+                   int(cfg.studio.cell.tail))
