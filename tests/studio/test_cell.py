@@ -89,24 +89,6 @@ def test_a_job_runs_to_done_and_writes_deploys_run_folder(scenes, tmp_path):
     assert s["state"] == "done" and s["job"].endswith("scene_001.jpg")
 
 
-def test_pause_holds_after_the_move_in_flight_and_resume_goes_on(scenes, tmp_path):
-    jsonl, n = scenes
-    c, con = client_for([f"source={jsonl}", f"out={tmp_path}", "arm.sim.time_scale=0.1"])
-    post(c, "start")
-    until(c, lambda s: s["picks_done"] >= 1)
-    r = post(c, "pause")
-    assert r.status_code == 200
-    held = until(c, lambda s: s["state"] == "paused")
-    time.sleep(1.0)
-    s = c.get("/api/cell/state").json()
-    assert s["state"] == "paused" and s["picks_done"] == held["picks_done"]
-    assert s["arm"]["in_flight"] is None  # nothing on the wire while it holds
-    assert post(c, "pause").status_code == 409  # already held
-    assert post(c, "resume").status_code == 200
-    s = until(c, lambda s: s["state"] in ("done", "fault"))
-    assert s["state"] == "done" and s["picks_done"] == n
-
-
 @pytest.mark.parametrize("protocol", ["grbl", "acl"])
 def test_abort_stops_mid_move_and_deploy_resumes_the_journal(scenes, tmp_path, protocol):
     jsonl, n = scenes
@@ -141,8 +123,8 @@ def test_abort_stops_mid_move_and_deploy_resumes_the_journal(scenes, tmp_path, p
     assert summary["sim_right"] >= summary["sim_present"] - len(unknown)
 
 
-def test_one_tab_controls_the_others_may_only_abort(scenes, tmp_path):
-    jsonl, _ = scenes
+def test_pause_and_one_tab_controls_the_others_may_only_abort(tmp_path):
+    jsonl, _ = truth_jsonl(tmp_path, 1, 6)  # few parts: the resumed run below is short
     c, con = client_for([f"source={jsonl}", f"out={tmp_path}", "arm.sim.time_scale=0.1"])
     assert post(c, "start", who="a").status_code == 200
     until(c, lambda s: s["picks_planned"] > 0)
@@ -150,6 +132,12 @@ def test_one_tab_controls_the_others_may_only_abort(scenes, tmp_path):
     r = post(c, "pause", who="b")
     assert r.status_code == 409 and r.json()["error"] == "controlled by another tab"
     assert post(c, "start", who="b").status_code == 409
+    assert post(c, "pause", who="a").status_code == 200  # the move in flight ends, then it holds
+    held = until(c, lambda s: s["state"] == "paused")
+    time.sleep(0.5)
+    s = c.get("/api/cell/state").json()
+    assert s["picks_done"] == held["picks_done"] and s["arm"]["in_flight"] is None
+    assert post(c, "pause", who="a").status_code == 409  # already held
     r = c.post("/api/cell/pause")  # no id: refused, never a crash
     assert r.status_code == 409 and "X-Cell-Client" in r.json()["error"]
     assert post(c, "abort", who="b").json()["aborted"] is True

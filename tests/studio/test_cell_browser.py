@@ -1,0 +1,128 @@
+"""The Cell page in a real browser (playwright driving Debian's chromium) against the real
+`python -m pickplace.studio page=cell` and the simulated arm, in both worlds: the live view
+plays, Start sorts, Pause holds and Resume goes on, a second tab sees "controlled by another
+tab" and can still Abort, and `deploy resume=true` takes the stopped run over."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import pytest
+
+from pickplace.arm import journal as jr
+from tests.conftest import ROOT, run_module
+from tests.studio.test_cell import truth_jsonl
+
+CHROMIUM = shutil.which("chromium")
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run "
+                                "installs it)")
+sync_api = pytest.importorskip("playwright.sync_api", reason="needs playwright")
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    return truth_jsonl(tmp_path_factory.mktemp("cellb"))
+
+
+@contextlib.contextmanager
+def studio(*args: str):
+    """The real command on a free port; yields its base URL."""
+    p = subprocess.Popen([sys.executable, "-m", "pickplace.studio", "page=cell", "port=0", *args],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        line = p.stdout.readline().strip()
+        assert " at http://127.0.0.1:" in line and line.endswith("/cell"), line + p.stderr.read()
+        yield line.split(" at ", 1)[1].removesuffix("/cell")
+    finally:
+        p.terminate()
+        p.wait(15)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        yield b
+        b.close()
+
+
+def tab(browser, base):
+    ctx = browser.new_context(viewport={"width": 1400, "height": 900})
+    pg = ctx.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(f"{base}/cell")
+    pg.wait_for_function("document.getElementById('live').naturalWidth > 0")  # the stream plays
+    pg.wait_for_function("document.getElementById('state').textContent === 'idle'")
+    return ctx, pg, errors
+
+
+def picks(pg) -> int:
+    return int(pg.text_content("#picks").split()[0])
+
+
+@pytest.mark.parametrize("world", ["point", "physics"])
+def test_start_pause_resume_abort_and_deploy_resumes(browser, scenes, tmp_path, world):
+    jsonl, n = scenes
+    out = tmp_path / "run"
+    with studio(f"source={jsonl}", f"out={out}", "arm.sim.time_scale=0.1",
+                f"arm.world={world}") as base:
+        ctx, a, errors = tab(browser, base)
+        # the view is live: the clock in its strip moves, so its frames differ
+        shot = a.locator("#live").screenshot()
+        time.sleep(0.4)
+        assert a.locator("#live").screenshot() != shot
+        a.click("#start")
+        a.wait_for_function("parseInt(document.getElementById('picks').textContent) >= 1",
+                            timeout=60_000)
+        a.click("#pause")
+        a.wait_for_function("document.getElementById('state').textContent === 'paused'",
+                            timeout=30_000)
+        held = picks(a)
+        time.sleep(0.8)
+        assert a.text_content("#state") == "paused" and picks(a) == held
+        assert a.is_disabled("#pause") and a.is_enabled("#resume-btn")
+        a.click("#resume-btn")
+        a.wait_for_function(f"parseInt(document.getElementById('picks').textContent) > {held}",
+                            timeout=60_000)
+        # a second tab watches: it may not control, but its Abort works at once
+        ctx2, b, errors2 = tab_while_running(browser, base)
+        assert "controlled by another tab" in b.text_content("#control")
+        assert b.is_disabled("#start") and b.is_disabled("#pause") and b.is_enabled("#abort")
+        b.click("#abort")
+        a.wait_for_function("document.getElementById('state').textContent === 'fault'",
+                            timeout=10_000)
+        assert "aborted by the operator" in a.text_content("#fault")
+        assert "resume=true" in a.text_content("#resume")
+        done_on_page = picks(a)
+        ctx.close()
+        ctx2.close()
+        assert not errors and not errors2, errors + errors2
+    recs = jr.read(out / "journal.jsonl")
+    done = {k for k, s in jr.furthest(recs).items() if s == "done"}
+    unknown = jr.unknown_picks(recs)
+    assert len(done) == done_on_page and len(unknown) <= 1 and len(done) + len(unknown) < n
+    r = run_module("pickplace.deploy", f"source={jsonl}", f"out={out}", "resume=true",
+                   f"arm.world={world}")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("already done (journal); not repeated") == len(done)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["unknown_outcome"] == len(unknown)
+    assert summary["sim_right"] >= summary["sim_present"] - len(unknown) - (world == "physics")
+
+
+def tab_while_running(browser, base):
+    ctx = browser.new_context(viewport={"width": 1400, "height": 900})
+    pg = ctx.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(f"{base}/cell")
+    pg.wait_for_function("document.getElementById('control').textContent.length > 0")
+    return ctx, pg, errors
