@@ -16,7 +16,6 @@ anything moves. A tab that has not been heard from for `lease_s` gives control u
 
 from __future__ import annotations
 
-import asyncio
 import threading
 import time
 from pathlib import Path
@@ -66,19 +65,34 @@ class Lease:
 
 
 class View:
-    """The live view's frames: the console's view drawn at most `fps` times a second, however
-    many watch (each watcher takes the newest JPEG)."""
+    """The live view's frames: one thread draws the console's view `fps` times a second while
+    anyone watches (one drawing however many watch), each watcher takes every new JPEG."""
 
     def __init__(self, console: Console, fps: float):
         self.c, self.dt = console, 1.0 / fps
-        self.jpeg, self.at, self.n = b"", 0.0, 0
-        self.lock = threading.Lock()
+        self.jpeg, self.n, self.asked = b"", 0, 0.0
+        self.cond = threading.Condition()
+        self.thread: threading.Thread | None = None
 
-    def frame(self) -> tuple[int, bytes]:
-        with self.lock:
-            if time.monotonic() - self.at >= self.dt * 0.9:
-                self.jpeg, self.at, self.n = self.render(), time.monotonic(), self.n + 1
+    def next(self, last: int, wait_s: float = 1.0) -> tuple[int, bytes]:
+        """The first frame after number `last` (within `wait_s`, else the newest)."""
+        with self.cond:
+            self.asked = time.monotonic()
+            if self.thread is None or not self.thread.is_alive():
+                self.thread = threading.Thread(target=self._draw, name="cell-view", daemon=True)
+                self.thread.start()
+            self.cond.wait_for(lambda: self.n > last, wait_s)
             return self.n, self.jpeg
+
+    def _draw(self) -> None:
+        due = time.monotonic()
+        while time.monotonic() - self.asked < 2.0:  # nobody watching for 2 s: stop drawing
+            jpeg = self.render()
+            with self.cond:
+                self.jpeg, self.n = jpeg, self.n + 1
+                self.cond.notify_all()
+            due = max(due + self.dt, time.monotonic() - self.dt)  # a deadline: drawing takes time
+            time.sleep(max(0.0, due - time.monotonic()))
 
     def render(self) -> bytes:
         v = self.c.view()
@@ -185,16 +199,13 @@ def make_cell_router(console: Console, lease_s: float = 10.0, fps: float = 12.0)
     @r.get("/api/cell/stream")
     async def stream(request: Request):
         async def frames():
-            last, due = -1, time.monotonic()
+            last = 0
             while not await request.is_disconnected():
-                n, jpeg = await run_in_threadpool(view.frame)
-                if n != last and jpeg:
+                n, jpeg = await run_in_threadpool(view.next, last)
+                if n > last and jpeg:
                     last = n
                     yield (f"--{BOUNDARY}\r\nContent-Type: image/jpeg\r\n"
                            f"Content-Length: {len(jpeg)}\r\n\r\n").encode() + jpeg + b"\r\n"
-                # paced by a deadline, not a fixed sleep: drawing takes time of its own
-                due = max(due + view.dt, time.monotonic() - view.dt)
-                await asyncio.sleep(max(0.0, due - time.monotonic()))
 
         return StreamingResponse(frames(), media_type=f"multipart/x-mixed-replace; "
                                  f"boundary={BOUNDARY}", headers={"Cache-Control": "no-store"})
@@ -203,7 +214,7 @@ def make_cell_router(console: Console, lease_s: float = 10.0, fps: float = 12.0)
     def still():  # one frame of the view (a screenshot, a test)
         from fastapi.responses import Response
 
-        return Response(view.frame()[1], media_type="image/jpeg")
+        return Response(view.render(), media_type="image/jpeg")
 
     r.get("/cell", response_class=HTMLResponse)(
         lambda: HTMLResponse((STATIC / "cell.html").read_text()))
