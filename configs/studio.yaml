@@ -14,14 +14,23 @@ weights: null                 # an export for proposals (heatnet, or extractor +
                               #   extractor's blobs, with no class; page=cell: the cell's model
 threads: 1                    # CPU threads of weights='s model (one core per frame, as predict)
 page: frames                  # the page the printed address opens on: frames | editor | review | capture
-                              #   | cell (the arm run from the browser: needs source=, and weights=
-                              #   unless source= is a detections .jsonl)
+                              #   | cell (the arm run from the browser: needs source=, and weights= to
+                              #   sort unless source= is a detections .jsonl) | calibrate (the same
+                              #   app on its Calibrate page: markers and hand-eye)
 studio:
   audit: experiments/studio/${data.name}.audit.json  # where corrections go (JSON, atomic);
                               #   the dataset itself is never written, so a read-only one works
   token: null                 # a shared secret every request must carry (Bearer or ?token=)
   proposals: null             # a file of proposals instead of weights= (predict's JSONL, or a train
                               #   run's cv_outputs.jsonl: out-of-fold, from models that never saw the frame)
+  calibrate:                  # the Calibrate page's markers (as python -m pickplace.calibrate's)
+    markers: aruco_4x4_50     #   the ArUco dictionary printed
+    marker_cm: 3.0            #   a marker's side in cm, black border included, as measured
+    size_cm: [30.0, 20.0]     #   [w, h] between the markers' outer corners
+    out: experiments/calibrate/calibration.json  # where "write" puts the calibration file
+  handeye:                    # the Calibrate page's hand-eye part
+    out: experiments/calibrate/arm_transform.json  # the arm transform file (arm.transform.file=)
+    steps: [10.0, 1.0, 0.1]   #   jog step sizes, mm
   cell:                       # the Cell page (page=cell)
     fps: 15                   #   the live view's frames a second, at most
     lease_s: 10               #   a controlling tab not heard from this long gives control up

@@ -55,7 +55,7 @@ def run(cfg: DictConfig) -> None:
                    bool(cfg.resume), bool(cfg["yes"]), cfg.scene, record,
                    tuple(truth) if truth is not None else None)
     try:
-        Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, predictor).run(
+        Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, predictor, lay.world).run(
             todo, is_stream(cfg.source), skipped)
     except Faulted:  # the cell has said what stopped and how to resume
         raise SystemExit(3) from None

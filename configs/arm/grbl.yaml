@@ -24,6 +24,8 @@ transform:                  # workspace cm -> arm mm: arm = scale * R(rotation) 
   mirror: false             # flip the workspace y axis first (image y runs down)
   points_ws_cm: null        # or fit from >= 3 pairs: workspace cm points [[x, y], ...]
   points_arm: null          #   ... and the arm xy each was touched at
+  file: null                # or an arm transform file (the studio's hand-eye page writes one): it
+                            #   wins over the numbers above; on arm=sim those stay where the parts lie
 bins:                       # place position per label (x, y, z); labels without a bin are left alone
   CAP: [-250.0, 80.0, 40.0]
   RES: [250.0, 80.0, 40.0]

@@ -135,8 +135,10 @@ class Cell:
     """The arm, its layout (transform, limits, heights, bins) and a run's options; `run` sorts."""
 
     def __init__(self, arm: Mapping[str, Any], transform: Transform, limits: Limits,
-                 heights: Heights, opts: Options, predictor=None):
+                 heights: Heights, opts: Options, predictor=None, world: Transform | None = None):
         self.arm, self.transform, self.limits, self.heights = arm, transform, limits, heights
+        # the sim's parts lie by `world` (arm.transform's numbers); the plan uses `transform`
+        self.world_transform = world or transform
         self.o, self.predictor = opts, predictor
         self.is_sim = arm["port"] == "sim"
         self.session: Session | None = None
@@ -419,7 +421,7 @@ class Cell:
         if truth is None:
             print(f"deploy: {name}: no ground truth for the sim (scene=); it holds no objects")
             return None
-        objs = scene_objects(truth, self.transform, self.heights.pick_z, Path(name).stem)
+        objs = scene_objects(truth, self.world_transform, self.heights.pick_z, Path(name).stem)
         return write_scene(scene_file(state), objs, self.arm["bins"], self.arm)
 
 

@@ -59,6 +59,10 @@ class Console:
         self.look: dict[str, Any] = {}  # the look shown: name, frame, dets, picks
         self.summary: dict | None = None
         self._journal: tuple[tuple, list[dict]] = ((), [])  # (size, mtime) -> its records
+        self.jogging: Session | None = None  # the hand-eye page's open session
+        self.calibration: str | None = None  # a calibration file the Calibrate page wrote
+        self.ws_source = "the export (its training data's scale)"
+        self.jog_lock = threading.Lock()
 
     # ---- what other threads ask ---------------------------------------------------------
 
@@ -84,6 +88,74 @@ class Console:
                 raise PermissionError(self.confirm_question())
             self._go("home", self._home)
 
+    # ---- hand-eye: a session held open to jog the arm -------------------------------------
+
+    def jog_open(self, confirmed: bool = False) -> None:
+        """Connect and home for jogging (the hand-eye page); Start and Home wait until it closes."""
+        with self.lock:
+            self._idle_or_raise()
+            if self.confirm_question() and not confirmed:
+                raise PermissionError(self.confirm_question())
+            self.status, self.what, self.fault, self.aborted = "running", "jog", None, False
+        # The session lives in a thread of its own until it is closed: the simulated controller
+        # dies with the thread that started it (Linux's parent-death signal is per thread), and
+        # a web server's request threads come and go.
+        ready, got, end = threading.Event(), {}, threading.Event()
+
+        def hold() -> None:
+            try:
+                port = open_arm(self.lay.arm, True) if self.real else None
+                state = self.opts.out / "sim" / "handeye.state.json"
+                got["s"] = Session(self.lay.arm, self.opts, None, state, None, port, watch=self)
+            except BaseException as e:  # said by the caller
+                got["e"] = e
+                return
+            finally:
+                ready.set()
+            end.wait()
+            got["s"].close()
+
+        t = threading.Thread(target=hold, name="cell-jog", daemon=True)
+        t.start()
+        ready.wait()
+        if "e" in got:
+            with self.lock:
+                self.status, self.fault = "fault", str(got["e"])
+            raise got["e"]
+        self.jogging, self._jog_end = got["s"], (end, t)
+
+    def jog_to(self, xyz) -> list[float]:
+        """Move to `xyz` (mm) once the limits allow it; the arm's position after."""
+        from pickplace.arm.limits import LimitError, check_point
+
+        s = self.jogging
+        if s is None:
+            raise Busy("connect the arm for jogging first")
+        try:
+            check_point(self.lay.limits, "jog", xyz)
+        except LimitError as e:
+            raise ValueError(f"{e}; not sent") from None
+        speed = min(float(self.lay.arm["speed"]), float(self.lay.arm["speed_cap"]))
+        with self.jog_lock:  # one jog at a time: a second click waits for the first move
+            try:
+                s.runner.jog(xyz, speed)
+            except ArmFault as e:
+                self.jog_close(fault=str(e))
+                raise
+        return list(s.runner.pos)
+
+    def jog_close(self, fault: str | None = None) -> None:
+        with self.lock:
+            s, self.jogging = self.jogging, None
+            if s is None:
+                return
+            self.status, self.fault = ("fault", fault) if fault else ("idle", None)
+            if self.aborted:
+                self.status, self.fault = "fault", ABORTED
+        end, t = self._jog_end
+        end.set()  # the session's thread hangs up
+        t.join(10)
+
     def pause(self) -> None:
         with self.lock:
             if self.status != "running" or self.what != "job":
@@ -98,6 +170,12 @@ class Console:
 
     def abort(self) -> bool:
         """Stop whatever moves now; False when nothing was running."""
+        if self.jogging is not None:
+            self.aborted = True
+            self.jogging.runner.interrupt(ABORTED)
+            with self.jog_lock:  # the jog in flight has ended (its wait was interrupted)
+                self.jog_close(fault=ABORTED)
+            return True
         with self.lock:
             if self.worker is None or not self.worker.is_alive():
                 return False
@@ -144,6 +222,8 @@ class Console:
     # ---- the worker -----------------------------------------------------------------------
 
     def _idle_or_raise(self) -> None:
+        if self.jogging is not None:
+            raise Busy("the arm is held for jogging (hand-eye): close that first")
         if self.worker is not None and self.worker.is_alive():
             raise Busy(f"the cell is {self.status}: abort it or wait for it to end")
 
@@ -177,7 +257,8 @@ class Console:
         opts = dataclasses.replace(self.opts, resume=self.opts.resume or self.resume_next,
                                    yes=True)  # confirmed by whoever pressed Start
         lay = self.lay
-        cell = Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, self.predictor)
+        cell = Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, self.predictor,
+                    lay.world)
         cell.watch = self
         self.cell = cell
         self.summary = cell.run(todo, stream, self.feed.skipped)
@@ -187,6 +268,33 @@ class Console:
         state = self.opts.out / "sim" / "home.state.json"
         s = Session(self.lay.arm, self.opts, None, state, None, port, watch=self)
         s.close()
+
+    # ---- the workspace: where a pixel lies in cm -----------------------------------------
+
+    def use_calibration(self, path: str) -> None:
+        """From now on the cell's pixels -> cm come from the calibration file `path` (the
+        Calibrate page has just written it)."""
+        if self.predictor is not None:
+            from pickplace.vision.calibration import read_calibration
+            from pickplace.vision.locate import WorkspaceSpec
+
+            cal = read_calibration(path)
+            self.predictor.set_workspace(WorkspaceSpec(cal.px_per_cm, calibration=cal))
+        with self.lock:
+            self.calibration = path
+
+    def calibration_in_use(self) -> dict:
+        """What the Cell page says of the workspace: the file, or where the scale comes from."""
+        if self.predictor is None:
+            return {"source": "detections", "text": "the detections file's own cm (no model)"}
+        ws = self.predictor.ws
+        if ws.calibration is not None:
+            return {"source": "calibration", "file": ws.calibration.path or self.calibration,
+                    "px_per_cm": ws.calibration.px_per_cm,
+                    "text": f"calibration {ws.calibration.path or self.calibration} "
+                            f"({ws.calibration.px_per_cm:.2f} px/cm at the frame centre)"}
+        return {"source": self.ws_source, "px_per_cm": ws.px_per_cm,
+                "text": f"{ws.px_per_cm:.2f} px/cm from {self.ws_source}"}
 
     # ---- what the page reads --------------------------------------------------------------
 
@@ -222,6 +330,7 @@ class Console:
                 "latency_ms_median": statistics.median(lat) if lat else None,
                 "source": self.source, "out": str(self.opts.out),
                 "confirm": self.confirm_question(),
+                "calibration": self.calibration_in_use(),
                 "summary": {k: v for k, v in self.summary.items() if k != "line"}
                 if self.summary else None,
                 "summary_line": self.summary.get("line") if self.summary else None,

@@ -56,6 +56,7 @@ class Stills(Feed):
         self._shown: tuple[int, np.ndarray | None] | None = None
 
     def jobs(self, continuous: bool, frames: int) -> tuple[Iterator[Job], bool]:
+        no_model(self.predictor if self.given is None else True)
         ks = list(range(self.k, len(self.names))) if continuous else [self.k]
         return self._each(ks), False
 
@@ -139,6 +140,7 @@ class Stream(Feed):
                 time.sleep(max(0.0, due - time.monotonic()))
 
     def jobs(self, continuous: bool, frames: int) -> tuple[Iterator[Job], bool]:
+        no_model(self.predictor)
         n = frames if not continuous else 10**9  # continuous: until aborted
 
         def gen():
@@ -159,6 +161,12 @@ class Stream(Feed):
         return f"{self.src}#live"
 
 
+def no_model(predictor) -> None:
+    if predictor is None:
+        raise UserError("no model to sort with: start the studio with weights=DIR (an export "
+                        "folder), or source= a detections .jsonl")
+
+
 def feed_for(source: str, predictor, split: str | None = None) -> Feed:
     """The feed of `source` (as deploy's `source=`); a UserError for what cannot be used."""
     src = str(source)
@@ -171,8 +179,6 @@ def feed_for(source: str, predictor, split: str | None = None) -> Feed:
             raise UserError(f"source={src}: {e}") from None
         labelled(src, recs)
         return Stills([r["image"] for r in recs], None, [r["detections"] for r in recs])
-    if predictor is None:
-        raise UserError("weights=DIR (an export folder) is required unless source= is a .jsonl")
     if is_stream(src):
         return Stream(src, predictor)
     from pickplace.data.sources import list_source

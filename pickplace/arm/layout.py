@@ -16,6 +16,19 @@ from pickplace.errors import UserError
 
 
 def transform_from(t: dict) -> Transform:
+    """`arm.transform`: its file when one is given (arm/handeye.py), else fitted from its point
+    pairs, else its numbers."""
+    if t.get("file"):
+        from pickplace.arm.handeye import read_transform
+
+        tr = read_transform(t["file"])
+        print(f"deploy: transform from {t['file']}")
+        return tr
+    return numbers(t)
+
+
+def numbers(t: dict) -> Transform:
+    """`arm.transform` without its file: on the sim, where the parts lie (its truth)."""
     if t.get("points_ws_cm") is not None or t.get("points_arm") is not None:
         try:
             tr, rms = fit(t["points_ws_cm"] or [], t["points_arm"] or [])
@@ -61,6 +74,7 @@ class Layout:
     transform: Transform
     limits: Limits
     heights: Heights
+    world: Transform  # on the sim, where its parts lie: arm.transform without its file
 
 
 def layout_from(cfg: DictConfig) -> Layout:
@@ -73,4 +87,5 @@ def layout_from(cfg: DictConfig) -> Layout:
         check_layout(limits, arm["home"], arm["bins"], float(arm.get("home_yaw", 0.0)))
     except LimitError as e:
         raise UserError(str(e)) from None
-    return Layout(arm, transform, limits, heights)
+    world = numbers(arm["transform"]) if arm["transform"].get("file") else transform
+    return Layout(arm, transform, limits, heights, world)

@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 from pickplace.arm.journal import Journal
 from pickplace.arm.protocols.base import Protocol, Reply, Step
 from pickplace.arm.transport import Disconnected, Link
-from pickplace.arm.types import Pick
+from pickplace.arm.types import Move, Pick
 
 
 class ArmFault(RuntimeError):
@@ -202,6 +202,15 @@ class Runner:
             self.done_ids.append(p.id)
         self.pick = self.step = ""
         return done
+
+    def jog(self, xyz: Sequence[float], speed: float) -> None:
+        """One move to `xyz` at `speed`, waited for (the hand-eye page's jog). The caller checks
+        the limits first, as the planner's picks are checked."""
+        if not self.homed:
+            raise ArmFault("not homed: connect() first (homing is forgotten after a fault)")
+        self.pick = self.step = ""
+        self._move(Move("jog", "move", *(float(v) for v in xyz), speed=float(speed)))
+        self._move(Move("jog", "wait"))
 
     def _move(self, m) -> None:
         if self.gate is not None:

@@ -98,6 +98,13 @@ class DetectPredictor:
         self.thresholds = {c: float(thr[c]) for c in self.channels}
         self.classifier = classifier  # a Predictor of a classify export, or None
 
+    def set_workspace(self, ws: WorkspaceSpec) -> None:
+        """Frames from now on are of this workspace (the cell's camera): the net still sees
+        them at its own scale (`net_ppcm`), their cm come from `ws`."""
+        self.ws = ws
+        if self.classifier is not None:
+            self.classifier.set_workspace(ws)
+
     def outputs(self, bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
         s = self.net_ppcm / frame_px_per_cm(self.ws, bgr.shape)
         img = scaled(bgr, s)

@@ -77,9 +77,17 @@ class Predictor:
     ):
         self.bundle = bundle
         self.ws = workspace_from(workspace or bundle.meta["workspace"])
-        self.extractor = make_extractor(extractor or bundle.meta["extractor"], self.ws.px_per_cm)
+        self.extractor_cfg = extractor or bundle.meta["extractor"]
+        self.extractor = make_extractor(self.extractor_cfg, self.ws.px_per_cm)
         self.method = bundle.meta["preprocess"]["method"]
         self.thresholds = thresholds_from(bundle.meta, reject)
+
+    def set_workspace(self, ws: WorkspaceSpec) -> None:
+        """Frames from now on are of this workspace (the cell's camera, not the export's): its
+        cm, and the extractor's sizes at its scale."""
+        if ws.px_per_cm != self.ws.px_per_cm:
+            self.extractor = make_extractor(self.extractor_cfg, ws.px_per_cm)
+        self.ws = ws
 
     def crops(self, gray: np.ndarray, boxes: list[tuple[int, int, int, int]]) -> np.ndarray:
         """The model's inputs, (n, size, size) float32: crops `gray[y:y+h, x:x+w]` preprocessed."""

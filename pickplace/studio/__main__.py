@@ -22,7 +22,7 @@ from pickplace.errors import UserError
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 PAGES = {"frames": "/", "editor": "/editor", "review": "/review", "capture": "/capture",
-         "cell": "/cell"}
+         "cell": "/cell", "calibrate": "/calibrate"}
 
 
 def _listen(host: str, port: int) -> socket.socket:
@@ -50,11 +50,14 @@ def run(cfg: DictConfig) -> None:
         raise UserError(f"host={host}: another address than this machine's needs "
                         "studio.token=SECRET (anyone who reaches the port could edit the labels)")
     console = cell = None
-    if cfg.page == "cell":
-        from pickplace.studio.cell import make_cell_router
+    if cfg.page in ("cell", "calibrate"):  # one console, both pages
+        from pickplace.studio.calibrate import make_calibrate_router
+        from pickplace.studio.cell import Lease, make_cell_router
 
-        console = console_from(cfg)
-        cell = make_cell_router(console, float(cfg.studio.cell.lease_s), float(cfg.studio.cell.fps))
+        console, lease = console_from(cfg), Lease(float(cfg.studio.cell.lease_s))
+        cell = [make_cell_router(console, lease, float(cfg.studio.cell.fps)),
+                make_calibrate_router(console, lease, dict(cfg.studio.calibrate),
+                                      dict(cfg.studio.handeye))]
     data = data_from(cfg)
     sock = _listen(host, int(cfg.port))
     port = sock.getsockname()[1]

@@ -26,8 +26,8 @@ PAGES = {"/": "frames.html", "/editor": "editor.html", "/review": "review.html"}
 
 
 def make_app(data: StudioData | None, token: str | None = None, cell=None) -> FastAPI:
-    """The app over `data` (None: no dataset, the Cell page alone) and, with `cell` (an
-    APIRouter from studio/cell.py), the Cell page."""
+    """The app over `data` (None: no dataset, the Cell pages alone) and, with `cell` (the
+    APIRouters of studio/cell.py and studio/calibrate.py), the Cell and Calibrate pages."""
     app = FastAPI(title="pickplace studio", docs_url=None, redoc_url=None, openapi_url=None)
 
     @app.middleware("http")
@@ -43,8 +43,8 @@ def make_app(data: StudioData | None, token: str | None = None, cell=None) -> Fa
 
     app.get("/studio.js")(lambda: FileResponse(STATIC / "studio.js",
                                                 media_type="text/javascript"))
-    if cell is not None:
-        app.include_router(cell)
+    for router in cell or []:
+        app.include_router(router)
     if data is None:
         return app
     _dataset_routes(app, data)

@@ -40,8 +40,8 @@ def data_from(cfg: DictConfig):
     if "root" not in cfg.data:  # data=mix: several roots
         raise UserError(f"data={cfg.data.name}: the studio serves one dataset; choose one of its "
                         "sets' data configs")
-    if cfg.page == "cell" and not any((Path(b) / str(cfg.data.root) / "data.yaml").is_file()
-                                      for b in (Path.cwd(), REPO)):
+    there = any((Path(b) / str(cfg.data.root) / "data.yaml").is_file() for b in (Path.cwd(), REPO))
+    if cfg.page in ("cell", "calibrate") and not there:
         return None  # the Cell page alone: no dataset is made for it
     root = resolve_root(cfg.data.root, cfg.data.name)
     try:
@@ -66,14 +66,13 @@ def console_from(cfg: DictConfig) -> Console:
     from pickplace.arm.sim.process import read_truth
 
     if cfg.source is None:
-        raise UserError("page=cell needs source=IMAGE|FOLDER|CAMERA_INDEX|VIDEO|FILE.jsonl")
+        raise UserError(f"page={cfg.page} needs source=IMAGE|FOLDER|CAMERA_INDEX|VIDEO|"
+                        "FILE.jsonl (the camera the cell watches)")
     passes = cfg.passes
     lay = layout_from(cfg)
     predictor = None
-    if not str(cfg.source).endswith(".jsonl"):
-        if cfg.weights is None:
-            raise UserError("page=cell: weights=DIR (an export folder) is required unless "
-                            "source= is a .jsonl")
+    if not str(cfg.source).endswith(".jsonl") and cfg.weights is not None:
+        # no weights: the pages calibrate and jog, and Start says it has no model
         from pickplace.runtime.load import predictor_from
 
         keys = ("weights", "threads", "classifier", "reject", "workspace", "arm")

@@ -28,6 +28,7 @@ from fastapi.responses import HTMLResponse, JSONResponse, StreamingResponse
 
 from pickplace.arm.console import Busy, Console
 from pickplace.arm.record import draw_look
+from pickplace.errors import UserError
 
 STATIC = Path(__file__).resolve().parent / "static"
 BOUNDARY = "frame"
@@ -122,9 +123,9 @@ def hud(img: np.ndarray, s: dict, v: dict) -> None:
     cv2.putText(img, text, (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, col, 1, cv2.LINE_AA)
 
 
-def make_cell_router(console: Console, lease_s: float = 10.0, fps: float = 12.0) -> APIRouter:
+def make_cell_router(console: Console, lease: Lease, fps: float = 15.0) -> APIRouter:
     r = APIRouter()
-    lease, view = Lease(lease_s), View(console, fps)
+    view = View(console, fps)
 
     def client(request: Request) -> str | None:
         return request.headers.get("x-cell-client")
@@ -158,7 +159,7 @@ def make_cell_router(console: Console, lease_s: float = 10.0, fps: float = 12.0)
             act()
         except PermissionError as e:  # a real port: the page asks the person, then sends confirm
             return refuse(409, f"{e}: confirm first", confirm=str(e))
-        except Busy as e:
+        except (Busy, UserError) as e:
             return refuse(409, str(e))
         return {**console.state(), "control": "you"}
 

@@ -15,7 +15,8 @@ from fastapi.testclient import TestClient
 from pickplace.arm import journal as jr
 from pickplace.data.synth import SynthConfig, build, write
 from pickplace.studio.build import console_from
-from pickplace.studio.cell import make_cell_router
+from pickplace.studio.calibrate import make_calibrate_router
+from pickplace.studio.cell import Lease, make_cell_router
 from tests.conftest import compose_cfg, run_module
 
 
@@ -49,8 +50,10 @@ def scenes(tmp_path_factory):
 def client_for(overrides: list[str]):
     cfg = compose_cfg("studio", ["page=cell", *overrides])
     console = console_from(cfg)
-    app = FastAPI()
-    app.include_router(make_cell_router(console, lease_s=5.0, fps=15.0))
+    app, lease = FastAPI(), Lease(5.0)
+    app.include_router(make_cell_router(console, lease, fps=15.0))
+    app.include_router(make_calibrate_router(console, lease, dict(cfg.studio.calibrate),
+                                             dict(cfg.studio.handeye)))
     return TestClient(app), console
 
 
@@ -204,4 +207,13 @@ def test_bad_settings_are_one_line(tmp_path, scenes):
                    "weights=" + str(tmp_path))
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     r = run_module("pickplace.studio", "page=cell", "port=0", f"source={tmp_path}")
-    assert r.returncode == 2 and "weights=DIR" in r.stderr
+    assert r.returncode == 2 and "no images" in r.stderr and len(r.stderr.splitlines()) == 1
+
+
+def test_with_no_model_start_says_so_and_nothing_runs(scenes, tmp_path):
+    jsonl, _ = scenes
+    still = json.loads(jsonl.read_text().splitlines()[0])["image"]
+    c, con = client_for([f"source={still}", f"out={tmp_path / 'run'}"])
+    r = post(c, "start")
+    assert r.status_code == 409 and "no model to sort with" in r.json()["error"]
+    assert c.get("/api/cell/state").json()["state"] == "idle" and not (tmp_path / "run").exists()
