@@ -24,6 +24,7 @@ from pickplace.arm.cell import Cell, Faulted, Options
 from pickplace.arm.layout import layout_from
 from pickplace.arm.sim.process import read_truth
 from pickplace.arm.source import is_stream, jobs
+from pickplace.arm.workspace import given
 from pickplace.cli import hydra_main
 from pickplace.errors import UserError
 from pickplace.runtime.load import detections_unused
@@ -53,7 +54,7 @@ def run(cfg: DictConfig) -> None:
                 skipped=skipped)
     opts = Options(Path(cfg.out), passes, float(cfg.min_score), bool(cfg.dry_run),
                    bool(cfg.resume), bool(cfg["yes"]), cfg.scene, record,
-                   tuple(truth) if truth is not None else None)
+                   tuple(truth) if truth is not None else None, given(cfg.workspace))
     try:
         Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, predictor, lay.world).run(
             todo, is_stream(cfg.source), skipped)

@@ -63,6 +63,7 @@ class Options:
     scene: str | None = "auto"  # the sim's ground truth: auto (the scene's meta), a file, or None
     record: bool = False  # record.png / record.mp4 of every look and the bins (arm/record.py)
     truth: tuple | None = None  # scene='s objects, read (and checked) before anything opens
+    workspace_given: bool = False  # workspace= or workspace.calibration= chosen: the cell keeps it
 
 
 class Faulted(ArmFault):
@@ -153,6 +154,12 @@ class Cell:
         self.latencies: list[float] = []
         self.sims: list[dict] = []
         self.watch = None  # the console (arm/console.py): told of each session and look
+        # where a pixel lies in cm: the cell's camera, not the export's (arm/workspace.py)
+        self.workspace = None
+        if predictor is not None:
+            from pickplace.arm.workspace import CellWorkspace
+
+            self.workspace = CellWorkspace(predictor, opts.workspace_given, self.is_sim)
         self.rec = None  # a dry run records nothing, as it writes nothing
         if opts.record and not opts.dry_run:
             from pickplace.arm.record import Recorder
@@ -225,6 +232,8 @@ class Cell:
             scene = self.open_session(name, state, stream)
         still = self.is_sim and not (self.o.dry_run or stream)  # a still on the sim
         cam = self.camera(name, state, scene) if still else None  # before the frame's clock
+        if self.workspace is not None:
+            self.workspace.look(name, stream)
         got = get()
         if got is None:
             print(f"deploy: {name}: no frame to read: the stream ended")

@@ -61,7 +61,12 @@ class Console:
         self._journal: tuple[tuple, list[dict]] = ((), [])  # (size, mtime) -> its records
         self.jogging: Session | None = None  # the hand-eye page's open session
         self.calibration: str | None = None  # a calibration file the Calibrate page wrote
-        self.ws_source = "the export (its training data's scale)"
+        self.ws = None  # where a pixel lies in cm (arm/workspace.py)
+        if predictor is not None:
+            from pickplace.arm.workspace import CellWorkspace
+
+            self.ws = CellWorkspace(predictor, opts.workspace_given, self.real is False,
+                                    "studio")
         self.jog_lock = threading.Lock()
 
     # ---- what other threads ask ---------------------------------------------------------
@@ -260,6 +265,8 @@ class Console:
         cell = Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, self.predictor,
                     lay.world)
         cell.watch = self
+        if self.ws is not None:
+            cell.workspace = self.ws  # one for the console's life: a calibration written stays
         self.cell = cell
         self.summary = cell.run(todo, stream, self.feed.skipped)
 
@@ -280,21 +287,21 @@ class Console:
 
             cal = read_calibration(path)
             self.predictor.set_workspace(WorkspaceSpec(cal.px_per_cm, calibration=cal))
+            self.ws.chosen, self.ws.source = True, f"the calibration {path}"
+            print(f"studio: workspace: {path} ({cal.px_per_cm:.2f} px/cm at the frame centre), "
+                  "written on the Calibrate page")
         with self.lock:
             self.calibration = path
 
     def calibration_in_use(self) -> dict:
-        """What the Cell page says of the workspace: the file, or where the scale comes from."""
+        """What the Cell page says of the workspace: its scale (or file) and where it came from."""
         if self.predictor is None:
             return {"source": "detections", "text": "the detections file's own cm (no model)"}
+        from pickplace.arm.workspace import describe
+
         ws = self.predictor.ws
-        if ws.calibration is not None:
-            return {"source": "calibration", "file": ws.calibration.path or self.calibration,
-                    "px_per_cm": ws.calibration.px_per_cm,
-                    "text": f"calibration {ws.calibration.path or self.calibration} "
-                            f"({ws.calibration.px_per_cm:.2f} px/cm at the frame centre)"}
-        return {"source": self.ws_source, "px_per_cm": ws.px_per_cm,
-                "text": f"{ws.px_per_cm:.2f} px/cm from {self.ws_source}"}
+        return {"source": self.ws.source, "px_per_cm": ws.px_per_cm,
+                "file": self.calibration, "text": f"{describe(ws)} from {self.ws.source}"}
 
     # ---- what the page reads --------------------------------------------------------------
 

@@ -64,6 +64,7 @@ def console_from(cfg: DictConfig) -> Console:
     from pickplace.arm.console import Console
     from pickplace.arm.layout import layout_from
     from pickplace.arm.sim.process import read_truth
+    from pickplace.arm.workspace import given
 
     if cfg.source is None:
         raise UserError(f"page={cfg.page} needs source=IMAGE|FOLDER|CAMERA_INDEX|VIDEO|"
@@ -80,6 +81,7 @@ def console_from(cfg: DictConfig) -> Console:
         predictor.warm()
     truth = read_truth(str(cfg.scene)) if cfg.scene not in (None, "auto") else None
     opts = Options(Path(cfg.out), int(passes), float(cfg.min_score), False, bool(cfg.resume),
-                   bool(cfg["yes"]), cfg.scene, False, tuple(truth) if truth else None)
+                   bool(cfg["yes"]), cfg.scene, False, tuple(truth) if truth else None,
+                   given(cfg.workspace))
     return Console(lay, predictor, str(cfg.source), opts, cfg.split, int(cfg.frames),
                    int(cfg.studio.cell.tail))

@@ -126,3 +126,71 @@ def tab_while_running(browser, base):
     pg.goto(f"{base}/cell")
     pg.wait_for_function("document.getElementById('control').textContent.length > 0")
     return ctx, pg, errors
+
+
+def test_the_calibrate_page_finds_the_markers_and_writes_the_file(browser, tmp_path):
+    import cv2
+
+    from pickplace.vision.calibration import read_calibration
+    from tests.vision.test_calibration import tilted_sheet
+
+    bgr, _ = tilted_sheet(10.0, 2.5)
+    cv2.imwrite(str(tmp_path / "sheet.png"), bgr)
+    out = tmp_path / "cal.json"
+    with studio(f"source={tmp_path / 'sheet.png'}", f"out={tmp_path / 'run'}",
+                f"studio.calibrate.out={out}") as base:
+        ctx = browser.new_context(viewport={"width": 1400, "height": 900})
+        pg = ctx.new_page()
+        errors: list[str] = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.goto(f"{base}/calibrate")
+        pg.wait_for_function("document.getElementById('error').textContent.includes('median')")
+        assert pg.text_content("#found") == ("0 (top-left), 1 (top-right), 2 (bottom-right), "
+                                             "3 (bottom-left)")
+        pg.wait_for_function("document.getElementById('view').naturalWidth === 800")
+        pg.click("#write-cal")
+        pg.wait_for_function("document.getElementById('cal-msg').textContent.startsWith('wrote')")
+        ctx.close()
+        assert not errors, errors
+    assert read_calibration(out).error_mm[1] < 0.5
+
+
+def test_hand_eye_jogs_the_sim_arm_to_the_corners_and_its_file_sorts(browser, scenes, tmp_path):
+    from pickplace.arm.handeye import corners_cm
+    from tests.studio.test_calibrate_page import SIM
+
+    jsonl, n = scenes
+    out = tmp_path / "arm.json"
+    with studio(f"source={jsonl}", f"out={tmp_path / 'run'}", f"studio.handeye.out={out}") as base:
+        ctx = browser.new_context(viewport={"width": 1400, "height": 900})
+        pg = ctx.new_page()
+        errors: list[str] = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.goto(f"{base}/calibrate")
+        pg.wait_for_function("document.getElementById('limits').textContent.length > 0")
+        pg.click("#connect")
+        pg.wait_for_function("document.getElementById('pos').textContent === '0.0, 150.0, 150.0'")
+        pg.keyboard.press("ArrowRight")  # one 10 mm step in x, by key
+        pg.wait_for_function("document.getElementById('pos').textContent === '10.0, 150.0, 150.0'")
+        pg.click("#jog button[data-d='z,-1']")  # and one by button
+        pg.wait_for_function("document.getElementById('pos').textContent === '10.0, 150.0, 140.0'")
+        for k, ws in enumerate(corners_cm((30.0, 20.0))):
+            x, y = SIM.apply(ws)
+            pg.fill("#gx", str(x))
+            pg.fill("#gy", str(y))
+            pg.fill("#gz", "2")
+            pg.click("#go")
+            pg.wait_for_function(f"document.getElementById('pos').textContent === "
+                                 f"'{x:.1f}, {y:.1f}, 2.0'")
+            pg.click(f"#here-{k}")
+        pg.wait_for_function("document.getElementById('fit').textContent.includes('rms 0.00 mm')")
+        pg.click("#write-arm")
+        pg.wait_for_function("document.getElementById('arm-msg').textContent.startsWith('wrote')")
+        pg.click("#disconnect")
+        ctx.close()
+        assert not errors, errors
+    r = run_module("pickplace.deploy", f"source={jsonl}", f"out={tmp_path / 'd'}",
+                   f"arm.transform.file={out}")
+    assert r.returncode == 0, r.stderr
+    first = json.loads((tmp_path / "d" / "summary.json").read_text())
+    assert first["sim_right"] == first["sim_present"] and first["sim_present"] >= n
