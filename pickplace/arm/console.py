@@ -296,7 +296,11 @@ class Console:
     def calibration_in_use(self) -> dict:
         """What the Cell page says of the workspace: its scale (or file) and where it came from."""
         if self.predictor is None:
-            return {"source": "detections", "text": "the detections file's own cm (no model)"}
+            if self.source.endswith(".jsonl"):
+                return {"source": "detections", "text": "the detections file's own cm (no model)"}
+            return {"source": None, "file": self.calibration,
+                    "text": "no model (weights=): nothing to place" + (
+                        f"; {self.calibration} is ready for one" if self.calibration else "")}
         from pickplace.arm.workspace import describe
 
         ws = self.predictor.ws

@@ -39,7 +39,7 @@ def test_markers_found_and_the_file_written_is_calibrates(sheet, tmp_path):
     m = c.get("/api/calibrate").json()
     assert [f["id"] for f in m["found"]] == [0, 1, 2, 3] and m["missing"] == [] and m["ok"]
     assert m["reprojection_error_mm"]["max"] < 0.5
-    assert m["in_use"]["source"] == "detections" or "px/cm" in m["in_use"]["text"]
+    assert m["in_use"]["text"] == "no model (weights=): nothing to place"
     bad = c.get("/api/calibrate?size_cm=5,5&marker_cm=3")
     assert bad.status_code == 400 and "half the shorter side" in bad.json()["error"]
     jpg = c.get("/api/calibrate/frame.jpg")
