@@ -81,7 +81,8 @@ def main() -> None:
         for what, mode, files, cal in cases:
             tot = [0, 0, Counter(), Counter()]
             for i, f in enumerate(files):
-                out = tmp / "runs" / f"{name}-{mode}-{f.parent.parent.parent.name}-{i}"
+                tag = mode.replace("=", "-").replace(" ", "_").replace("(", "").replace(")", "")
+                out = tmp / "runs" / f"{name}-{tag}-{f.parent.parent.parent.name}-{i}"
                 extra = ["workspace=default"] if mode == "workspace=default" else []
                 if cal is not None:
                     extra = [f"workspace.calibration={cal[i]}"]

@@ -30,7 +30,7 @@ from fastapi.responses import HTMLResponse, JSONResponse, Response
 from pickplace.arm.console import Busy, Console
 from pickplace.arm.handeye import CORNERS, corners_cm, fit_pairs, write_transform
 from pickplace.errors import UserError
-from pickplace.studio.cell import STATIC, Lease
+from pickplace.studio.cell import STATIC, Lease, json_body
 
 VIEW_W = 800
 
@@ -112,40 +112,33 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
     def page():
         return HTMLResponse((STATIC / "calibrate.html").read_text())
 
-    @r.get("/api/calibrate")
-    def markers(request: Request):
+    def measured(q) -> tuple[np.ndarray, dict] | JSONResponse:
+        """(the current frame, its markers measured with `q`'s settings), or the refusal."""
         bgr = frame()
         if bgr is None:
             return bad(409, "no frame from the source yet")
         try:
-            m = measure(bgr, *_settings(request.query_params, cal))
+            return bgr, measure(bgr, *_settings(q, cal))
         except ValueError as e:
             return bad(400, str(e))
-        m.pop("calibration", None)
+
+    @r.get("/api/calibrate")
+    def markers(request: Request):
+        got = measured(request.query_params)
+        if isinstance(got, JSONResponse):
+            return got
+        m = {k: v for k, v in got[1].items() if k != "calibration"}
         return {**m, "out": str(cal["out"]), "in_use": console.calibration_in_use()}
 
     @r.get("/api/calibrate/frame.jpg")
     def view(request: Request):
-        bgr = frame()
-        if bgr is None:
-            return bad(409, "no frame from the source yet")
-        try:
-            m = measure(bgr, *_settings(request.query_params, cal))
-        except ValueError as e:
-            return bad(400, str(e))
+        got = measured(request.query_params)
+        if isinstance(got, JSONResponse):
+            return got
+        bgr, m = got
         ok, buf = cv2.imencode(".jpg", draw(bgr, m), [cv2.IMWRITE_JPEG_QUALITY, 85])
         return Response(buf.tobytes(), media_type="image/jpeg",
                         headers={"Cache-Control": "no-store"})
-
-    async def body(request: Request) -> dict:
-        raw = await request.body()
-        try:
-            b = json.loads(raw) if raw.strip() else {}
-        except ValueError:
-            raise ValueError("the body is not JSON") from None
-        if not isinstance(b, dict):
-            raise ValueError("the body must be a JSON object")
-        return b
 
     def mine(request: Request) -> JSONResponse | None:
         if not lease.take(request.headers.get("x-cell-client")):
@@ -157,13 +150,13 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
         if (no := mine(request)) is not None:
             return no
         try:
-            s = _settings(await body(request), cal)
+            b = await json_body(request)
         except ValueError as e:
             return bad(400, str(e))
-        bgr = frame()
-        if bgr is None:
-            return bad(409, "no frame from the source yet")
-        m = measure(bgr, *s)
+        got = measured(b)
+        if isinstance(got, JSONResponse):
+            return got
+        m = got[1]
         if not m["ok"]:
             return bad(409, m["why"])
         from pickplace.atomic import write_file
@@ -171,7 +164,7 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
         out = Path(cal["out"])
         d = {**m["calibration"].to_dict(), "source": console.source}
         write_file(out, (json.dumps(d, indent=2) + "\n").encode())
-        size["cm"] = s[2]
+        size["cm"] = tuple(m["size_cm"])
         console.use_calibration(str(out))
         return {"written": str(out), "reprojection_error_mm": m["reprojection_error_mm"],
                 "px_per_cm": m["px_per_cm"], "in_use": console.calibration_in_use()}
@@ -210,7 +203,7 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
         if (no := mine(request)) is not None:
             return no
         try:
-            b = await body(request)
+            b = await json_body(request)
             console.jog_open(b.get("confirm") is True)
         except PermissionError as e:
             return bad(409, f"{e}: confirm first", confirm=str(e))
@@ -225,7 +218,7 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
         if (no := mine(request)) is not None:
             return no
         try:
-            b = await body(request)
+            b = await json_body(request)
             pos = console.jogging.runner.pos if console.jogging is not None else None
             if pos is None:
                 raise Busy("connect the arm for jogging first")
@@ -247,7 +240,7 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
         if (no := mine(request)) is not None:
             return no
         try:
-            k = int((await body(request)).get("corner"))
+            k = int((await json_body(request)).get("corner"))
         except (TypeError, ValueError):
             return bad(400, "corner must be 0, 1, 2 or 3")
         if k not in range(4):

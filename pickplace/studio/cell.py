@@ -16,6 +16,7 @@ anything moves. A tab that has not been heard from for `lease_s` gives control u
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from pathlib import Path
@@ -109,6 +110,22 @@ class View:
         return buf.tobytes() if ok else b""
 
 
+async def json_body(request: Request, refuse=None):
+    """The request's JSON object ({} for none); a malformed one raises ValueError, or with
+    `refuse` is answered 400 by it."""
+    raw = await request.body()
+    try:
+        b = json.loads(raw) if raw.strip() else {}
+        why = None if isinstance(b, dict) else "the body must be a JSON object"
+    except ValueError:
+        why = "the body is not JSON"
+    if why is None:
+        return b
+    if refuse is None:
+        raise ValueError(why)
+    return refuse(400, why)
+
+
 def hud(img: np.ndarray, s: dict, v: dict) -> None:
     """A strip along the top: the state, the pick in progress, the line in flight, the clock
     (so a frozen view shows as a frozen clock)."""
@@ -137,20 +154,6 @@ def make_cell_router(console: Console, lease: Lease, fps: float = 15.0) -> APIRo
     def state(request: Request):
         return {**console.state(), "control": lease.who(client(request))}
 
-    async def body_of(request: Request) -> dict:
-        raw = await request.body()
-        if not raw.strip():
-            return {}
-        try:
-            import json
-
-            b = json.loads(raw)
-        except ValueError:
-            raise ValueError("the body is not JSON") from None
-        if not isinstance(b, dict):
-            raise ValueError("the body must be a JSON object")
-        return b
-
     def control(request: Request, act):
         if not lease.take(client(request)):
             return refuse(409, "controlled by another tab" if client(request)
@@ -165,10 +168,9 @@ def make_cell_router(console: Console, lease: Lease, fps: float = 15.0) -> APIRo
 
     @r.post("/api/cell/start")
     async def start(request: Request):
-        try:
-            b = await body_of(request)
-        except ValueError as e:
-            return refuse(400, str(e))
+        b = await json_body(request, refuse)
+        if isinstance(b, JSONResponse):
+            return b
         src = b.get("source")
         if src is not None and str(src) != console.source:
             return refuse(400, f"source={src}: this cell watches {console.source} (restart the "
@@ -178,10 +180,9 @@ def make_cell_router(console: Console, lease: Lease, fps: float = 15.0) -> APIRo
 
     @r.post("/api/cell/home")
     async def home(request: Request):
-        try:
-            b = await body_of(request)
-        except ValueError as e:
-            return refuse(400, str(e))
+        b = await json_body(request, refuse)
+        if isinstance(b, JSONResponse):
+            return b
         return control(request, lambda: console.home(b.get("confirm") is True))
 
     @r.post("/api/cell/pause")

@@ -53,12 +53,18 @@ def browser():
         b.close()
 
 
-def tab(browser, base):
+def open_page(browser, url: str):
+    """(context, page, the page's script errors) of a fresh tab on `url`."""
     ctx = browser.new_context(viewport={"width": 1400, "height": 900})
     pg = ctx.new_page()
     errors: list[str] = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.goto(f"{base}/cell")
+    pg.goto(url)
+    return ctx, pg, errors
+
+
+def tab(browser, base):
+    ctx, pg, errors = open_page(browser, f"{base}/cell")
     pg.wait_for_function("document.getElementById('live').naturalWidth > 0")  # the stream plays
     pg.wait_for_function("document.getElementById('state').textContent === 'idle'")
     return ctx, pg, errors
@@ -119,11 +125,7 @@ def test_start_pause_resume_abort_and_deploy_resumes(browser, scenes, tmp_path, 
 
 
 def tab_while_running(browser, base):
-    ctx = browser.new_context(viewport={"width": 1400, "height": 900})
-    pg = ctx.new_page()
-    errors: list[str] = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.goto(f"{base}/cell")
+    ctx, pg, errors = open_page(browser, f"{base}/cell")
     pg.wait_for_function("document.getElementById('control').textContent.length > 0")
     return ctx, pg, errors
 
@@ -139,11 +141,7 @@ def test_the_calibrate_page_finds_the_markers_and_writes_the_file(browser, tmp_p
     out = tmp_path / "cal.json"
     with studio(f"source={tmp_path / 'sheet.png'}", f"out={tmp_path / 'run'}",
                 f"studio.calibrate.out={out}") as base:
-        ctx = browser.new_context(viewport={"width": 1400, "height": 900})
-        pg = ctx.new_page()
-        errors: list[str] = []
-        pg.on("pageerror", lambda e: errors.append(str(e)))
-        pg.goto(f"{base}/calibrate")
+        ctx, pg, errors = open_page(browser, f"{base}/calibrate")
         pg.wait_for_function("document.getElementById('error').textContent.includes('median')")
         assert pg.text_content("#found") == ("0 (top-left), 1 (top-right), 2 (bottom-right), "
                                              "3 (bottom-left)")
@@ -162,11 +160,7 @@ def test_hand_eye_jogs_the_sim_arm_to_the_corners_and_its_file_sorts(browser, sc
     jsonl, n = scenes
     out = tmp_path / "arm.json"
     with studio(f"source={jsonl}", f"out={tmp_path / 'run'}", f"studio.handeye.out={out}") as base:
-        ctx = browser.new_context(viewport={"width": 1400, "height": 900})
-        pg = ctx.new_page()
-        errors: list[str] = []
-        pg.on("pageerror", lambda e: errors.append(str(e)))
-        pg.goto(f"{base}/calibrate")
+        ctx, pg, errors = open_page(browser, f"{base}/calibrate")
         pg.wait_for_function("document.getElementById('limits').textContent.length > 0")
         pg.click("#connect")
         pg.wait_for_function("document.getElementById('pos').textContent === '0.0, 150.0, 150.0'")

@@ -106,6 +106,32 @@ const Studio = (() => {
   function who() { return localStorage.getItem("studio.who") || ""; }
   function setWho(v) { localStorage.setItem("studio.who", v); }
 
+  // The cell's pages: this tab's id (the server lets one tab control the arm and tells the
+  // others so) goes with every call; an error keeps the API's JSON (a confirmation to ask for).
+  const client = sessionStorage.getItem("cell.client") ||
+    (crypto.randomUUID ? crypto.randomUUID() : String(Math.random()).slice(2));
+  sessionStorage.setItem("cell.client", client);
+
+  async function cell(path, method = "GET", body = undefined) {
+    const headers = { "X-Cell-Client": client };
+    if (token) headers.Authorization = "Bearer " + token;
+    const init = { method, headers };
+    if (body !== undefined) {
+      headers["Content-Type"] = "application/json";
+      init.body = JSON.stringify(body);
+    }
+    const r = await fetch(path, init);
+    let data = null;
+    try { data = await r.json(); } catch (e) { data = null; }
+    if (!r.ok) {
+      const err = new Error((data && data.error) || r.statusText);
+      err.data = data;
+      err.status = r.status;
+      throw err;
+    }
+    return data;
+  }
+
   return { token, withToken, api, frameUrl, imageUrl, editorUrl, setClasses, colour, nav,
-           typing, who, setWho };
+           typing, who, setWho, cell };
 })();
