@@ -2,7 +2,8 @@
 defaults:
   - arm: sim                 # sim (default: the simulated controller on a pty) | grbl | acl | uarm
   - extractor: null          # null: the extractor the model was trained with (from the export)
-  - workspace: null          # null: the export's workspace scale
+  - workspace: null          # null: the cell decides (arm/workspace.py): on arm=sim each synthetic still's
+                             #   own meta, else the export's scale, said; NAME: that one for every frame
   - cell: default            # source, looks, safety switches, run folder (configs/cell/default.yaml)
   - _self_
   - override hydra/job_logging: stdout   # terminal only

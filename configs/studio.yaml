@@ -3,7 +3,7 @@ defaults:
   - data: synthetic            # the dataset served: data=partscounter, data=yolo data.root=PATH, ...
   - extractor: robust          # proposes unlabelled boxes when no weights= is given
   - arm: sim                   # page=cell: the arm it drives (configs/arm/: sim | grbl | acl | uarm)
-  - workspace: null            # page=cell: null, the export's workspace scale
+  - workspace: null            # page=cell: null, the cell decides as deploy does (arm/workspace.py)
   - cell: default              # page=cell: source=, passes=, out=, yes=... as deploy has them
   - _self_
   - override hydra/job_logging: stdout   # terminal only

@@ -11,7 +11,10 @@ A user's mistake (scene=, source=, weights=, a port that cannot be opened, no re
 is found before `out` is touched; an unreadable frame among good ones is said and skipped.
 `resume=true` never replays a pick of unknown outcome from the old plan (it looks again where
 it can), unless `yes=true`.
-This file turns the config into objects; the cell (`pickplace/arm/cell.py`) does the rest.
+Where a pixel lies in cm is the cell's camera's, not the export's (`pickplace/arm/workspace.py`):
+a given workspace or calibration, on the sim each synthetic still's own meta, else the export's,
+said in one line. This file turns the config into objects; the cell (`pickplace/arm/cell.py`)
+does the rest.
 """
 
 from __future__ import annotations

@@ -158,8 +158,8 @@ def test_a_real_port_is_confirmed_on_the_page_and_a_bad_one_is_said(scenes, tmp_
                          "arm.port=socket://127.0.0.1:9"])
     s = c.get("/api/cell/state").json()
     assert s["confirm"] == "about to home and move the arm on socket://127.0.0.1:9"
-    for what in ("start", "home"):
-        r = post(c, what)
+    for what in ("cell/start", "cell/home", "handeye/open"):
+        r = c.post(f"/api/{what}", headers={"X-Cell-Client": "a"}, json={})
         assert r.status_code == 409 and r.json()["confirm"] == s["confirm"]
     assert c.get("/api/cell/state").json()["state"] == "idle"
     assert not (tmp_path / "run").exists()  # nothing was sent, nothing written
