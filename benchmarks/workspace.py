@@ -9,8 +9,9 @@ Makes `--scenes` synthetic scenes of the paper look with markers (`markers=true`
 desk, tilted, with a border, so the frame is not the workspace) and the built-in synthetic
 scene 0 (`data/synthetic`, made if missing: the frame is the workspace at 37.8 px/cm), then
 sorts each with `python -m pickplace.deploy arm=sim passes=1`:
-- `workspace=default`: 37.8 px/cm for every frame (the export's own scale, for an export trained
-  on synthetic frames; for one trained on real photos, its 40 px/cm: row "export's scale");
+- the export's own scale for every frame (what deploy did before: 37.8 px/cm for an export
+  trained on synthetic frames, 40 for one trained on the real photos);
+- `workspace=default`: 37.8 px/cm for every frame (the synthetic camera's scale, given);
 - no workspace given: each scene's own meta (its homography, for a framed frame);
 - `workspace.calibration=`: `python -m pickplace.calibrate` on the frame itself (framed scenes).
 Prints objects in the right bin, per class, and writes the markdown table.
@@ -71,10 +72,12 @@ def main() -> None:
     rows = []
     for w in a.weights:
         name = Path(w).name
-        cases = [("built-in scene 0 (frame = workspace)", "workspace=default", [plain], None),
+        ppcm = json.loads((Path(w) / "pickplace.json").read_text())["workspace"]["px_per_cm"]
+        export = f"the export's {ppcm:.1f} px/cm (before)"
+        cases = [("built-in scene 0 (frame = workspace)", export, [plain], None),
+                 ("built-in scene 0 (frame = workspace)", "workspace=default", [plain], None),
                  ("built-in scene 0 (frame = workspace)", "scene meta", [plain], None),
-                 (f"{a.scenes} framed scenes (markers, tilted)", "workspace=default", framed,
-                  None),
+                 (f"{a.scenes} framed scenes (markers, tilted)", export, framed, None),
                  (f"{a.scenes} framed scenes (markers, tilted)", "scene meta", framed, None),
                  (f"{a.scenes} framed scenes (markers, tilted)", "calibration (markers)",
                   framed, cals)]
@@ -84,6 +87,8 @@ def main() -> None:
                 tag = mode.replace("=", "-").replace(" ", "_").replace("(", "").replace(")", "")
                 out = tmp / "runs" / f"{name}-{tag}-{f.parent.parent.parent.name}-{i}"
                 extra = ["workspace=default"] if mode == "workspace=default" else []
+                if mode == export:  # what deploy did when the export's scale was the camera's
+                    extra = ["workspace=default", f"workspace.px_per_cm={ppcm}"]
                 if cal is not None:
                     extra = [f"workspace.calibration={cal[i]}"]
                 run("pickplace.deploy", f"weights={w}", f"source={f}", "passes=1", f"out={out}",

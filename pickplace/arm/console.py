@@ -372,12 +372,14 @@ class Console:
         detections and picks, those done and the one in flight."""
         with self.lock:
             look, r = dict(self.look), self.runner_
+            idle = self.status != "running"
+        self.feed.want_preview(idle)  # a stream detects live between jobs, not during one
         live = self.feed.current()
-        if not look or (live is not None and self.feed.stream and self.status != "running"):
+        if not look or (live is not None and self.feed.stream and idle):
             look = {"name": self.feed.name(), "frame": live, "dets": [], "picks": []}
         done = jr.done_picks(self.records(), look["job"]) if look.get("job") else set()
         if look.get("dets") == [] and self.feed.preview() is not None and not look.get("job"):
-            look["dets"] = self.feed.preview()  # a JSONL's detections, before its job
+            look["dets"] = self.feed.preview()  # a JSONL's, or a stream's live detections
         return {**look, "done": done, "active": r.pick or None if r is not None else None}
 
 

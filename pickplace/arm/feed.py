@@ -23,10 +23,15 @@ import numpy as np
 from pickplace.arm.source import Job, is_stream, labelled
 from pickplace.errors import UserError
 
+PREVIEW_HZ = 5.0  # a stream's detections while no job runs, at most this often
+
 
 class Feed:
     stream = False
     skipped: list[str]
+
+    def want_preview(self, on: bool) -> None:
+        """Whether detections are wanted on the frames shown between jobs (a stream's)."""
 
     def jobs(self, continuous: bool, frames: int) -> tuple[Iterator[Job], bool]:
         raise NotImplementedError  # pragma: no cover
@@ -119,7 +124,13 @@ class Stream(Feed):
         self.skipped = []
         self.lock = threading.Lock()
         self.stop = threading.Event()
+        # While no job runs, detections are drawn live too: a thread detects in the newest frame
+        # at most PREVIEW_HZ times a second (the view draws them on the frames that follow).
+        self.idle = threading.Event()
+        self.dets: tuple[float, list[dict]] | None = None
         threading.Thread(target=self._read, name="cell-feed", daemon=True).start()
+        if predictor is not None:
+            threading.Thread(target=self._detect, name="cell-preview", daemon=True).start()
 
     def _read(self) -> None:
         import cv2
@@ -138,6 +149,23 @@ class Stream(Feed):
             if not self.live:  # a file is read as fast as the disk goes: play it at its rate
                 due += 1.0 / self.fps
                 time.sleep(max(0.0, due - time.monotonic()))
+
+    def _detect(self) -> None:
+        while not self.stop.is_set():
+            if not self.idle.wait(0.5):
+                continue
+            t = time.monotonic()
+            dets = self.predictor.frame(self.current())
+            self.dets = (time.monotonic(), dets)
+            time.sleep(max(0.0, 1.0 / PREVIEW_HZ - (time.monotonic() - t)))
+
+    def want_preview(self, on: bool) -> None:
+        (self.idle.set if on else self.idle.clear)()
+
+    def preview(self) -> list[dict] | None:
+        d = self.dets
+        return d[1] if d is not None and self.idle.is_set() and time.monotonic() - d[0] < 2 \
+            else None
 
     def jobs(self, continuous: bool, frames: int) -> tuple[Iterator[Job], bool]:
         no_model(self.predictor)

@@ -217,3 +217,32 @@ def test_with_no_model_start_says_so_and_nothing_runs(scenes, tmp_path):
     r = post(c, "start")
     assert r.status_code == 409 and "no model to sort with" in r.json()["error"]
     assert c.get("/api/cell/state").json()["state"] == "idle" and not (tmp_path / "run").exists()
+
+
+def test_a_video_plays_live_with_its_detections_and_a_job_takes_its_newest_frame(tmp_path):
+    import cv2
+
+    from tests.conftest import untrained_exports
+
+    jsonl, _ = truth_jsonl(tmp_path, 2, 16)
+    images = [json.loads(line)["image"] for line in jsonl.read_text().splitlines()]
+    first = cv2.imread(images[0])
+    video = tmp_path / "clip.avi"
+    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10,
+                        (first.shape[1], first.shape[0]))
+    for k in range(20):  # two seconds: one scene, then the other
+        w.write(cv2.imread(images[k // 10]))
+    w.release()
+    mlp = untrained_exports(tmp_path / "exports")["mlp"]  # its extractor finds the parts' blobs
+    c, con = client_for([f"source={video}", f"weights={mlp}", f"out={tmp_path / 'run'}"])
+    seen = set()
+    end = time.monotonic() + 10
+    while time.monotonic() < end and not (len(seen) > 1 and con.view()["dets"]):
+        seen.add(con.feed.n)
+        time.sleep(0.05)
+    assert len(seen) > 1 and con.view()["dets"]  # the video plays, detected while idle
+    assert post(c, "start").status_code == 200
+    s = until(c, lambda s: s["state"] in ("done", "fault"))
+    assert s["state"] == "done", s["fault"]
+    assert s["job"] == f"{video}#frame0" and s["picks_planned"] > 0
+    con.feed.stop.set()
