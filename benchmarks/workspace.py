@@ -84,7 +84,7 @@ def main() -> None:
         for what, mode, files, cal in cases:
             tot = [0, 0, Counter(), Counter()]
             for i, f in enumerate(files):
-                tag = mode.replace("=", "-").replace(" ", "_").replace("(", "").replace(")", "")
+                tag = "".join(ch if ch.isalnum() else "_" for ch in mode)  # a safe folder name
                 out = tmp / "runs" / f"{name}-{tag}-{f.parent.parent.parent.name}-{i}"
                 extra = ["workspace=default"] if mode == "workspace=default" else []
                 if mode == export:  # what deploy did when the export's scale was the camera's
@@ -101,9 +101,10 @@ def main() -> None:
             rows.append(f"| {name} | {what} | {mode} | {right}/{present} "
                         f"({100 * right / max(present, 1):.1f} %) | {per} |")
             print(rows[-1], flush=True)
-    text = ("*`.venv/bin/python benchmarks/workspace.py " + " ".join(
-        f"--weights {Path(w).relative_to(REPO) if Path(w).is_relative_to(REPO) else w}"
-        for w in a.weights) + f" --scenes {a.scenes}` (arm=sim, point world, passes=1):*\n\n"
+    ws = " ".join(str(Path(w).resolve().relative_to(REPO)) if Path(w).resolve().is_relative_to(REPO)
+                  else w for w in a.weights)
+    text = (f"*`.venv/bin/python benchmarks/workspace.py --weights {ws} --scenes {a.scenes}` "
+            "(arm=sim, point world, passes=1):*\n\n"
         "| export | scenes | workspace | right bin | per class |\n|---|---|---|---|---|\n"
         + "\n".join(rows) + "\n")
     Path(a.out).write_text(text)
