@@ -128,7 +128,7 @@ def test_abort_stops_mid_move_and_deploy_resumes_the_journal(scenes, tmp_path, p
 
 def test_pause_and_one_tab_controls_the_others_may_only_abort(tmp_path):
     jsonl, _ = truth_jsonl(tmp_path, 1, 6)  # few parts: the resumed run below is short
-    c, con = client_for([f"source={jsonl}", f"out={tmp_path}", "arm.sim.time_scale=0.1"])
+    c, con = client_for([f"source={jsonl}", f"out={tmp_path}", "arm.sim.time_scale=0.05"])
     assert post(c, "start", who="a").status_code == 200
     until(c, lambda s: s["picks_planned"] > 0)
     assert c.get("/api/cell/state", headers={"X-Cell-Client": "b"}).json()["control"] == "another"

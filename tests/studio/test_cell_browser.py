@@ -30,6 +30,13 @@ def scenes(tmp_path_factory):
     return truth_jsonl(tmp_path_factory.mktemp("cellb"))
 
 
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """One scene of a few parts: enough to pause, resume and abort mid-job (the physics world
+    takes seconds a pick)."""
+    return truth_jsonl(tmp_path_factory.mktemp("cells"), 1, 7)
+
+
 @contextlib.contextmanager
 def studio(*args: str):
     """The real command on a free port; yields its base URL."""
@@ -75,8 +82,8 @@ def picks(pg) -> int:
 
 
 @pytest.mark.parametrize("world", ["point", "physics"])
-def test_start_pause_resume_abort_and_deploy_resumes(browser, scenes, tmp_path, world):
-    jsonl, n = scenes
+def test_start_pause_resume_abort_and_deploy_resumes(browser, small, tmp_path, world):
+    jsonl, n = small
     out = tmp_path / "run"
     with studio(f"source={jsonl}", f"out={out}", "arm.sim.time_scale=0.1",
                 f"arm.world={world}") as base:
