@@ -380,7 +380,20 @@ class Console:
         done = jr.done_picks(self.records(), look["job"]) if look.get("job") else set()
         if look.get("dets") == [] and self.feed.preview() is not None and not look.get("job"):
             look["dets"] = self.feed.preview()  # a JSONL's, or a stream's live detections
-        return {**look, "done": done, "active": r.pick or None if r is not None else None}
+        return {**look, "done": done, "active": r.pick or None if r is not None else None,
+                "tool_px": self._tool_px(r, look.get("frame"))}
+
+    def _tool_px(self, r, frame) -> tuple[float, float] | None:
+        """Where the cell thinks the tool is, in the frame: its last acknowledged xy through the
+        transform and the workspace, back to pixels (None when unknown)."""
+        if r is None or frame is None or self.predictor is None or None in r.pos[:2]:
+            return None
+        from pickplace.vision.locate import cm_to_frame
+
+        try:
+            return cm_to_frame(self.predictor.ws, frame.shape, self.lay.transform.to_ws(r.pos))
+        except Exception:  # a frame of another size than the calibration's: not drawn
+            return None
 
 
 def tail_line(r: dict) -> str:

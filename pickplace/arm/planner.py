@@ -43,6 +43,12 @@ class Transform:
         x, y = float(ws_cm[0]), float(ws_cm[1]) * (-1.0 if self.mirror else 1.0)
         return c * x - s * y + float(self.offset[0]), s * x + c * y + float(self.offset[1])
 
+    def to_ws(self, arm_xy: Sequence[float]) -> tuple[float, float]:
+        """The inverse: an arm xy -> workspace cm (where the live view draws the tool)."""
+        d = np.asarray(arm_xy[:2], float) - np.asarray(self.offset, float)
+        x, y = np.linalg.solve(self.matrix(), d)
+        return float(x), float(y)
+
 
 class FitError(ValueError):
     """Too few or degenerate point pairs for a transform fit."""

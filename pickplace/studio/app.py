@@ -45,6 +45,9 @@ def make_app(data: StudioData | None, token: str | None = None, cell=None) -> Fa
                                                 media_type="text/javascript"))
     for router in cell or []:
         app.include_router(router)
+    pages = (["frames", "editor", "review", "capture"] if data is not None else []) + (
+        ["cell", "calibrate"] if cell else [])
+    app.get("/api/pages")(lambda: {"pages": pages})  # what the nav bar links to
     if data is None:
         return app
     _dataset_routes(app, data)

@@ -105,6 +105,12 @@ class View:
         scale = VIEW_W / img.shape[1]
         out = draw_look(img, v.get("dets") or [], v.get("picks") or [], v.get("done") or set(),
                         scale, v.get("active"), scores=True)
+        if v.get("tool_px") is not None:  # the tool, where the cell thinks it is
+            x, y = (round(c * scale) for c in v["tool_px"])
+            z = s["arm"]["position"][2]
+            cv2.drawMarker(out, (x, y), (255, 200, 0), cv2.MARKER_TILTED_CROSS, 18, 2, cv2.LINE_AA)
+            cv2.putText(out, f"tool z{z:.0f}" if z is not None else "tool", (x + 10, y - 8),
+                        cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 200, 0), 1, cv2.LINE_AA)
         hud(out, s, v)
         ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, 80])
         return buf.tobytes() if ok else b""

@@ -107,6 +107,19 @@ def frame_to_cm(ws: WorkspaceSpec, frame_shape: tuple[int, ...], point) -> tuple
     return (x / ws.px_per_cm, y / ws.px_per_cm)
 
 
+def cm_to_frame(ws: WorkspaceSpec, frame_shape: tuple[int, ...], cm) -> tuple[float, float] | None:
+    """Workspace cm -> a point in the frame's pixels (the inverse of `frame_to_cm`), or None
+    in the resized mode (eq. 1-2), which has no live view to draw on."""
+    w = ws.homography_workspace(frame_shape)
+    if w is not None:
+        from pickplace.vision.calibration import apply_homography
+
+        return tuple(float(v) for v in apply_homography(np.linalg.inv(w.homography), [cm])[0])
+    if ws.size_cm is not None:
+        return None
+    return (float(cm[0]) * ws.px_per_cm, float(cm[1]) * ws.px_per_cm)
+
+
 def locate(bgr: np.ndarray, extractor: Extractor, ws: WorkspaceSpec) -> list[Located]:
     """Find the objects in a frame and say where they are, in frame pixels and workspace cm."""
     w = ws.homography_workspace(bgr.shape)

@@ -14,7 +14,7 @@ from pickplace.data.synth import build, write
 from pickplace.data.synth.settings import look_config
 from pickplace.runtime.bundle import load_bundle
 from pickplace.runtime.predictor import Predictor
-from pickplace.vision.locate import frame_to_cm
+from pickplace.vision.locate import cm_to_frame, frame_to_cm
 from tests.conftest import compose_cfg, run_module, untrained_exports
 
 
@@ -47,6 +47,8 @@ def test_a_scene_meta_gives_each_part_its_cm(sets, kind):
         for o in objs:
             cm = frame_to_cm(ws, shape, o["center_px"])
             assert np.allclose(cm, o["center_cm"], atol=0.01), (o, cm)
+            # and back: where the live view draws the tool
+            assert np.allclose(cm_to_frame(ws, shape, o["center_cm"]), o["center_px"], atol=0.2)
 
 
 def test_not_a_synthetic_still_has_none(tmp_path):
@@ -114,3 +116,12 @@ def test_deploy_says_which_workspace_it_uses(sets, tmp_path):
     assert r.returncode == 0, r.stderr
     assert ("deploy: note: the model was trained on frames of 40.00 px/cm, this cell's are "
             "20.00 px/cm (x0.50): parts look smaller") in r.stdout
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_the_transform_inverts(mirror):
+    from pickplace.arm.planner import Transform
+
+    t = Transform((-150.0, 120.0), 33.0, 9.5, mirror)
+    for ws in ((0.0, 0.0), (12.3, 4.5), (30.0, 20.0)):
+        assert t.to_ws(t.apply(ws)) == pytest.approx(ws)

@@ -147,12 +147,15 @@ def test_the_calibrate_page_finds_the_markers_and_writes_the_file(browser, tmp_p
     cv2.imwrite(str(tmp_path / "sheet.png"), bgr)
     out = tmp_path / "cal.json"
     with studio(f"source={tmp_path / 'sheet.png'}", f"out={tmp_path / 'run'}",
-                f"studio.calibrate.out={out}") as base:
+                f"studio.calibrate.out={out}", "data=yolo", f"data.root={tmp_path}/none") as base:
         ctx, pg, errors = open_page(browser, f"{base}/calibrate")
         pg.wait_for_function("document.getElementById('error').textContent.includes('median')")
         assert pg.text_content("#found") == ("0 (top-left), 1 (top-right), 2 (bottom-right), "
                                              "3 (bottom-left)")
         pg.wait_for_function("document.getElementById('view').naturalWidth === 800")
+        # no dataset served: the nav links the cell's two pages only
+        assert pg.locator("#nav a").all_text_contents() == ["Cell", "Calibrate"]
+        assert pg.get_attribute("#nav a.current", "href") == "/calibrate"
         pg.click("#write-cal")
         pg.wait_for_function("document.getElementById('cal-msg').textContent.startsWith('wrote')")
         ctx.close()

@@ -76,15 +76,24 @@ const Studio = (() => {
     "#nav a{color:#cfd8dc;text-decoration:none;padding:3px 9px;border-radius:3px}" +
     "#nav a:hover{background:#37474f}#nav a.current{background:#455a64;color:#fff}";
 
-  function nav(current) {
+  // The pages this server has: the dataset's three without a dataset left out, the cell's two
+  // with page=cell (GET /api/pages says which).
+  const PAGES = [["frames", "/", "Frames"], ["editor", "/editor", "Editor"],
+                 ["review", "/review", "Review"], ["cell", "/cell", "Cell"],
+                 ["calibrate", "/calibrate", "Calibrate"]];
+
+  async function nav(current) {
     const header = document.querySelector("header");
     const style = document.createElement("style");
     style.textContent = NAV_CSS;
     document.head.append(style);
     const bar = document.createElement("nav");
     bar.id = "nav";
-    for (const [page, url, text] of [["frames", "/", "Frames"], ["editor", "/editor", "Editor"],
-                                     ["review", "/review", "Review"]]) {
+    header.prepend(bar);
+    let have = ["frames", "editor", "review"];
+    try { have = (await api("/api/pages")).pages; } catch (e) { /* an older server: the three */ }
+    for (const [page, url, text] of PAGES) {
+      if (!have.includes(page)) continue;
       const a = document.createElement("a");
       a.href = withToken(url);
       a.textContent = text;
@@ -92,7 +101,6 @@ const Studio = (() => {
       if (page === current) a.className = "current";
       bar.append(a);
     }
-    header.prepend(bar);
   }
 
   // Whether a key event should drive the page (not while typing in a text field).
