@@ -246,3 +246,26 @@ def test_a_video_plays_live_with_its_detections_and_a_job_takes_its_newest_frame
     assert s["state"] == "done", s["fault"]
     assert s["job"] == f"{video}#frame0" and s["picks_planned"] > 0
     con.feed.stop.set()
+
+
+def test_with_a_token_every_cell_call_needs_it(scenes, tmp_path):
+    from pickplace.studio.app import make_app
+
+    jsonl, _ = scenes
+    cfg = compose_cfg("studio", ["page=cell", f"source={jsonl}", f"out={tmp_path}"])
+    console = console_from(cfg)
+    lease = Lease(5.0)
+    app = make_app(None, "s3cret", [make_cell_router(console, lease),
+                                    make_calibrate_router(console, lease,
+                                                          dict(cfg.studio.calibrate),
+                                                          dict(cfg.studio.handeye))])
+    c = TestClient(app)
+    for path in ("/api/cell/state", "/api/cell/frame.jpg", "/api/handeye", "/cell",
+                 "/calibrate", "/api/pages"):
+        assert c.get(path).status_code == 401, path
+    assert c.post("/api/cell/abort").status_code == 401
+    assert c.post("/api/cell/start", headers={"X-Cell-Client": "a"}).status_code == 401
+    ok = c.get("/api/cell/state", headers={"Authorization": "Bearer s3cret"})
+    assert ok.status_code == 200 and ok.json()["state"] == "idle"
+    assert c.get("/api/pages?token=s3cret").json() == {"pages": ["cell", "calibrate"]}
+    assert not (tmp_path / "journal.jsonl").exists()  # nothing ran
