@@ -64,6 +64,8 @@ class Options:
     record: bool = False  # record.png / record.mp4 of every look and the bins (arm/record.py)
     truth: tuple | None = None  # scene='s objects, read (and checked) before anything opens
     workspace_given: bool = False  # workspace= or workspace.calibration= chosen: the cell keeps it
+    confirmed: bool = False  # a real port was confirmed by the caller (the Cell page's dialog);
+    #   unlike `yes` it never replays a pick of unknown outcome
 
 
 class Faulted(ArmFault):
@@ -266,7 +268,7 @@ class Cell:
         """The first session of an image (or of the run): a real port is confirmed and opened
         before the run folder is touched, so that a port that cannot be opened leaves it be.
         The sim's world (see `world`)."""
-        port = None if self.is_sim else open_arm(self.arm, self.o.yes)
+        port = None if self.is_sim else open_arm(self.arm, self.o.yes or self.o.confirmed)
         try:
             self.begin()
             if stream and self.unknown:

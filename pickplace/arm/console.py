@@ -127,7 +127,9 @@ class Console:
             with self.lock:
                 self.status, self.fault = "fault", str(got["e"])
             raise got["e"]
-        self.jogging, self._jog_end = got["s"], (end, t)
+        self._jog_end = (end, t)
+        with self.lock:
+            self.jogging = got["s"]
 
     def jog_to(self, xyz) -> list[float]:
         """Move to `xyz` (mm) once the limits allow it; the arm's position after."""
@@ -145,11 +147,16 @@ class Console:
             try:
                 s.runner.jog(xyz, speed)
             except ArmFault as e:
-                self.jog_close(fault=str(e))
+                self._jog_close(str(e))
                 raise
         return list(s.runner.pos)
 
     def jog_close(self, fault: str | None = None) -> None:
+        """Hang up the jogging session, once no jog is in flight."""
+        with self.jog_lock:
+            self._jog_close(fault)
+
+    def _jog_close(self, fault: str | None) -> None:
         with self.lock:
             s, self.jogging = self.jogging, None
             if s is None:
@@ -174,21 +181,20 @@ class Console:
             self.hold.set()
 
     def abort(self) -> bool:
-        """Stop whatever moves now; False when nothing was running."""
-        if self.jogging is not None:
-            self.aborted = True
-            self.jogging.runner.interrupt(ABORTED)
-            with self.jog_lock:  # the jog in flight has ended (its wait was interrupted)
-                self.jog_close(fault=ABORTED)
-            return True
+        """Stop whatever moves now (a job, a homing, a jog, a connect for jogging); False when
+        nothing was running."""
         with self.lock:
-            if self.worker is None or not self.worker.is_alive():
+            jog = self.jogging
+            busy = self.worker is not None and self.worker.is_alive()
+            if jog is None and not busy and not (self.what == "jog" and self.status == "running"):
                 return False
             self.aborted = True
             self.hold.set()  # a held runner wakes to find the fault
             r = self.runner_
         if r is not None:
             r.interrupt(ABORTED)  # outside the lock: it writes to the port
+        if jog is not None:
+            self.jog_close(fault=ABORTED)  # once the jog in flight has ended (interrupted)
         return True
 
     def wait(self, timeout: float | None = None) -> bool:
@@ -227,7 +233,7 @@ class Console:
     # ---- the worker -----------------------------------------------------------------------
 
     def _idle_or_raise(self) -> None:
-        if self.jogging is not None:
+        if self.jogging is not None or (self.what == "jog" and self.status == "running"):
             raise Busy("the arm is held for jogging (hand-eye): close that first")
         if self.worker is not None and self.worker.is_alive():
             raise Busy(f"the cell is {self.status}: abort it or wait for it to end")
@@ -236,6 +242,7 @@ class Console:
         self.status, self.what, self.fault, self.aborted = "running", what, None, False
         self.summary, self.runner_ = None, None
         self.hold.set()
+        self.feed.want_preview(False)  # the model is the job's now
 
         def work():
             try:
@@ -259,8 +266,10 @@ class Console:
         self.worker.start()
 
     def _job(self, todo, stream: bool) -> None:
+        # confirmed by whoever pressed Start; `yes` stays the user's (it alone replays a pick of
+        # unknown outcome, which a Start after an Abort must never do)
         opts = dataclasses.replace(self.opts, resume=self.opts.resume or self.resume_next,
-                                   yes=True)  # confirmed by whoever pressed Start
+                                   confirmed=True)
         lay = self.lay
         cell = Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, self.predictor,
                     lay.world)

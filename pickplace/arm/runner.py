@@ -7,6 +7,7 @@ the protocol's abort, latches the fault (homing is forgotten) and stops with a o
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Sequence
 
@@ -50,6 +51,8 @@ class Runner:
         # Called before each move of a pick (the console's pause holds here: the move in flight
         # finishes first); it raises to stop the job
         self.gate: Callable[[], None] | None = None
+        self.operator: str | None = None  # an Abort's reason (`interrupt`)
+        self.stopping = threading.Lock()
 
     def _j(self, sync: bool = True, **rec) -> None:
         # Synced where it matters: before a command leaves and when a pick is done; the
@@ -61,17 +64,20 @@ class Runner:
         """Abort from another thread (the console's Abort): the protocol's stop goes out now,
         the fault is latched with `reason`, and a wait for a reply ends at once, so the job's
         thread stops with this fault; the move in flight is of unknown outcome, never retried."""
+        self.operator = reason  # whichever thread latches the fault, this is its reason
+        self.link.interrupt()  # then no command leaves, only the stop below
         self.stop(reason)
-        self.link.interrupt()
 
     def stop(self, reason: str) -> ArmFault:
         """Send the abort, latch the fault, forget homing; returns the exception to raise."""
-        if self.fault is None:
-            self.fault = reason
+        with self.stopping:  # the job's thread and an Abort's may both get here
+            if self.fault is not None:
+                return ArmFault(self.fault)
+            self.fault = reason = self.operator or reason
             self.homed = False
             for b in self.p.abort():
                 try:
-                    self.link.write(b)
+                    self.link.write(b, stop=True)
                 except Disconnected:
                     break
             self._j(event="fault", pick=self.pick or None, reason=reason)

@@ -55,8 +55,12 @@ class Link:
                 self.log.write(f"{time.time():.6f} {way} {data.hex(' ')}  {data!r}\n")
                 self.log.flush()
 
-    def write(self, data: bytes) -> None:
+    def write(self, data: bytes, stop: bool = False) -> None:
+        """Send `data`; once interrupted, only a `stop` (the protocol's abort) goes out: a
+        command the job's thread was about to send after an Abort is refused, not sent."""
         with self.lock:  # one writer at a time: an abort's bytes never split a command's
+            if self.interrupted.is_set() and not stop:
+                raise Disconnected("interrupted: the operator aborted; not sent")
             try:
                 self.port.write(data)
                 self.port.flush()

@@ -25,6 +25,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from fastapi import APIRouter, Request
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import HTMLResponse, JSONResponse, Response
 
 from pickplace.arm.console import Busy, Console
@@ -153,7 +154,9 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
             b = await json_body(request)
         except ValueError as e:
             return bad(400, str(e))
-        got = measured(b)
+        if console.status == "running" and console.what == "job":
+            return bad(409, "a job is running: write the calibration between jobs")
+        got = await run_in_threadpool(measured, b)  # marker detection: off the event loop
         if isinstance(got, JSONResponse):
             return got
         m = got[1]
@@ -204,7 +207,8 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
             return no
         try:
             b = await json_body(request)
-            console.jog_open(b.get("confirm") is True)
+            # homing takes seconds: in a worker thread, so an Abort is heard meanwhile
+            await run_in_threadpool(console.jog_open, b.get("confirm") is True)
         except PermissionError as e:
             return bad(409, f"{e}: confirm first", confirm=str(e))
         except (Busy, ValueError) as e:
@@ -222,11 +226,15 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
             pos = console.jogging.runner.pos if console.jogging is not None else None
             if pos is None:
                 raise Busy("connect the arm for jogging first")
-            if any(k in b for k in ("x", "y", "z")):
-                xyz = [float(b.get(a, pos[i])) for i, a in enumerate("xyz")]
-            else:
-                xyz = [pos[i] + float(b.get(f"d{a}", 0.0)) for i, a in enumerate("xyz")]
-            console.jog_to(xyz)
+            try:  # an axis not given (or null: an empty field) stays where it is
+                if any(b.get(k) is not None for k in ("x", "y", "z")):
+                    xyz = [pos[i] if b.get(a) is None else float(b[a])
+                           for i, a in enumerate("xyz")]
+                else:
+                    xyz = [pos[i] + float(b.get(f"d{a}") or 0.0) for i, a in enumerate("xyz")]
+            except (TypeError, ValueError):
+                raise ValueError("x, y, z and dx, dy, dz must be numbers (mm)") from None
+            await run_in_threadpool(console.jog_to, xyz)  # the move: an Abort is heard meanwhile
         except ValueError as e:
             return bad(400, str(e))
         except Busy as e:
@@ -262,7 +270,7 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
         return {**handeye_state(request), "written": str(path)}
 
     @r.post("/api/handeye/close")
-    def close(request: Request):
+    def close(request: Request):  # a plain def: FastAPI runs it in a worker thread
         if (no := mine(request)) is not None:
             return no
         console.jog_close()

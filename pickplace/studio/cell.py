@@ -89,7 +89,10 @@ class View:
     def _draw(self) -> None:
         due = time.monotonic()
         while time.monotonic() - self.asked < 2.0:  # nobody watching for 2 s: stop drawing
-            jpeg = self.render()
+            try:
+                jpeg = self.render()
+            except Exception as e:  # the view goes on, saying why, whatever one frame did
+                jpeg = placeholder(f"the view could not be drawn: {type(e).__name__}: {e}")
             with self.cond:
                 self.jpeg, self.n = jpeg, self.n + 1
                 self.cond.notify_all()
@@ -130,6 +133,13 @@ async def json_body(request: Request, refuse=None):
     if refuse is None:
         raise ValueError(why)
     return refuse(400, why)
+
+
+def placeholder(text: str) -> bytes:
+    img = np.full((450, VIEW_W, 3), 60, np.uint8)
+    cv2.putText(img, text[:110], (10, 225), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (80, 80, 230), 1,
+                cv2.LINE_AA)
+    return cv2.imencode(".jpg", img)[1].tobytes()
 
 
 def hud(img: np.ndarray, s: dict, v: dict) -> None:
@@ -181,7 +191,7 @@ def make_cell_router(console: Console, lease: Lease, fps: float = 15.0) -> APIRo
         if src is not None and str(src) != console.source:
             return refuse(400, f"source={src}: this cell watches {console.source} (restart the "
                           "studio with source= to change it)")
-        return control(request, lambda: console.start(bool(b.get("continuous", False)),
+        return control(request, lambda: console.start(b.get("continuous") is True,
                                                       b.get("confirm") is True))
 
     @r.post("/api/cell/home")
@@ -222,7 +232,11 @@ def make_cell_router(console: Console, lease: Lease, fps: float = 15.0) -> APIRo
     def still():  # one frame of the view (a screenshot, a test)
         from fastapi.responses import Response
 
-        return Response(view.render(), media_type="image/jpeg")
+        try:
+            jpeg = view.render()
+        except Exception as e:
+            jpeg = placeholder(f"the view could not be drawn: {type(e).__name__}: {e}")
+        return Response(jpeg, media_type="image/jpeg")
 
     r.get("/cell", response_class=HTMLResponse)(
         lambda: HTMLResponse((STATIC / "cell.html").read_text()))

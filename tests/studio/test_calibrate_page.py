@@ -155,3 +155,47 @@ def test_the_studio_settings_match_calibrates():
     s, cal = compose_cfg("studio").studio.calibrate, compose_cfg("calibrate")
     assert (s.markers, s.marker_cm, list(s.size_cm), s.out) == (
         cal.markers, cal.marker_cm, list(cal.workspace.size_cm), cal.out)
+
+
+def test_abort_stops_a_jog_and_a_connect_at_once(tmp_path):
+    import threading
+    import time
+
+    jsonl, _ = truth_jsonl(tmp_path, 1, 4)
+    c, con = client_for([f"source={jsonl}", f"out={tmp_path / 'run'}", "arm.sim.time_scale=1"])
+    # while the arm homes (2 s at time_scale=1) for jogging
+    got = {}
+    t = threading.Thread(target=lambda: got.update(open=post(c, "handeye/open")))
+    t.start()
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    assert post(c, "cell/abort", who="b").json()["aborted"] is True
+    t.join(5)
+    assert time.monotonic() - t0 < 1.5 and got["open"].status_code == 409
+    assert c.get("/api/cell/state").json()["fault"] == "aborted by the operator"
+    # during a long jog (250 mm at 3000 mm/min: 5 s)
+    assert post(c, "handeye/open").status_code == 200
+    t = threading.Thread(target=lambda: got.update(jog=post(c, "handeye/jog", dx=250)))
+    t.start()
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    assert post(c, "cell/abort", who="b").json()["aborted"] is True
+    t.join(5)
+    assert time.monotonic() - t0 < 1.5
+    assert got["jog"].status_code == 409 and "aborted by the operator" in got["jog"].json()["error"]
+    s = c.get("/api/handeye").json()
+    assert not s["open"] and s["state"] == "fault"
+    log = (tmp_path / "run" / "bytes.log").read_text()
+    assert log.rindex("TX 21") > log.rindex("G1 X250")  # the stop went out after the move
+    assert post(c, "handeye/jog", x=1, y=2, z=3).status_code == 409  # closed: nothing moves
+
+
+def test_an_empty_go_to_field_keeps_that_axis_and_bad_values_are_400(tmp_path):
+    jsonl, _ = truth_jsonl(tmp_path, 1, 4)
+    c, _ = client_for([f"source={jsonl}", f"out={tmp_path / 'run'}"])
+    assert post(c, "handeye/open").status_code == 200
+    r = post(c, "handeye/jog", x=20.0, y=None, z=None)  # NaN from an empty field arrives as null
+    assert r.status_code == 200 and r.json()["position"] == [20.0, 150.0, 150.0]
+    r = post(c, "handeye/jog", dx="ten")
+    assert r.status_code == 400 and "must be numbers" in r.json()["error"]
+    post(c, "handeye/close")

@@ -145,11 +145,16 @@ def test_pause_and_one_tab_controls_the_others_may_only_abort(tmp_path):
     assert r.status_code == 409 and "X-Cell-Client" in r.json()["error"]
     assert post(c, "abort", who="b").json()["aborted"] is True
     until(c, lambda s: s["state"] == "fault", who="a")
-    # after a fault the next Start resumes the journal: the picks done are not repeated
+    unknown = jr.unknown_picks(jr.read(tmp_path / "journal.jsonl"))
+    # after a fault the next Start resumes the journal: the picks done are not repeated, and one
+    # of unknown outcome is never replayed from the old plan (yes= stays the user's)
     assert post(c, "start", who="a").status_code == 200
     s = until(c, lambda s: s["state"] in ("done", "fault"))
     assert s["state"] == "done", s["fault"]
-    assert s["summary"]["unknown_outcome"] <= 1
+    assert s["summary"]["unknown_outcome"] == len(unknown) <= 1
+    assert s["summary"]["unknown_replayed"] == 0
+    after = jr.furthest(jr.read(tmp_path / "journal.jsonl"))
+    assert all(after[k] != "done" for k in unknown)
 
 
 def test_a_real_port_is_confirmed_on_the_page_and_a_bad_one_is_said(scenes, tmp_path):
