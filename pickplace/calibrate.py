@@ -11,7 +11,6 @@ step, workspace cm -> arm coordinates, stays the point-pair fit of `arm.transfor
 from __future__ import annotations
 
 import io
-import json
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,7 @@ from omegaconf import DictConfig
 from pickplace.atomic import write_file
 from pickplace.cli import hydra_main
 from pickplace.errors import UserError
-from pickplace.vision.calibration import detect_markers, fit_calibration
+from pickplace.vision.calibration import detect_markers, fit_calibration, write_calibration
 from pickplace.vision.image import read_image
 from pickplace.vision.marker_sheet import DPI, sheet
 
@@ -86,8 +85,7 @@ def run(cfg: DictConfig) -> None:
     found = detect_markers(bgr, cfg.markers)
     cal = fit_calibration(found, (w, h), size_cm, float(cfg.marker_cm), cfg.markers)
     out = Path(cfg.out)
-    body = {**cal.to_dict(), "source": source}
-    write_file(out, (json.dumps(body, indent=2) + "\n").encode())
+    write_calibration(out, cal, source)
     med, worst = cal.error_mm
     print(f"calibrate: markers 0-3 found in {source} ({w}x{h}); reprojection error median "
           f"{med:.2f} mm, max {worst:.2f} mm; {cal.px_per_cm:.2f} px/cm at the frame centre "

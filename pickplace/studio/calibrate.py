@@ -19,7 +19,6 @@ the config says, so nothing is ever written outside what the person configured.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import cv2
@@ -162,11 +161,9 @@ def make_calibrate_router(console: Console, lease: Lease, cal: dict, handeye: di
         m = got[1]
         if not m["ok"]:
             return bad(409, m["why"])
-        from pickplace.atomic import write_file
+        from pickplace.vision.calibration import write_calibration
 
-        out = Path(cal["out"])
-        d = {**m["calibration"].to_dict(), "source": console.source}
-        write_file(out, (json.dumps(d, indent=2) + "\n").encode())
+        out = write_calibration(cal["out"], m["calibration"], console.source)
         size["cm"] = tuple(m["size_cm"])
         console.use_calibration(str(out))
         return {"written": str(out), "reprojection_error_mm": m["reprojection_error_mm"],

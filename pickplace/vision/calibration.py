@@ -194,6 +194,17 @@ def from_dict(d: dict[str, Any], path: str | None = None) -> Calibration:
         raise ValueError(f"missing or malformed {e}") from None
 
 
+def write_calibration(path: str | Path, cal: Calibration, source: str) -> Path:
+    """`cal` as a calibration file (what `read_calibration` reads), with the `source` it was
+    fitted on; written whole or not at all. The command and the studio's Calibrate page both
+    write through here."""
+    from pickplace.atomic import write_file
+
+    body = {**cal.to_dict(), "source": source}
+    write_file(Path(path), (json.dumps(body, indent=2) + "\n").encode())
+    return Path(path)
+
+
 def read_calibration(path: str | Path) -> Calibration:
     """The calibration file `path` (written by `python -m pickplace.calibrate`); a missing or
     malformed file is one UserError naming it."""
