@@ -14,4 +14,12 @@ look:                        # how parts and photos look
   tilt_deg: 0.0              # scenes: camera tilt, uniform in [0, tilt_deg] towards a random side
                              #   (a true perspective); above 0 the sheet lies on a desk in a larger
                              #   frame and meta keeps each frame's cm_to_px, as look=tray's
+  classes: null              # which part kinds are which class: {class: [kind, ...]}, every kind left
+                             #   out OTHER, e.g. {CAP: [electrolytic_lying, electrolytic_standing,
+                             #   ceramic], RES: [resistor], DIODE: [diode]}; null: CAP, RES, OTHER
+                             #   (transistor, diode). Kinds: resistor, electrolytic_lying,
+                             #   electrolytic_standing, ceramic, transistor, diode
+  kinds: null                # every part drawn from these kinds by share, whatever its class: {kind:
+                             #   share}, e.g. {diode: 1} for frames of diodes only; null: CAP and RES
+                             #   by each frame's share, plus the distractors (transistors, diodes)
 

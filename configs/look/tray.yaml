@@ -50,3 +50,11 @@ look:
   noise: [1.5, 4.0]          # read noise sigma, grey levels
   shot_noise: 0.02           # noise variance per grey level of signal (brighter is noisier)
   jpeg_quality: [55, 90]     # phone video JPEG quality range
+  classes: null              # which part kinds are which class: {class: [kind, ...]}, every kind left
+                             #   out OTHER, e.g. {CAP: [electrolytic_lying, electrolytic_standing,
+                             #   ceramic], RES: [resistor], DIODE: [diode]}; null: CAP, RES, OTHER
+                             #   (transistor, diode). Kinds: resistor, electrolytic_lying,
+                             #   electrolytic_standing, ceramic, transistor, diode
+  kinds: null                # every part drawn from these kinds by share, whatever its class: {kind:
+                             #   share}, e.g. {diode: 1} for frames of diodes only; null: CAP and RES
+                             #   by each frame's share, plus the distractors (transistors, diodes)

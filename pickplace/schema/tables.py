@@ -222,6 +222,11 @@ OUT_FILE = Out(kind="file")  # one file, written beside itself and renamed
 OUT_DIR = Out(kind="folder")  # files written inside this folder
 OUT_SWAP = Out(kind="swap")  # a folder built beside itself and swapped in whole
 SEED = Int(0)
+# Either look's: which kinds are which class, and a draw by kind (the generator checks the kinds)
+PART_CLASSES: Table = {
+    "classes": Each(Seq(Text(hint="a part kind"), min_n=1, unique=True), null=True),
+    "kinds": Each(NONNEG, null=True),
+}
 LOOK_PAPER: Table = {
     "name": choice("paper"),
     "size_spread": Float(0, lt=1),
@@ -233,6 +238,7 @@ LOOK_PAPER: Table = {
     "noise": pair(NONNEG),
     "blur": pair(NONNEG),
     "jpeg_quality": pair(Int(1, 100)),
+    **PART_CLASSES,
     "tilt_deg": Float(0, 30),
 }
 
@@ -270,6 +276,7 @@ LOOK_TRAY: Table = {
     "noise": pair(NONNEG),
     "shot_noise": NONNEG,
     "jpeg_quality": pair(Int(1, 100)),
+    **PART_CLASSES,
 }
 
 THREADS = Int(0)  # onnxruntime threads; 0: onnxruntime picks

@@ -19,10 +19,14 @@ from pickplace.data.synth.camera import apply
 from pickplace.data.synth.markers import QUIET_CM, Markers
 from pickplace.data.synth.parts import Part
 from pickplace.data.synth.scene import (
-    CLASS_IDS,
     Look,
+    as_classes,
+    as_kinds,
+    check_kinds,
+    class_names,
     compose,
     keepout_area,
+    kind_classes,
     place_scene,
     place_single,
     sample_part,
@@ -33,7 +37,6 @@ from pickplace.data.yolo import data_yaml_text, format_label
 from pickplace.errors import UserError
 from pickplace.paper import PX_PER_CM_96DPI
 
-NAMES = list(CLASS_IDS)  # CAP = 0, RES = 1, OTHER = 2 (distractors)
 # The settings that count things: each a whole number >= 0.
 COUNTS = ("n_train", "n_train_other", "n_scenes", "n_scene_objects", "distractors_per_scene")
 
@@ -105,8 +108,16 @@ class SynthConfig:
             why = markers_misfit(self.look, self.marker_spec) if self.markers else None
             if why:
                 raise ValueError(why)
-        elif not 0 <= self.look.tilt_deg <= 30:
-            raise ValueError(f"look.tilt_deg={self.look.tilt_deg}: must lie in [0, 30]")
+        else:
+            if not 0 <= self.look.tilt_deg <= 30:
+                raise ValueError(f"look.tilt_deg={self.look.tilt_deg}: must lie in [0, 30]")
+            check_kinds(self.look.classes, self.look.kinds)
+
+    @property
+    def names(self) -> list[str]:
+        """The dataset's class names in id order (data.yaml's): CAP, RES, OTHER unless
+        look.classes names others."""
+        return class_names(self.look.classes)
 
 
 def _size_px(size_cm, px_per_cm: float) -> tuple[int, int]:
@@ -115,10 +126,10 @@ def _size_px(size_cm, px_per_cm: float) -> tuple[int, int]:
     return w, h
 
 
-def _record(name: str, img: np.ndarray, parts, boxes, touching, px_per_cm: float, extra=None,
-            to_frame: np.ndarray | None = None):
+def _record(cfg: SynthConfig, name: str, img: np.ndarray, parts, boxes, touching,
+            px_per_cm: float, extra=None, to_frame: np.ndarray | None = None):
     """The image's truth; `to_frame`: the plane px -> frame px homography of a framed scene."""
-    objs = []
+    objs, label, names = [], kind_classes(cfg.look.classes), cfg.names
     for i, (p, box) in enumerate(zip(parts, boxes, strict=True)):
         centre = [round(p.cx, 4), round(p.cy, 4)]
         if to_frame is not None:
@@ -126,8 +137,8 @@ def _record(name: str, img: np.ndarray, parts, boxes, touching, px_per_cm: float
             centre = [round(float(x[0]), 4), round(float(y[0]), 4)]
         objs.append(
             {
-                "label": p.label,
-                "class_id": CLASS_IDS[p.label],
+                "label": label[p.kind],
+                "class_id": names.index(label[p.kind]),
                 "kind": p.kind,
                 "bbox": box,
                 "center_px": centre,
@@ -168,7 +179,7 @@ def _photo(cfg: SynthConfig, label: str, seed, stem: str) -> tuple[str, np.ndarr
     spot = place_single(rng, p, h, w)
     img, boxes = compose(rng, [p], h, w, look)
     q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
-    rec = _record(f"{stem}.jpg", img, [p], boxes, None, look.px_per_cm, {"position": spot})
+    rec = _record(cfg, f"{stem}.jpg", img, [p], boxes, None, look.px_per_cm, {"position": spot})
     return stem, img, rec, q
 
 
@@ -268,12 +279,12 @@ def draw_scene(cfg: SynthConfig, i: int, layout: Layout, keep: Collection[int] |
         frame = SheetFrame(rng, look, (w, h))
         img, boxes = frame.render(rng, parts, cfg.marker_spec)
         q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
-        rec = _record(f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm,
+        rec = _record(cfg, f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm,
                       frame.record_extra(), frame.m)
         return name, img, rec, q
     img, boxes = compose(rng, parts, h, w, look)
     q = int(rng.integers(look.jpeg_quality[0], look.jpeg_quality[1] + 1))
-    return name, img, _record(f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm), q
+    return name, img, _record(cfg, f"{name}.jpg", img, parts, boxes, touching, look.px_per_cm), q
 
 
 def root_streams(seed: int) -> list[np.random.SeedSequence]:
@@ -296,6 +307,7 @@ def scene_seeds(cfg: SynthConfig) -> tuple[list[int], list]:
 # without them keeps its bytes (config_from_dict restores their defaults).
 LATER = ("markers", "marker_cm")  # left out without markers (the size means nothing then)
 LATER_PAPER = {"tilt_deg": 0.0}  # look=paper's, left out at this value
+LATER_LOOK = ("classes", "kinds")  # either look's, left out while null (meta keeps them as maps)
 
 
 def config_dict(cfg: SynthConfig) -> dict:
@@ -308,6 +320,12 @@ def config_dict(cfg: SynthConfig) -> dict:
         for k, v in LATER_PAPER.items():
             if d["look"][k] == v:
                 d["look"].pop(k)
+    for k in LATER_LOOK:
+        v = getattr(cfg.look, k)
+        if v is None:
+            d["look"].pop(k)
+        else:
+            d["look"][k] = {a: list(b) if isinstance(b, tuple) else b for a, b in v}
     return d
 
 
@@ -315,7 +333,8 @@ def config_from_dict(d: dict) -> SynthConfig:
     """Inverse of `config_dict` (lists back to the tuples the dataclasses hold)."""
     tup = lambda v: tuple(v) if isinstance(v, list) else v  # noqa: E731
     kind = TrayLook if d["look"].get("name") == "tray" else Look
-    look = kind(**{k: tup(v) for k, v in d["look"].items()})
+    fix = {"classes": as_classes, "kinds": as_kinds}
+    look = kind(**{k: fix[k](v) if k in fix else tup(v) for k, v in d["look"].items()})
     return SynthConfig(**{k: tup(v) for k, v in d.items() if k != "look"}, look=look)
 
 
@@ -433,13 +452,13 @@ def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
                 "config": config_dict(cfg),  # every setting, so a scene can be re-rendered
                 "px_per_cm": cfg.look.px_per_cm,
                 "workspace_cm": list(size),
-                "classes": NAMES,
+                "classes": cfg.names,
                 "images": [rec for _, _, rec, _ in items],
             }
             (tmp / "meta" / f"{split}.json").write_text(json.dumps(meta, indent=1) + "\n")
         (tmp / "data.yaml").write_text(
             data_yaml_text(
-                NAMES,
+                cfg.names,
                 list(splits),
                 "pickplace synthetic workspace; boxes cover part bodies, not leads",
             )

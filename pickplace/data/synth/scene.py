@@ -6,7 +6,7 @@ is a pure function of its seed and settings (and images can be made in any order
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -14,6 +14,7 @@ import numpy as np
 
 from pickplace.data.synth.parts import (
     BAND_COLOURS,
+    KIND_CLASS,
     LEAD_BGR,
     Part,
     local_grid,
@@ -22,6 +23,64 @@ from pickplace.data.synth.parts import (
 )
 
 CLASS_IDS = {"CAP": 0, "RES": 1, "OTHER": 2}
+OTHER = "OTHER"
+# look.classes / look.kinds as the frozen looks hold them: ((class, (kind, ...)), ...) and
+# ((kind, share), ...); None: the paper's classes (KIND_CLASS) and its draw by class.
+Classes = tuple[tuple[str, tuple[str, ...]], ...] | None
+Kinds = tuple[tuple[str, float], ...] | None
+
+
+def kind_classes(classes: Classes) -> dict[str, str]:
+    """kind -> class name: look.classes' lists, every kind they leave out OTHER."""
+    if classes is None:
+        return dict(KIND_CLASS)
+    out = dict.fromkeys(KIND_CLASS, OTHER)
+    for name, kinds in classes:
+        out.update(dict.fromkeys(kinds, name))
+    return out
+
+
+def class_names(classes: Classes) -> list[str]:
+    """The dataset's class names in id order: look.classes' then OTHER (default CAP, RES, OTHER)."""
+    return list(CLASS_IDS) if classes is None else [*(c for c, _ in classes), OTHER]
+
+
+def as_classes(v: Mapping | None) -> Classes:
+    """look.classes from its config mapping {class: [kind, ...]} (None stays None)."""
+    return None if v is None else tuple(
+        (str(c), ks if isinstance(ks, str) else tuple(str(k) for k in ks)) for c, ks in v.items())
+
+
+def as_kinds(v: Mapping | None) -> Kinds:
+    """look.kinds from its config mapping {kind: share} (None stays None)."""
+    return None if v is None else tuple((str(k), float(w)) for k, w in v.items())
+
+
+def check_kinds(classes: Classes, kinds: Kinds) -> None:
+    """ValueError naming the first bad entry of look.classes or look.kinds."""
+    known = ", ".join(KIND_CLASS)
+    seen: dict[str, str] = {}
+    for name, ks in classes or ():
+        if not name or name == OTHER or not name.replace("_", "").isalnum():
+            raise ValueError(f"look.classes: {name!r} is not a class name (letters, digits, _; "
+                             "not OTHER: the kinds left out are OTHER)")
+        if isinstance(ks, str) or not ks:
+            raise ValueError(f"look.classes.{name}: give a list of part kinds ({known})")
+        for k in ks:
+            if k not in KIND_CLASS:
+                raise ValueError(f"look.classes.{name}: {k!r} is not a part kind ({known})")
+            if k in seen:
+                raise ValueError(f"look.classes: {k} is in both {seen[k]} and {name}")
+            seen[k] = name
+    if classes is not None and not classes:
+        raise ValueError("look.classes: name at least one class (null: CAP, RES and OTHER)")
+    for k, w in kinds or ():
+        if k not in KIND_CLASS:
+            raise ValueError(f"look.kinds: {k!r} is not a part kind ({known})")
+        if not w >= 0:
+            raise ValueError(f"look.kinds.{k}={w}: a share must be >= 0")
+    if kinds is not None and not sum(w for _, w in kinds) > 0:
+        raise ValueError("look.kinds: give one kind a share above 0 (null: the usual draw)")
 
 
 @dataclass(frozen=True)
@@ -39,6 +98,8 @@ class Look:
     blur: tuple[float, float] = (0.35, 0.8)  # Gaussian blur sigma, px
     jpeg_quality: tuple[int, int] = (80, 95)
     tilt_deg: float = 0.0  # scenes: camera tilt up to this, degrees (sheet.py)
+    classes: Classes = None  # which kinds are which class (configs/look/paper.yaml)
+    kinds: Kinds = None  # every part drawn from these kinds by share, whatever its class
 
 
 def _jitter(rng: np.random.Generator, bgr, amount: float = 18.0) -> np.ndarray:
@@ -48,14 +109,32 @@ def _jitter(rng: np.random.Generator, bgr, amount: float = 18.0) -> np.ndarray:
 CAP_KINDS = (0.5, 0.2, 0.3)  # electrolytic lying, electrolytic standing, ceramic disc
 
 
+def pick_kind(rng: np.random.Generator, label: str, kinds: Kinds = None,
+              cap_kinds: tuple = CAP_KINDS) -> str:
+    """Which kind a part of class `label` (CAP, RES or OTHER) is; `kinds`: drawn by its shares
+    instead, whatever the label."""
+    if kinds is not None:
+        w = np.array([s for _, s in kinds], np.float64)
+        return str(kinds[int(rng.choice(len(kinds), p=w / w.sum()))][0])
+    if label == "RES":
+        return "resistor"
+    if label == "CAP":
+        return str(rng.choice(["electrolytic_lying", "electrolytic_standing", "ceramic"],
+                              p=list(cap_kinds)))
+    if label == OTHER:
+        return str(rng.choice(["transistor", "diode"]))
+    raise ValueError(f"unknown label {label!r}")
+
+
 def sample_part(
     rng: np.random.Generator, label: str, look: Look, cap_kinds: tuple = CAP_KINDS
 ) -> Part:
-    """A random part of class `label` (CAP, RES or OTHER) at the origin, sizes in px."""
+    """A random part of class `label` (CAP, RES or OTHER; any class with look.kinds) at the
+    origin, sizes in px."""
     s = look.px_per_cm * rng.uniform(1 - look.size_spread, 1 + look.size_spread)
     u = rng.uniform
-    if label == "RES":
-        kind = "resistor"
+    kind = pick_kind(rng, label, look.kinds, cap_kinds)
+    if kind == "resistor":
         length, width = u(0.6, 0.95) * s, u(0.22, 0.32) * s
         blue = rng.random() < look.blue_resistor_share
         body = _jitter(rng, (175, 120, 55) if blue else (140, 188, 215))
@@ -63,42 +142,34 @@ def sample_part(
         tol = 1 if blue else 10  # brown 1 % or gold 5 %
         bands = [_jitter(rng, BAND_COLOURS[k], 8) for k in [*digits, tol]]
         colours = np.vstack([body, *bands])
-    elif label == "CAP":
-        kind = rng.choice(
-            ["electrolytic_lying", "electrolytic_standing", "ceramic"], p=list(cap_kinds)
+    elif kind == "ceramic":
+        d = u(0.4, 0.75) * s
+        length, width = d, d * u(0.8, 0.95)
+        body = (40, 120, 215) if rng.random() < 0.6 else (45, 85, 150)
+        colours = np.vstack([_jitter(rng, body)])
+    elif kind.startswith("electrolytic"):
+        d = u(0.45, 0.7) * s
+        length, width = (u(0.65, 1.1) * s, d) if kind == "electrolytic_lying" else (d, d)
+        sleeve = [(70, 35, 20), (35, 35, 35), (90, 50, 25)][rng.integers(3)]
+        colours = np.vstack(
+            [
+                _jitter(rng, sleeve, 10),
+                _jitter(rng, (200, 196, 188), 10),
+                _jitter(rng, (170, 170, 175), 10),
+            ]
         )
-        if kind == "ceramic":
-            d = u(0.4, 0.75) * s
-            length, width = d, d * u(0.8, 0.95)
-            body = (40, 120, 215) if rng.random() < 0.6 else (45, 85, 150)
-            colours = np.vstack([_jitter(rng, body)])
-        else:
-            d = u(0.45, 0.7) * s
-            length, width = (u(0.65, 1.1) * s, d) if kind == "electrolytic_lying" else (d, d)
-            sleeve = [(70, 35, 20), (35, 35, 35), (90, 50, 25)][rng.integers(3)]
-            colours = np.vstack(
-                [
-                    _jitter(rng, sleeve, 10),
-                    _jitter(rng, (200, 196, 188), 10),
-                    _jitter(rng, (170, 170, 175), 10),
-                ]
-            )
-    elif label == "OTHER":
-        kind = str(rng.choice(["transistor", "diode"]))
-        if kind == "transistor":
-            length, width = u(0.4, 0.5) * s, u(0.35, 0.45) * s
-            colours = np.vstack([_jitter(rng, (32, 32, 32), 6)])
-        else:
-            length, width = u(0.35, 0.55) * s, u(0.16, 0.24) * s
-            glass = rng.random() < 0.4
-            colours = np.vstack(
-                [
-                    _jitter(rng, (70, 140, 200) if glass else (30, 30, 30), 8),
-                    _jitter(rng, (30, 30, 30) if glass else (190, 190, 190), 8),
-                ]
-            )
-    else:
-        raise ValueError(f"unknown label {label!r}")
+    elif kind == "transistor":
+        length, width = u(0.4, 0.5) * s, u(0.35, 0.45) * s
+        colours = np.vstack([_jitter(rng, (32, 32, 32), 6)])
+    else:  # diode
+        length, width = u(0.35, 0.55) * s, u(0.16, 0.24) * s
+        glass = rng.random() < 0.4
+        colours = np.vstack(
+            [
+                _jitter(rng, (70, 140, 200) if glass else (30, 30, 30), 8),
+                _jitter(rng, (30, 30, 30) if glass else (190, 190, 190), 8),
+            ]
+        )
     return Part(
         kind=str(kind),
         cx=0.0,

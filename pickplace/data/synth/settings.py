@@ -8,7 +8,7 @@ from pathlib import Path
 from omegaconf import DictConfig, ListConfig
 
 from pickplace.data.synth.generate import SynthConfig
-from pickplace.data.synth.scene import Look
+from pickplace.data.synth.scene import Look, as_classes, as_kinds
 from pickplace.data.synth.tray import TrayLook
 from pickplace.errors import UserError
 
@@ -30,6 +30,8 @@ def config_from(cfg: DictConfig) -> SynthConfig:
             blur=tuple(cfg.look.blur),
             jpeg_quality=tuple(int(q) for q in cfg.look.jpeg_quality),
             tilt_deg=float(cfg.look.tilt_deg),
+            classes=_classes(cfg.look.get("classes")),
+            kinds=_kinds(cfg.look.get("kinds")),
         )
         s = SynthConfig(
             seed=int(cfg.seed),
@@ -55,10 +57,29 @@ def config_from(cfg: DictConfig) -> SynthConfig:
 def _tray_look(cfg: DictConfig) -> TrayLook:
     """look=tray's settings: every key of configs/look/tray.yaml, lists as tuples."""
     keys = {k: tuple(v) if isinstance(v, ListConfig) else v for k, v in cfg.look.items()}
+    keys["classes"] = _classes(keys.get("classes"))
+    keys["kinds"] = _kinds(keys.get("kinds"))
     unknown = sorted(set(keys) - {f.name for f in fields(TrayLook)})
     if unknown:
         raise ValueError(f"look.{unknown[0]}: not a setting of look=tray (configs/look/tray.yaml)")
     return TrayLook(px_per_cm=float(cfg.px_per_cm), **keys)
+
+
+def _classes(v):
+    """look.classes: null, or a mapping {class: [kind, ...]}."""
+    if v is not None and not isinstance(v, DictConfig):
+        raise ValueError(f"look.classes={v!r}: give null or a mapping {{class: [kind, ...]}}, "
+                         "e.g. {CAP: [ceramic], DIODE: [diode]}")
+    return as_classes(v)
+
+
+def _kinds(v):
+    """look.kinds: null, or a mapping {kind: share}."""
+    if v is not None and not (isinstance(v, DictConfig) and all(
+            isinstance(w, int | float) and not isinstance(w, bool) for w in v.values())):
+        raise ValueError(f"look.kinds={v!r}: give null or a mapping {{kind: share}}, "
+                         "e.g. {diode: 1}")
+    return as_kinds(v)
 
 
 def look_config(look: str, overrides: list[str] | None = None) -> SynthConfig:

@@ -20,7 +20,17 @@ import numpy as np
 from pickplace.data.synth import camera, desk, markers
 from pickplace.data.synth.markers import QUIET_CM, Markers
 from pickplace.data.synth.parts import LEAD_BGR, Part, lead_ends, render_local
-from pickplace.data.synth.scene import Look, body_radius, place_scene, sample_part
+from pickplace.data.synth.scene import (
+    Classes,
+    Kinds,
+    Look,
+    body_radius,
+    check_kinds,
+    class_names,
+    kind_classes,
+    place_scene,
+    sample_part,
+)
 
 
 @dataclass(frozen=True)
@@ -61,6 +71,8 @@ class TrayLook:
     noise: tuple[float, float] = (1.5, 4.0)
     shot_noise: float = 0.02
     jpeg_quality: tuple[int, int] = (55, 90)
+    classes: Classes = None  # which kinds are which class (scene.py kind_classes)
+    kinds: Kinds = None  # every part drawn from these kinds by share, whatever its class
 
     def validate(self) -> None:
         """Raise ValueError naming the first setting that cannot make a frame."""
@@ -78,12 +90,14 @@ class TrayLook:
             raise ValueError(f"look.tilt_deg={self.tilt_deg}: must lie in [0, 30]")
         if len(self.cap_kinds) != 3 or abs(sum(self.cap_kinds) - 1) > 1e-6:
             raise ValueError(f"look.cap_kinds={list(self.cap_kinds)}: three shares summing to 1")
+        check_kinds(self.classes, self.kinds)
 
 
 def sample_tray_part(rng: np.random.Generator, label: str, look: TrayLook, scale: float) -> Part:
     """A part as the paper's look draws it at this frame's scale, with long bent leads."""
     paper = Look(px_per_cm=scale, size_spread=look.size_spread, lead_len_cm=look.lead_len_cm,
-                 lead_w_cm=look.lead_w_cm, blue_resistor_share=look.blue_resistor_share)
+                 lead_w_cm=look.lead_w_cm, blue_resistor_share=look.blue_resistor_share,
+                 kinds=look.kinds)
     p = sample_part(rng, label, paper, cap_kinds=look.cap_kinds)
     # Real tray parts: slim resistors (about 7 x 2.5 mm) and small black cans (5 x 11 mm) whose
     # printed stripe is grey, not white, and whose sleeve is nearer black than blue.
@@ -326,6 +340,7 @@ class TrayFrame:
     def record(self, name: str, idx: list[int], boxes: list[list[int]]) -> dict:
         """The frame's truth: per object its body box, image centre and plane centre in cm."""
         s, objs = self.scale, []
+        label, names = kind_classes(self.look.classes), class_names(self.look.classes)
         cm_to_px = self.m @ np.diag([s, s, 1.0])
         ox = oy = 0.0  # the cm origin: the untilted view's top-left, or the marked workspace's
         if self.ws_to_plane is not None:
@@ -335,7 +350,7 @@ class TrayFrame:
             p = self.parts[i]
             x, y = camera.apply(self.m, np.array([p.cx]), np.array([p.cy]))
             objs.append({
-                "label": p.label, "class_id": {"CAP": 0, "RES": 1, "OTHER": 2}[p.label],
+                "label": label[p.kind], "class_id": names.index(label[p.kind]),
                 "kind": p.kind, "bbox": box,
                 "center_px": [round(float(x[0]), 4), round(float(y[0]), 4)],
                 "center_cm": [round((p.cx - ox) / s, 5), round((p.cy - oy) / s, 5)],
