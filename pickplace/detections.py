@@ -17,6 +17,7 @@ minAreaRect gives. Files from before it have no `angle_deg` and stay readable.
 from __future__ import annotations
 
 import json
+import zlib
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,17 @@ from pickplace.atomic import write_file
 
 OTHER = "OTHER"  # the reject label: found, but neither class; a robot leaves it on the table
 COLOURS = {"CAP": (40, 40, 220), "RES": (200, 110, 20), OTHER: (150, 150, 150), None: (0, 160, 0)}
+# Any other class (data.classes=[CAP,RES,DIODE]): one of these by a hash of its name, the same
+# colour in every picture and run (BGR; studio.js keeps its own palette for the pages).
+PALETTE = ((71, 160, 67), (0, 140, 251), (170, 36, 142), (193, 172, 0), (51, 202, 192),
+           (65, 76, 109), (96, 27, 216), (171, 73, 57), (123, 137, 0))
+
+
+def colour_of(label: str | None) -> tuple[int, int, int]:
+    """A label's drawing colour (BGR): CAP red, RES blue, OTHER grey, the rest by name."""
+    if label in COLOURS:
+        return COLOURS[label]
+    return PALETTE[zlib.crc32(str(label).encode()) % len(PALETTE)]
 
 
 def detection(bbox, center_px, center_cm, label: str | None = None, score: float | None = None,
@@ -115,7 +127,7 @@ def draw(bgr: np.ndarray, dets: list[dict]) -> np.ndarray:
         if d.get("label") == OTHER:
             cv2.rectangle(out, (x, y), (x + w - 1, y + h - 1), COLOURS[OTHER], 1, cv2.LINE_AA)
             continue
-        col = COLOURS.get(d.get("label"), (0, 160, 0))
+        col = colour_of(d.get("label"))
         cv2.rectangle(out, (x, y), (x + w - 1, y + h - 1), col, thick, cv2.LINE_AA)
         cx, cy = d["center_px"]
         cv2.drawMarker(out, (round(cx), round(cy)), col, cv2.MARKER_CROSS, 6, 1)

@@ -159,8 +159,11 @@ class Cell:
         # where a pixel lies in cm: the cell's camera, not the export's (arm/workspace.py)
         self.workspace = None
         if predictor is not None:
+            from pickplace.arm.layout import check_bins, model_classes
             from pickplace.arm.workspace import CellWorkspace
 
+            for line in check_bins(arm["bins"], model_classes(predictor)):
+                print(f"deploy: {line}")
             self.workspace = CellWorkspace(predictor, opts.workspace_given, self.is_sim)
         self.rec = None  # a dry run records nothing, as it writes nothing
         if opts.record and not opts.dry_run:
@@ -512,7 +515,8 @@ def summarize(totals: Counter, latencies: list[float], sims: list[dict],
     if present:
         line += f"; sim: {right}/{present} objects in the right bin ({100 * right / present:.1f} %)"
     if others:
-        line += f", {others - others_binned}/{others} unsorted parts (OTHER) left out of the bins"
+        line += (f", {others - others_binned}/{others} unsorted parts (OTHER or a class with no "
+                 "bin) left out of the bins")
     blind = sum(1 for s in sims if s.get("truth") is False)
     if blind:
         line += ("; sim: no ground truth" + (f" for {blind} of {len(sims)} scenes"

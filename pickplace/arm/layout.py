@@ -3,6 +3,7 @@ transform (given, or fitted from touched point pairs) and the limits, before any
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,6 +13,7 @@ from pickplace.arm.cell import settings_for
 from pickplace.arm.limits import LimitError, Limits, check_layout
 from pickplace.arm.planner import FitError, Heights, Transform, fit
 from pickplace.arm.protocols import NAMES, make_protocol
+from pickplace.detections import OTHER
 from pickplace.errors import UserError
 
 
@@ -75,6 +77,23 @@ class Layout:
     limits: Limits
     heights: Heights
     world: Transform  # on the sim, where its parts lie: arm.transform without its file
+
+
+def model_classes(predictor) -> list[str]:
+    """The labels a loaded model can give (a detector with a classifier: the classifier's)."""
+    inner = getattr(predictor, "classifier", None) or predictor
+    return list(inner.bundle.meta["classes"])
+
+
+def check_bins(bins: Mapping[str, Any], classes: Sequence[str]) -> list[str]:
+    """A bin for a label the model never gives is a UserError (a typo would sort nothing into
+    it, silently); returns a line per class with no bin, whose parts stay on the table."""
+    for lab in bins:
+        if lab not in classes and lab != OTHER:
+            raise UserError(f"arm.bins.{lab}: the model does not know {lab} (its classes: "
+                            f"{', '.join(classes)}; OTHER is the rest)")
+    return [f"{c} has no bin in arm.bins: its parts are left on the table"
+            for c in classes if c not in bins]
 
 
 def layout_from(cfg: DictConfig) -> Layout:

@@ -23,7 +23,7 @@ import numpy as np
 
 from pickplace.arm.types import Pick
 from pickplace.atomic import write_file
-from pickplace.detections import COLOURS, OTHER
+from pickplace.detections import OTHER, colour_of
 
 TILE_W = 480  # a tile's width; its height follows the first frame's aspect
 CAPTION_H = 56  # three lines of text under each tile
@@ -49,7 +49,7 @@ def draw_look(bgr: np.ndarray, dets: Sequence[Mapping], picks: Sequence[Pick],
     out = cv2.resize(bgr, size, interpolation=cv2.INTER_AREA) if scale != 1.0 else bgr.copy()
     px: dict[tuple[float, float], tuple[int, int]] = {}
     for d in sorted(dets, key=lambda d: d.get("label") != OTHER):  # rejects under the picks
-        col = COLOURS.get(d.get("label"), COLOURS[None])
+        col = colour_of(d.get("label"))
         if d.get("bbox") is not None:
             x, y, bw, bh = (round(v * scale) for v in d["bbox"])
             cv2.rectangle(out, (x, y), (x + bw - 1, y + bh - 1), col, 1, cv2.LINE_AA)

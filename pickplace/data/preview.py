@@ -13,6 +13,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
+from pickplace.detections import colour_of
 from pickplace.errors import UserError
 from pickplace.vision.image import write_image
 
@@ -44,7 +45,7 @@ def annotate(img: np.ndarray, objects: list[dict], scale: float = 1.0) -> np.nda
     )
     for o in objects:
         x, y, w, h = (v * scale for v in o["bbox"])
-        col = COLOURS.get(o["label"], (0, 0, 0))
+        col = COLOURS.get(o["label"]) or colour_of(o["label"])
         cv2.rectangle(out, (int(x), int(y)), (int(x + w), int(y + h)), col, 1, cv2.LINE_AA)
         cx, cy = o["center_cm"]
         cv2.putText(

@@ -130,6 +130,10 @@ def _two_classes(label: str, cs: CropSet, where: str) -> None:
     if len(present) < 2:
         only = cs.classes[int(present[0])]
         raise UserError(f"{label}: every crop is {only}; a classifier needs two classes")
+    missing = [c for k, c in enumerate(cs.classes) if k not in present]
+    if missing:  # a class no dataset has (a typo, or data that does not name it)
+        raise UserError(f"data.classes: no training crop of {missing[0]}{where}; the data's "
+                        "classes are its data.yaml names")
 
 
 def _runs(d: DictConfig, key: str, files: list[str]) -> np.ndarray:

@@ -137,6 +137,12 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
         n = len(train) + len(held_out) - n0
         print(f"detect data: {where} {root} split {split}: {n} frames, "
               f"{len(held_out) - h0} of them held out", file=log)
+    boxed = {int(k) for f in train for k in f.cls}
+    missing = [c for k, c in enumerate(classes) if k not in boxed]
+    if train and missing:  # a class no dataset boxes (a typo, or data that does not name it)
+        raise UserError(f"data.classes: no training box of {missing[0]} in the frames of "
+                        f"{', '.join(dataset_configs(cfg))}; the data's classes are "
+                        "their data.yaml names (and their audits' labels)")
     return train, held_out
 
 
