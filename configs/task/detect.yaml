@@ -20,6 +20,9 @@ task:
                                  #   every part's spread already sits at its floor, MIN_SIGMA (0.6 cells)
   init_seed: null                # initial weights and crops; null: `seed`. The held-out runs always
                                  #   follow `seed`, so this measures a training's own luck
+  init: null                     # start from this task=detect run (its folder or model.pt): each heat channel
+                                 #   it has keeps its weights, a new class's starts fresh (teach a new part:
+                                 #   README "Add your own kind of part"); null: random initial weights
   amp: false                     # mixed precision (bf16, else fp16 with loss scaling) on a GPU; the CPU
                                  #   always trains in float32 (+experiment=heatnet_long turns it on)
   loss_weights:                  # CenterNet's: the heat carries the detection, the rest refine it

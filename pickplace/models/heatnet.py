@@ -86,13 +86,17 @@ class HeatNetOutputs(nn.Module):
         return torch.sigmoid(z), reg
 
 
-def focal_loss(z: torch.Tensor, heat: torch.Tensor, channel_mask: torch.Tensor) -> torch.Tensor:
+def focal_loss(z: torch.Tensor, heat: torch.Tensor, channel_mask: torch.Tensor,
+               keep: torch.Tensor | None = None) -> torch.Tensor:
     """CenterNet's penalty-reduced focal loss of heat logits z against Gaussian targets (N, K, h,
-    w); negatives count only in channels whose frame labels the class (channel_mask (N, K)).
-    Normalised by the number of peaks, so a frame with many parts weighs as many."""
+    w); negatives count only in channels whose frame labels the class (channel_mask (N, K)) and
+    outside the boxes unsure of it (keep (N, K, h, w), 0 there). Normalised by the number of
+    peaks, so a frame with many parts weighs as many."""
     p = torch.sigmoid(z).clamp(1e-4, 1 - 1e-4)
     pos = heat.eq(1).float()
     neg_w = (1 - heat).pow(4) * (1 - pos) * channel_mask[:, :, None, None]
+    if keep is not None:
+        neg_w = neg_w * keep
     lpos = -(torch.log(p) * (1 - p).pow(2) * pos).sum()
     lneg = -(torch.log(1 - p) * p.pow(2) * neg_w).sum()
     return (lpos + lneg) / pos.sum().clamp(min=1.0)

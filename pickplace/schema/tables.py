@@ -135,6 +135,7 @@ TASK = Pick("name", {
         "crop": Int(32),  # and a multiple of 16: _detect_crop
         "threshold": Float(gt=0, lt=1), "val_every": COUNT, "amp": Bool(),
         "peak_spread": Float(gt=0, hi=2), "init_seed": Int(0, null=True),
+        "init": Text(null=True, hint="a task=detect run folder or its model.pt"),
         "loss_weights": {k: NONNEG for k in ("heat", "offset", "size", "angle")},
         "augment": {"scale": Float(1, 3), "object_crop_p": SHARE, "white_balance": Float(0, lt=1),
                     "brightness": Float(0, lt=1), "contrast": Float(0, lt=1), "blur_p": SHARE,

@@ -43,6 +43,8 @@ def data_from(cfg: DictConfig):
     there = any((Path(b) / str(cfg.data.root) / "data.yaml").is_file() for b in (Path.cwd(), REPO))
     if cfg.page in ("cell", "calibrate") and not there:
         return None  # the Cell page alone: no dataset is made for it
+    if cfg.page == "capture" and cfg.data.name == "yolo" and not there:
+        new_dataset(Path(str(cfg.data.root)), list(cfg.data.classes))
     root = resolve_root(cfg.data.root, cfg.data.name)
     try:
         fixed = read_proposals(s.proposals) if s.proposals is not None else None
@@ -54,6 +56,25 @@ def data_from(cfg: DictConfig):
     except ValueError as e:
         raise UserError(str(e)) from None
     return data
+
+
+def new_dataset(root: Path, classes: list[str]) -> None:
+    """page=capture on a folder with no dataset yet (absent or empty): a dataset of `classes`
+    and OTHER to fill, so teaching a new part starts from an empty folder."""
+    from pickplace.atomic import write_file
+    from pickplace.data.yolo import data_yaml_text
+    from pickplace.detections import OTHER
+
+    if root.is_dir() and any(root.iterdir()):
+        raise UserError(f"data.root={root}: not a dataset (no data.yaml) and not empty")
+    names = [*classes, *([] if OTHER in classes else [OTHER])]
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        write_file(root / "data.yaml", data_yaml_text(
+            names, ["train"], "frames captured in pickplace's studio").encode())
+    except OSError as e:
+        raise UserError(f"data.root={root}: cannot make a dataset there ({e.strerror})") from None
+    print(f"studio: a new dataset at {root} (classes {', '.join(names)})", flush=True)
 
 
 def console_from(cfg: DictConfig) -> Console:

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from pickplace.data.yolo import read_data_yaml
 from pickplace.errors import UserError
 from pickplace.evaluation.load import evaluate_split
 from pickplace.evaluation.score import Evaluation, per_class, ratio
@@ -36,6 +37,46 @@ GRID = np.round(np.arange(0.05, 0.95, 0.05), 2)  # candidate peak thresholds
 
 def make_net(cfg: DictConfig, n_classes: int) -> HeatNet:
     return HeatNet(n_classes, tuple(cfg.model.channels), int(cfg.model.blocks))
+
+
+ARCH = ("channels", "blocks", "px_per_cm")  # what a run to start from must share with this one
+
+
+def start_from(cfg: DictConfig, net: HeatNet, channels: list[str]) -> str:
+    """task.init: the weights of a trained heatnet run (its folder or model.pt) into `net`.
+    Each heat channel it has keeps its weights; a new one (a class taught now) starts as a
+    fresh head starts (the prior), so it learns the new part from the new frames alone.
+    Returns the line that says so."""
+    p = Path(str(cfg.task.init))
+    p = p / "model.pt" if p.is_dir() else p
+    if not p.is_file():
+        raise UserError(f"task.init={cfg.task.init}: no model.pt there (give a task=detect run "
+                        "folder)")
+    try:
+        ck = torch.load(p, map_location="cpu", weights_only=False)
+    except Exception as e:  # any unreadable file is the user's to fix
+        raise UserError(f"task.init={p}: not a readable checkpoint ({e})") from None
+    if not isinstance(ck, dict) or ck.get("task") != "detect":
+        raise UserError(f"task.init={p}: not a task=detect run (heatnet) checkpoint")
+    was = ck["config"]["model"]
+    for k in ARCH:
+        if was.get(k) != OmegaConf.to_container(cfg.model, resolve=True).get(k):
+            raise UserError(f"task.init={p}: its model.{k}={was.get(k)} but this run's is "
+                            f"{cfg.model[k]}; train with the same model settings")
+    old, sd = list(ck["channels"]), dict(ck["state_dict"])
+    k_old, k = len(old), len(channels)
+    w, b = net.head.weight.detach().clone(), net.head.bias.detach().clone()
+    for i, c in enumerate(channels):
+        if c in old:
+            w[i], b[i] = sd["head.weight"][old.index(c)], sd["head.bias"][old.index(c)]
+    w[k:], b[k:] = sd["head.weight"][k_old:], sd["head.bias"][k_old:]
+    sd["head.weight"], sd["head.bias"] = w, b
+    net.load_state_dict(sd)
+    new = [c for c in channels if c not in old]
+    gone = [c for c in old if c not in channels]
+    return (f"detect: starting from {p} (channels {', '.join(old)})"
+            + (f"; new: {', '.join(new)}" if new else "")
+            + (f"; dropped: {', '.join(gone)}" if gone else ""))
 
 
 def infer(net: HeatNet, frames: list[DetectFrame], dev: torch.device) -> list[tuple]:
@@ -83,7 +124,11 @@ def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, 
                for i in idx}
         # An audited set is scored on its audit, the labels it trained on (and the thresholds
         # are chosen on them), not on the labels as shipped.
-        scenes += evaluate_split(recs, root, split, classes, "prefix", lab, only=set(lab),
+        # A dataset scores the classes it names (one that never named DIODE has none to score).
+        names = read_data_yaml(root)["names"]
+        own = [c for c in classes if c in (names.values() if isinstance(names, dict) else names)]
+        lab = {k: [c for c in v if c in own] for k, v in lab.items()}
+        scenes += evaluate_split(recs, root, split, own, "prefix", lab, only=set(lab),
                                  audit=frames[idx[0]].audit).scenes
     objects = sum(x.objects for x in scenes)
     pc = per_class(Evaluation(scenes, list(classes), "prefix"))
@@ -150,7 +195,12 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
     if world > 1:
         dev = distributed.start(dev)
         held = held if rank == 0 else []  # rank 0 validates and picks the thresholds
-    net = make_net(cfg, len(channels)).to(dev)
+    net = make_net(cfg, len(channels))
+    if cfg.task.get("init"):
+        line = start_from(cfg, net, channels)
+        if rank == 0:
+            log(line)
+    net = net.to(dev)
     model = distributed.wrap(net, dev) if world > 1 else net
     o, a, dcfg = cfg.optim, cfg.task.augment, cfg.task
     opt = torch.optim.AdamW(net.parameters(), lr=float(o.lr), weight_decay=float(o.weight_decay))
@@ -175,7 +225,7 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
         with torch.autocast(dev.type, dtype=half, enabled=amp):
             z, reg = model(t["x"])
         z, reg = z.float(), reg.float()
-        losses = {"heat": focal_loss(z, t["heat"], t["channel_mask"]),
+        losses = {"heat": focal_loss(z, t["heat"], t["channel_mask"], t["keep"]),
                   **reg_loss(reg, t["reg"], t["reg_mask"], t["angle_mask"])}
         loss = sum(w[k] * v for k, v in losses.items())
         if not torch.isfinite(loss):

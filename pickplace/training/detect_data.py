@@ -52,6 +52,7 @@ class DetectFrame:
     touching: np.ndarray  # (n,) bool: the synthetic meta's touching flag (False when unknown)
     shape: tuple[int, int] = (0, 0)  # the frame's own (h, w) in pixels
     audit: dict | None = None  # its dataset's audit (data.audit), shared: validation scores on it
+    unsure: np.ndarray | None = None  # (n, K) bool: per box the channels taught nothing inside it
 
 
 def dataset_configs(cfg: DictConfig) -> dict[str, DictConfig]:
@@ -60,7 +61,7 @@ def dataset_configs(cfg: DictConfig) -> dict[str, DictConfig]:
 
 
 def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppcm,
-           audit=None) -> DetectFrame:
+           audit=None, unsure_of_other=None) -> DetectFrame:
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise UserError(f"{path}: not a readable image")
@@ -73,15 +74,20 @@ def _frame(key, root, split, path, names, classes, labelled, meta, ppcm_net, ppc
     # An audited frame's boxes are not the generator's objects: its meta no longer describes them.
     audited = bool(audit) and frame_key(split, path.name) in audit
     objs = m["objects"] if m and not audited and len(m.get("objects", [])) == len(boxes) else None
-    cls = np.array([classes.index(c) if (c := b.class_name(names)) in classes else -1
-                    for b in boxes], np.int64)
+    said = [b.class_name(names) for b in boxes]
+    cls = np.array([classes.index(c) if c in classes else -1 for c in said], np.int64)
+    unsure = None
+    if unsure_of_other is not None:  # its OTHER boxes may be a class it never named: no peak
+        unsure = np.array([unsure_of_other if c == OTHER else np.zeros(len(classes), bool)
+                           for c in said], bool).reshape(-1, len(classes))
+        cls[[c == OTHER for c in said]] = -1
     xywh = np.array([b.bbox for b in boxes], np.float64).reshape(-1, 4) * [sx, sy, sx, sy]
     ang = np.array([o["angle_deg"] if o.get("angle_deg") is not None else np.nan
                     for o in objs] if objs else [np.nan] * len(boxes), np.float64)
     touch = np.array([bool(o.get("touching")) for o in objs] if objs else [False] * len(boxes))
     lab = np.array([c in labelled for c in classes], bool)
     return DetectFrame(key, path.name, root, split, img, s,
-                       xywh, cls, ang, lab, touch, (h, w), audit or None)
+                       xywh, cls, ang, lab, touch, (h, w), audit or None, unsure)
 
 
 def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
@@ -91,7 +97,12 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
     With `model.other` the OTHER boxes get the last heat channel, and a frame labels OTHER in
     full when it labels every class in full and its dataset names OTHER (the synthetic frames);
     elsewhere (a real frame boxing one class, with a few audited OTHER boxes) its OTHER boxes
-    teach their peaks and nothing there is taught as "no OTHER"."""
+    teach their peaks and nothing there is taught as "no OTHER".
+
+    A class the dataset never names (DIODE, added to a model whose data knew CAP, RES and OTHER)
+    may hide in its OTHER boxes: they teach no peak, and neither that class nor OTHER inside them
+    (`unsure`). Outside them the class is taught as absent where the frame boxes every part (it
+    labels all its classes in full and names OTHER), and is unknown elsewhere."""
     classes = list(cfg.data.classes)
     channels = heat_channels(classes, bool(cfg.model.other))
     train, held_out = [], []
@@ -103,7 +114,11 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
             raise UserError(f"{where}: {e}") from None
         split = str(d[split_key])
         names = read_data_yaml(root)["names"]
-        names_other = OTHER in (names.values() if isinstance(names, dict) else names)
+        named = set(names.values() if isinstance(names, dict) else names)
+        names_other = OTHER in named
+        unnamed = [c for c in classes if c not in named]
+        unsure = np.array([c in unnamed or c == OTHER for c in channels], bool) \
+            if unnamed else None
         files = split_images(root, split)
         if not files:
             raise UserError(f"{where}: no images in {root} split {split}")
@@ -129,10 +144,14 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
             if p.stem in bad:
                 continue
             full = lab[p.name]
+            if unnamed:  # in full only where every part is boxed (then only the OTHER unsure)
+                own = tuple(c for c in full if c in named)
+                every = names_other and len(own) == len(classes) - len(unnamed)
+                full = tuple(c for c in classes if c in own or (every and c in unnamed))
             if len(channels) > len(classes) and names_other and len(full) == len(classes):
                 full = (*full, OTHER)
             f = _frame(key, root, split, p, names, channels, full, meta,
-                       float(cfg.model.px_per_cm), float(d.px_per_cm), audit)
+                       float(cfg.model.px_per_cm), float(d.px_per_cm), audit, unsure)
             (held_out if i in held else train).append(f)
         n = len(train) + len(held_out) - n0
         print(f"detect data: {where} {root} split {split}: {n} frames, "
@@ -204,7 +223,8 @@ def sample(rng: np.random.Generator, f: DetectFrame, crop: int, a: DictConfig, n
     boxes = boxes - [x0, y0, 0, 0]
     img, boxes, angles = _flip_turn(rng, img, boxes, f.angles)
     x = _jitter_colour(rng, img, a)
-    t = build_targets((crop, crop), boxes, f.cls, angles, f.labelled, n_classes, spread)
+    t = build_targets((crop, crop), boxes, f.cls, angles, f.labelled, n_classes, spread,
+                      unsure=f.unsure)
     return x.transpose(2, 0, 1), t
 
 
@@ -227,4 +247,5 @@ def batch(rng: np.random.Generator, frames: list[DetectFrame], by_set: dict[str,
         "channel_mask": np.stack([t.channel_mask for t in ts]),
         "reg": np.stack([t.reg for t in ts]), "reg_mask": np.stack([t.reg_mask for t in ts]),
         "angle_mask": np.stack([t.angle_mask for t in ts]),
+        "keep": np.stack([t.keep for t in ts]),
     }

@@ -8,7 +8,9 @@ by 180 degrees is the same body.
 
 Partial labels: a class's channel is taught as background only on frames that label the class
 exhaustively (`channel_mask`); its labelled peaks are taught everywhere. Objects of no class
-(`cls < 0`, the synthetic `OTHER` parts) draw no peak: they are background for every class.
+(`cls < 0`, the synthetic `OTHER` parts) draw no peak: they are background for every class,
+except in the channels a box is `unsure` of (an OTHER box of data that never named a class now
+trained: it may be one), which are taught nothing inside it (`keep`).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ class Targets:
     reg: np.ndarray  # (6, h, w) float32: offset x, y; log w, log h; sin 2θ, cos 2θ
     reg_mask: np.ndarray  # (h, w) float32: 1 at centre cells (offset and size are taught there)
     angle_mask: np.ndarray  # (h, w) float32: 1 at centre cells whose angle is known
+    keep: np.ndarray  # (K, h, w) float32: 0 inside boxes unsure of the class, else 1
 
 
 def out_shape(h: int, w: int, stride: int = STRIDE) -> tuple[int, int]:
@@ -53,13 +56,15 @@ def build_targets(
     n_classes: int,
     spread: float,
     stride: int = STRIDE,
+    unsure: np.ndarray | None = None,
 ) -> Targets:
     """Targets for an input of `shape` (h, w) pixels.
 
     boxes: (n, 4) body boxes [x, y, w, h] in input pixels; cls: (n,) class index, < 0 for none;
     angles_deg: (n,) long-axis angle (NaN: unknown, e.g. a real frame's axis-aligned label);
     labelled: (K,) bool, the classes this frame labels exhaustively; spread: the Gaussians'
-    (`sigmas`, the config's task.peak_spread).
+    (`sigmas`, the config's task.peak_spread); unsure: (n, K) bool, per box the channels taught
+    nothing inside it (None: none).
     """
     oh, ow = out_shape(*shape, stride)
     heat = np.zeros((n_classes, oh, ow), np.float32)
@@ -86,7 +91,12 @@ def build_targets(
             reg[4:6, iy, ix] = (np.sin(t), np.cos(t))
             angle_mask[iy, ix] = 1.0
     mask = np.asarray(labelled, np.float32).reshape(n_classes)
-    return Targets(heat, mask, reg, reg_mask, angle_mask)
+    keep = np.ones((n_classes, oh, ow), np.float32)
+    for (x, y, bw, bh), row in zip(boxes, () if unsure is None else unsure, strict=False):
+        x0, y0 = max(int(np.floor(x / stride)), 0), max(int(np.floor(y / stride)), 0)
+        x1, y1 = max(int(np.ceil((x + bw) / stride)), 0), max(int(np.ceil((y + bh) / stride)), 0)
+        keep[np.asarray(row, bool), y0:y1, x0:x1] = 0.0
+    return Targets(heat, mask, reg, reg_mask, angle_mask, keep)
 
 
 def _peaks(score: np.ndarray) -> np.ndarray:

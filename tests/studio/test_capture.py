@@ -373,3 +373,32 @@ def test_the_page_in_a_real_browser_captures_two_frames_and_shows_them(stock, tm
         assert split == "train" and (ds / "images" / "train" / name).is_file()
         assert href == f"/editor?frame=train/{name}&token=tok"
         assert boxes == f"RES {len(a[frame].boxes)}" and a[frame].boxes
+
+
+def test_capture_on_an_empty_folder_makes_a_dataset_of_the_new_class_to_fill(stock, tmp_path,
+                                                                              capsys):
+    from pickplace.studio.build import data_from
+    from tests.conftest import compose_cfg
+
+    root = tmp_path / "diodes"
+    audit = tmp_path / "diodes.audit.json"
+    cfg = compose_cfg("studio", ["data=yolo", f"data.root={root}", "data.classes=[DIODE]",
+                                 "page=capture", f"studio.audit={audit}"])
+    data = data_from(cfg)
+    assert f"studio: a new dataset at {root} (classes DIODE, OTHER)" in capsys.readouterr().out
+    assert data.classes == ["DIODE", "OTHER"] and not data.index
+    app = make_app(data)
+    app.include_router(make_capture_router(data))
+    r = TestClient(app).post("/api/capture", json={"source": str(stock[1]), "count": 2,
+                                                   "every": 0.2, "label": "DIODE"})
+    assert r.status_code == 200, r.text
+    got = read_audit(audit)
+    assert len(got) == 2 and all(f.exhaustive == ("DIODE",) and f.boxes and
+                                 {b.label for b in f.boxes} == {"DIODE"} for f in got.values())
+    assert len(list((root / "images" / "train").glob("capture_*.jpg"))) == 2
+    # a folder with files but no data.yaml is not taken for an empty one
+    (tmp_path / "busy").mkdir()
+    (tmp_path / "busy" / "notes.txt").write_text("mine")
+    cfg = compose_cfg("studio", ["data=yolo", f"data.root={tmp_path}/busy", "page=capture"])
+    with pytest.raises(Exception, match="not a dataset \\(no data.yaml\\) and not empty"):
+        data_from(cfg)
