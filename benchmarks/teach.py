@@ -173,10 +173,19 @@ def main() -> None:
               f"CAP P {pct(row['cap']['precision'])} R "
               f"{pct(row['cap']['recall'])}, RES P {pct(row['res']['precision'])} R "
               f"{pct(row['res']['recall'])}", flush=True)
-    write(a, rows, before, scenes, tscenes)
+    sort = sorted_on_sim(work / f"export_{a.frames[0]}", scenes, work) if rows else ""
+    write(a, rows, before, scenes, tscenes, sort)
 
 
-def write(a, rows: list[dict], before: dict, scenes: Path, tscenes: Path) -> None:
+def sorted_on_sim(export: Path, scenes: Path, work: Path) -> str:
+    """The first count's export sorting test scene 0 into three bins on the sim arm."""
+    out = run("pickplace.deploy", f"weights={export}",
+              f"source={scenes / 'images' / 'scenes' / 'scene_000.jpg'}", "arm=sim", "passes=1",
+              f"out={work / 'sort'}", "+arm.bins.DIODE=[0.0,150.0,40.0]")
+    return next(line for line in out.splitlines() if line.startswith("deploy: done:"))
+
+
+def write(a, rows: list[dict], before: dict, scenes: Path, tscenes: Path, sort: str) -> None:
     n_sc = len(list((scenes / "images" / "scenes").glob("*.jpg")))
     t = rows[0]["with_transistors"] if rows else {"objects": 0}
     n_t = sum(o["label"] == "OTHER" for r in json.loads(
@@ -205,6 +214,9 @@ def write(a, rows: list[dict], before: dict, scenes: Path, tscenes: Path) -> Non
             f"{pct(r['cap']['precision'])} / {pct(r['cap']['recall'])} | "
             f"{pct(r['res']['precision'])} / {pct(r['res']['recall'])} | "
             f"{pct(r['with_transistors']['precision'])} | {r['transistors_as_diode']} |")
+    if sort:
+        lines += ["", f"The {a.frames[0]}-frame export on test scene 0, sim arm, a bin for DIODE: "
+                      f"`{sort.removeprefix('deploy: done: ')}`"]
     text = "\n".join(lines) + "\n"
     a.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = a.out.with_suffix(".md.tmp")

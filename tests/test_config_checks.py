@@ -251,7 +251,9 @@ GROUPS = {
     "predict": ["extractor", "workspace"],
     "deploy": ["arm", "extractor", "workspace"],
 }
-NEEDS = {("data", "yolo"): ["data.root=some/dataset"]}
+NEEDS = {("data", "yolo"): ["data.root=some/dataset"],
+         ("+experiment", "teach"): ["data.sets.new.root=some/dataset", "task.init=some/run",
+                                    "data.classes=[CAP,RES,DIODE]"]}
 
 
 def _options():

@@ -23,6 +23,9 @@ task:
   init: null                     # start from this task=detect run (its folder or model.pt): each heat channel
                                  #   it has keeps its weights, a new class's starts fresh (teach a new part:
                                  #   README "Add your own kind of part"); null: random initial weights
+  init_new: fresh                # a new class's channel starts from: fresh (a new head's prior) | other (the
+                                 #   run's OTHER channel, which knew the new part as neither class; no
+                                 #   better on benchmarks/teach.py: 65.3 % found at 1500 steps, fresh 69.4 at 1000)
   amp: false                     # mixed precision (bf16, else fp16 with loss scaling) on a GPU; the CPU
                                  #   always trains in float32 (+experiment=heatnet_long turns it on)
   loss_weights:                  # CenterNet's: the heat carries the detection, the rest refine it

@@ -136,6 +136,7 @@ TASK = Pick("name", {
         "threshold": Float(gt=0, lt=1), "val_every": COUNT, "amp": Bool(),
         "peak_spread": Float(gt=0, hi=2), "init_seed": Int(0, null=True),
         "init": Text(null=True, hint="a task=detect run folder or its model.pt"),
+        "init_new": choice("other", "fresh"),
         "loss_weights": {k: NONNEG for k in ("heat", "offset", "size", "angle")},
         "augment": {"scale": Float(1, 3), "object_crop_p": SHARE, "white_balance": Float(0, lt=1),
                     "brightness": Float(0, lt=1), "contrast": Float(0, lt=1), "blur_p": SHARE,

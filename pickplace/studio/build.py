@@ -32,7 +32,7 @@ def proposer_from(cfg: DictConfig):
 
 def data_from(cfg: DictConfig):
     """The dataset served, its audit checked now; None for page=cell with no dataset there."""
-    from pickplace.data.sources import REPO, resolve_root
+    from pickplace.data.sources import MADE, REPO, resolve_root
     from pickplace.studio.dataset import ReviewRule, StudioData
     from pickplace.studio.proposals import read_proposals
 
@@ -43,7 +43,7 @@ def data_from(cfg: DictConfig):
     there = any((Path(b) / str(cfg.data.root) / "data.yaml").is_file() for b in (Path.cwd(), REPO))
     if cfg.page in ("cell", "calibrate") and not there:
         return None  # the Cell page alone: no dataset is made for it
-    if cfg.page == "capture" and cfg.data.name == "yolo" and not there:
+    if cfg.page == "capture" and cfg.data.name not in (*MADE, "partscounter") and not there:
         new_dataset(Path(str(cfg.data.root)), list(cfg.data.classes))
     root = resolve_root(cfg.data.root, cfg.data.name)
     try:

@@ -22,6 +22,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.data.yolo import read_data_yaml
+from pickplace.detections import OTHER
 from pickplace.errors import UserError
 from pickplace.evaluation.load import evaluate_split
 from pickplace.evaluation.score import Evaluation, per_class, ratio
@@ -44,8 +45,8 @@ ARCH = ("channels", "blocks", "px_per_cm")  # what a run to start from must shar
 
 def start_from(cfg: DictConfig, net: HeatNet, channels: list[str]) -> str:
     """task.init: the weights of a trained heatnet run (its folder or model.pt) into `net`.
-    Each heat channel it has keeps its weights; a new one (a class taught now) starts as a
-    fresh head starts (the prior), so it learns the new part from the new frames alone.
+    Each heat channel it has keeps its weights; a new one (a class taught now) starts from its
+    OTHER channel (task.init_new=other) or as a fresh head starts (fresh).
     Returns the line that says so."""
     p = Path(str(cfg.task.init))
     p = p / "model.pt" if p.is_dir() else p
@@ -66,16 +67,21 @@ def start_from(cfg: DictConfig, net: HeatNet, channels: list[str]) -> str:
     old, sd = list(ck["channels"]), dict(ck["state_dict"])
     k_old, k = len(old), len(channels)
     w, b = net.head.weight.detach().clone(), net.head.bias.detach().clone()
+    # a new class starts from the OTHER channel where it had one (the new part was "neither
+    # class" to it), else as a fresh head starts (the prior)
+    like = OTHER if cfg.task.init_new == "other" and OTHER in old else None
     for i, c in enumerate(channels):
-        if c in old:
-            w[i], b[i] = sd["head.weight"][old.index(c)], sd["head.bias"][old.index(c)]
+        if c in old or like is not None:
+            j = old.index(c if c in old else like)
+            w[i], b[i] = sd["head.weight"][j], sd["head.bias"][j]
     w[k:], b[k:] = sd["head.weight"][k_old:], sd["head.bias"][k_old:]
     sd["head.weight"], sd["head.bias"] = w, b
     net.load_state_dict(sd)
     new = [c for c in channels if c not in old]
     gone = [c for c in old if c not in channels]
     return (f"detect: starting from {p} (channels {', '.join(old)})"
-            + (f"; new: {', '.join(new)}" if new else "")
+            + (f"; new: {', '.join(new)}" + (f" (from {like})" if like else " (fresh)")
+               if new else "")
             + (f"; dropped: {', '.join(gone)}" if gone else ""))
 
 

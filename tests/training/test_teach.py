@@ -77,21 +77,28 @@ def test_a_dataset_whose_classes_are_all_trained_has_nothing_unsure(two_sets):
     assert any((f.cls == 2).any() for f in train)  # OTHER peaks, as before
 
 
-def test_start_from_keeps_every_channel_it_had_and_starts_the_new_one_fresh(two_sets, tmp_path):
+@pytest.mark.parametrize("init_new", ["other", "fresh"])
+def test_start_from_keeps_every_channel_it_had_and_starts_the_new_one(two_sets, tmp_path,
+                                                                     init_new):
     torch.manual_seed(1)
     old = HeatNet(3, (4, 8, 8, 8), 0)
-    cfg = _cfg(two_sets, f"task.init={tmp_path}")
+    cfg = _cfg(two_sets, f"task.init={tmp_path}", f"task.init_new={init_new}")
     ck = {"task": "detect", "channels": ["CAP", "RES", "OTHER"], "state_dict": old.state_dict(),
           "config": {"model": {"channels": [4, 8, 8, 8], "blocks": 0, "px_per_cm": 20.0}}}
     torch.save(ck, tmp_path / "model.pt")
     net = make_net(cfg, 4)
     line = start_from(cfg, net, ["CAP", "RES", "DIODE", "OTHER"])
-    assert line.endswith("(channels CAP, RES, OTHER); new: DIODE")
+    how = "from OTHER" if init_new == "other" else "fresh"
+    assert line.endswith(f"(channels CAP, RES, OTHER); new: DIODE ({how})")
     w, b, ow, ob = net.head.weight, net.head.bias, old.head.weight, old.head.bias
     for new_i, old_i in ((0, 0), (1, 1), (3, 2)):
         assert torch.equal(w[new_i], ow[old_i]) and b[new_i] == ob[old_i]
     assert torch.equal(w[4:], ow[3:]) and torch.equal(b[4:], ob[3:])  # the regressions
-    assert b[2].item() == pytest.approx(-np.log((1 - PRIOR) / PRIOR))  # DIODE: a fresh head's
+    if init_new == "other":  # the part it knew as neither class
+        assert torch.equal(w[2], ow[2]) and b[2] == ob[2]
+    else:  # a fresh head's prior
+        assert b[2].item() == pytest.approx(-np.log((1 - PRIOR) / PRIOR))
+        assert not torch.equal(w[2], ow[2])
     assert torch.equal(net.stem[0][0].weight, old.stem[0][0].weight)
 
 
