@@ -32,7 +32,8 @@ BAND_COLOURS = np.array(
 )
 LEAD_BGR = np.array((178, 178, 184), np.float32)
 
-# Which class each kind belongs to; the class names are the dataset's contract (CAP=0, RES=1).
+# Which class each kind belongs to by default (scene.py kind_classes; look.classes names others);
+# the class names are the dataset's contract (CAP=0, RES=1).
 KIND_CLASS = {
     "resistor": "RES",
     "electrolytic_lying": "CAP",
@@ -63,10 +64,6 @@ class Part:
     lead_kink_at: float = 0.5
     lead_scales: tuple[float, ...] = ()
     print_seed: int = -1  # look=tray: a can's printed text and gloss from this seed; -1: none
-
-    @property
-    def label(self) -> str:
-        return KIND_CLASS[self.kind]
 
     def extent(self) -> float:
         """Radius around the centre that holds every drawn pixel, shadow included."""
