@@ -3,21 +3,24 @@
 # here is DIODE" (README "Add your own kind of part"): the run it starts from keeps what it knew,
 # its real and tray frames train beside the new ones, and the new class gets a heat channel.
 #   python -m pickplace.train +experiment=teach data.classes=[CAP,RES,DIODE] \
-#     data.sets.new.root=data/diodes task.init=experiments/runs/heatnet_cell
+#     data.sets.new.root=data/diodes data.sets.new.audit=experiments/studio/diodes.audit.json \
+#     task.init=experiments/runs/heatnet_cell
 defaults:
   - /data@data.sets.new: yolo    # data.sets.new: the captured frames (a studio dataset)
   - override /task: detect       # data=mix (real + tray), model=heatnet, optim=adamw
   - _self_
 
 data:
+  classes: ???                   # the classes it knew and the new one, e.g. [CAP,RES,DIODE]: required
   sets:                          # every set trains the mix's classes (the mix checks they agree)
     real: {classes: "${data.classes}"}
     tray: {classes: "${data.classes}"}
     new:
       classes: "${data.classes}"
       root: ???                  # the captured dataset's root: required
-      audit: experiments/studio/yolo.audit.json  # the studio's boxes for it (studio.audit of
-                                 #   data=yolo): the frames are unlabelled, the audit boxes them
+      audit: experiments/studio/yolo.audit.json  # the studio's boxes for it (its studio.audit:
+                                 #   experiments/studio/<the capture's data.name>.audit.json); the
+                                 #   frames are unlabelled, the audit boxes them
       px_per_cm: 40.0            # the camera's scale on those frames (the tray's nominal 40)
       holdout: 0.0               # a few frames: every one teaches
 

@@ -40,11 +40,12 @@ def data_from(cfg: DictConfig):
     if "root" not in cfg.data:  # data=mix: several roots
         raise UserError(f"data={cfg.data.name}: the studio serves one dataset; choose one of its "
                         "sets' data configs")
-    there = any((Path(b) / str(cfg.data.root) / "data.yaml").is_file() for b in (Path.cwd(), REPO))
+    given = Path(str(cfg.data.root)).expanduser()
+    there = any((Path(b) / given / "data.yaml").is_file() for b in (Path.cwd(), REPO))
     if cfg.page in ("cell", "calibrate") and not there:
         return None  # the Cell page alone: no dataset is made for it
     if cfg.page == "capture" and cfg.data.name not in (*MADE, "partscounter") and not there:
-        new_dataset(Path(str(cfg.data.root)), list(cfg.data.classes))
+        new_dataset(given, list(cfg.data.classes))
     root = resolve_root(cfg.data.root, cfg.data.name)
     try:
         fixed = read_proposals(s.proposals) if s.proposals is not None else None

@@ -59,12 +59,14 @@ def start_from(cfg: DictConfig, net: HeatNet, channels: list[str]) -> str:
         raise UserError(f"task.init={p}: not a readable checkpoint ({e})") from None
     if not isinstance(ck, dict) or ck.get("task") != "detect":
         raise UserError(f"task.init={p}: not a task=detect run (heatnet) checkpoint")
-    was = ck["config"]["model"]
+    was = (ck.get("config") or {}).get("model") or {}
     for k in ARCH:
         if was.get(k) != OmegaConf.to_container(cfg.model, resolve=True).get(k):
             raise UserError(f"task.init={p}: its model.{k}={was.get(k)} but this run's is "
                             f"{cfg.model[k]}; train with the same model settings")
-    old, sd = list(ck["channels"]), dict(ck["state_dict"])
+    old, sd = list(ck.get("channels", ck.get("classes", []))), dict(ck.get("state_dict", {}))
+    if "head.weight" not in sd:
+        raise UserError(f"task.init={p}: a checkpoint without heatnet's weights")
     k_old, k = len(old), len(channels)
     w, b = net.head.weight.detach().clone(), net.head.bias.detach().clone()
     # a new class starts from the OTHER channel where it had one (the new part was "neither
@@ -76,7 +78,11 @@ def start_from(cfg: DictConfig, net: HeatNet, channels: list[str]) -> str:
             w[i], b[i] = sd["head.weight"][j], sd["head.bias"][j]
     w[k:], b[k:] = sd["head.weight"][k_old:], sd["head.bias"][k_old:]
     sd["head.weight"], sd["head.bias"] = w, b
-    net.load_state_dict(sd)
+    try:
+        net.load_state_dict(sd)
+    except RuntimeError as e:  # a layer of another shape: not this run's architecture
+        raise UserError(f"task.init={p}: its weights do not fit this model "
+                        f"({str(e).splitlines()[-1].strip()})") from None
     new = [c for c in channels if c not in old]
     gone = [c for c in old if c not in channels]
     return (f"detect: starting from {p} (channels {', '.join(old)})"
@@ -133,6 +139,8 @@ def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, 
         # A dataset scores the classes it names (one that never named DIODE has none to score).
         names = read_data_yaml(root)["names"]
         own = [c for c in classes if c in (names.values() if isinstance(names, dict) else names)]
+        if not own:  # a held-out set of none of the classes scores nothing
+            continue
         lab = {k: [c for c in v if c in own] for k, v in lab.items()}
         scenes += evaluate_split(recs, root, split, own, "prefix", lab, only=set(lab),
                                  audit=frames[idx[0]].audit).scenes

@@ -108,6 +108,9 @@ def test_start_from_keeps_every_channel_it_had_and_starts_the_new_one(two_sets, 
     ("dir", {"task": "detect", "config": {"model": {"channels": [8, 8, 8, 8], "blocks": 0,
                                                     "px_per_cm": 20.0}}},
      "its model.channels=[8, 8, 8, 8] but this run's is [4, 8, 8, 8]"),
+    ("dir", {"task": "detect", "config": {"model": {"channels": [4, 8, 8, 8], "blocks": 0,
+                                                    "px_per_cm": 20.0}}},
+     "a checkpoint without heatnet's weights"),
 ])
 def test_a_bad_run_to_start_from_is_one_line(two_sets, tmp_path, init, ck, says):
     if ck is not None:

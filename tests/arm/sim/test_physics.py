@@ -17,6 +17,7 @@ from pickplace.arm.sim.physics import PhysicsWorld
 from pickplace.arm.sim.process import scene_objects
 from pickplace.data.synth import SynthConfig
 from pickplace.data.synth.generate import scene_layout, scene_seeds
+from pickplace.data.synth.parts import KIND_CLASS
 from tests.arm.conftest import BINS, HEIGHTS
 from tests.conftest import compose_cfg
 
@@ -58,7 +59,7 @@ def planned_points() -> list[tuple[float, float, float, float]]:
     s = cfg.look.px_per_cm
     pts = [(*arm.home, 0.0)] + [(*b, 0.0) for b in arm.bins.values()]
     for n, seed in zip(counts, seeds, strict=True):
-        dets = [{"label": p.label, "score": 1.0, "center_cm": [p.cx / s, p.cy / s],
+        dets = [{"label": KIND_CLASS[p.kind], "score": 1.0, "center_cm": [p.cx / s, p.cy / s],
                  "angle_deg": math.degrees(p.angle)} for p in scene_layout(cfg, n, seed).parts]
         picks, _ = plan(dets, tr, dict(arm.bins), HEIGHTS, 3000.0, 3000.0, 0.5, 0.0, True,
                         tuple(arm.limits.a), 0.0)
