@@ -148,8 +148,11 @@ cell: $(VENV) checkpoints/demo/pickplace.json
 checkpoints/demo/pickplace.json: | $(VENV)
 	$(PY) -m pickplace.demo $(PYFLAGS)
 
+# TensorBoard on this machine only (127.0.0.1, as the studio); to share it on a trusted network,
+# `make tb TB_HOST=0.0.0.0` (TensorBoard has no login: anyone who reaches the port sees every run).
+TB_HOST ?= 127.0.0.1
 tb: $(VENV)
-	$(PY) -m tensorboard.main --logdir experiments --bind_all
+	$(PY) -m tensorboard.main --logdir experiments --host $(TB_HOST)
 
 clean:
 	rm -rf data/synthetic data/cache experiments/runs experiments/sweeps experiments/extract experiments/demo experiments/cnn experiments/real outputs multirun .pytest_cache .ruff_cache
