@@ -155,4 +155,4 @@ tb: $(VENV)
 	$(PY) -m tensorboard.main --logdir experiments --host $(TB_HOST)
 
 clean:
-	rm -rf data/synthetic data/cache experiments/runs experiments/sweeps experiments/extract experiments/demo experiments/cnn experiments/real outputs multirun .pytest_cache .ruff_cache
+	rm -rf data/synthetic data/cache checkpoints/demo experiments/runs experiments/sweeps experiments/extract experiments/demo experiments/cnn experiments/real outputs multirun .pytest_cache .ruff_cache
