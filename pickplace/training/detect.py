@@ -137,8 +137,8 @@ def score(frames: list[DetectFrame], outs, classes, thr, ppcm_net) -> dict[str, 
         # An audited set is scored on its audit, the labels it trained on (and the thresholds
         # are chosen on them), not on the labels as shipped.
         # A dataset scores the classes it names (one that never named DIODE has none to score).
-        names = read_data_yaml(root)["names"]
-        own = [c for c in classes if c in (names.values() if isinstance(names, dict) else names)]
+        names = read_data_yaml(root)["names"]  # a list
+        own = [c for c in classes if c in names]
         if not own:  # a held-out set of none of the classes scores nothing
             continue
         lab = {k: [c for c in v if c in own] for k, v in lab.items()}

@@ -114,7 +114,7 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
             raise UserError(f"{where}: {e}") from None
         split = str(d[split_key])
         names = read_data_yaml(root)["names"]
-        named = set(names.values() if isinstance(names, dict) else names)
+        named = set(names)  # read_data_yaml gives the names as a list
         names_other = OTHER in named
         unnamed = [c for c in classes if c not in named]
         unsure = np.array([c in unnamed or c == OTHER for c in channels], bool) \
