@@ -15,10 +15,9 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from pickplace import CONFIG_DIR  # entry points and tests import it from here
 from pickplace.errors import ConfigError, UserError  # UserError: older scripts import it here
 from pickplace.schema import check, check_outputs
-
-CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
 
 
 def fail(prog: str, message: str) -> None:

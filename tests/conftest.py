@@ -65,6 +65,26 @@ def tiny_export(root: Path, work: Path) -> Path:
     return work / "exp"
 
 
+@pytest.fixture(scope="session")
+def small_export(tmp_path_factory) -> Path:
+    """A trained MLP export with its reject (OTHER photos in training), as `make demo` makes
+    checkpoints/demo but small, and one scene of 8 parts and 2 distractors beside it
+    (`exp/../ds/images/scenes/scene_000.jpg`): built once per session."""
+    from pickplace.data.synth import SynthConfig, build, write
+
+    base = tmp_path_factory.mktemp("small_export")
+    cfg = SynthConfig(n_train=60, n_train_other=30, n_scenes=1, n_scene_objects=8,
+                      touch_share=0.0, distractors_per_scene=2)
+    root = write(cfg, build(cfg), base / "ds")
+    r = run_module("pickplace.train", f"data.root={root}", f"hydra.run.dir={base}/run",
+                   f"cache_dir={base}/cache", "hidden=12", "optim.iters=800", "optim.passes=1",
+                   "folds=2", "progress=false", "log_every=200")
+    assert r.returncode == 0, r.stderr
+    r = run_module("pickplace.export", f"run={base}/run", f"out={base}/exp")
+    assert r.returncode == 0, r.stderr
+    return base / "exp"
+
+
 def _train_config(overrides: list[str]) -> dict:
     cfg = compose_cfg("train", overrides)
     return OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]),

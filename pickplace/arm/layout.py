@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from importlib.util import find_spec
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -60,6 +61,9 @@ def arm_from(cfg: DictConfig) -> dict[str, Any]:
         raise UserError(f"arm.protocol={arm['protocol']!r}: choose one of {', '.join(NAMES)}")
     if arm["port"] == "sim" and arm["protocol"] not in ("grbl", "acl"):
         raise UserError(f"arm.protocol={arm['protocol']}: the simulator speaks grbl and acl")
+    if arm["port"] == "sim" and arm.get("world") == "physics" and not find_spec("pybullet"):
+        raise UserError("arm.world=physics needs pybullet, which the base install leaves out: "
+                        "pip install 'pickplace[sim]'")
     try:
         make_protocol(arm["protocol"], settings_for(arm))
     except (TypeError, ValueError) as e:

@@ -7,12 +7,13 @@ from pathlib import Path
 
 from omegaconf import DictConfig, ListConfig
 
+from pickplace import CONFIG_DIR
 from pickplace.data.synth.generate import SynthConfig
 from pickplace.data.synth.scene import Look, as_classes, as_kinds
 from pickplace.data.synth.tray import TrayLook
 from pickplace.errors import UserError
 
-CONFIGS = Path(__file__).resolve().parents[3] / "configs"
+CONFIGS = Path(CONFIG_DIR)
 
 
 def config_from(cfg: DictConfig) -> SynthConfig:
