@@ -3,7 +3,7 @@ PY      := .venv/bin/python
 VENV    := .venv/.installed
 PYFLAGS ?=
 
-.PHONY: install demo test lint data train table1 cnn real extract bench sim2real detect cell tb clean
+.PHONY: install demo test lint docs docs-serve data train table1 cnn real extract bench sim2real detect cell tb clean
 
 install: $(VENV)
 
@@ -23,6 +23,15 @@ test: $(VENV)
 
 lint: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
+
+# The manual as a site (mkdocs.yml, docs/): --strict fails on a broken link or anchor, a page left
+# out of the nav or an included results file that is missing. CI builds it; docs-serve shows it
+# at http://127.0.0.1:8000/ while you edit.
+docs: $(VENV)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --quiet
+
+docs-serve: $(VENV)
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs serve --dev-addr 127.0.0.1:8000
 
 # The built-in synthetic workspaces (look=paper, the default, and look=tray), each with a montage,
 # an annotated scene, and the gap to the real photos: their crops side by side and body sizes.
@@ -108,7 +117,9 @@ real: $(VENV)
 extract: $(VENV)
 	$(PY) -m pickplace.extract source=data/synthetic extractor=robust out=experiments/extract/scenes.jsonl save_images=true debug=true
 
-# Every speed and accuracy claim of the README, each printed side by side with its baseline.
+# The speed and accuracy benchmarks that run in minutes, each printed side by side with its
+# baseline. The long ones are their own targets: make table1, cnn, real, sim2real, detect, cell
+# (and benchmarks/teach.py); docs/figures.md lists every figure with its command.
 # predict and deploy need an export: the demo's (made by `make demo` when missing).
 bench: $(VENV) checkpoints/demo/pickplace.json
 	$(PY) benchmarks/synth.py
@@ -155,4 +166,4 @@ tb: $(VENV)
 	$(PY) -m tensorboard.main --logdir experiments --host $(TB_HOST)
 
 clean:
-	rm -rf data/synthetic data/cache checkpoints/demo experiments/runs experiments/sweeps experiments/extract experiments/demo experiments/cnn experiments/real outputs multirun .pytest_cache .ruff_cache
+	rm -rf data/synthetic data/cache checkpoints/demo experiments/runs experiments/sweeps experiments/extract experiments/demo experiments/cnn experiments/real outputs multirun site build .pytest_cache .ruff_cache

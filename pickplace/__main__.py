@@ -11,6 +11,8 @@ from __future__ import annotations
 import runpy
 import sys
 
+from pickplace.errors import missing_extra
+
 # mode -> (module, what it does); the order is the flow's.
 MODES = {
     "synth": ("pickplace.data.synth", "make a synthetic workspace (configs/synth.yaml)"),
@@ -27,8 +29,6 @@ MODES = {
     "studio": ("pickplace.studio", "label, review, capture and run the cell in the browser"),
     "demo": ("pickplace.demo", "the whole flow on the built-in data, end to end"),
 }
-TRAIN_ONLY = {"torch", "torchvision", "tensorboard", "matplotlib", "scipy", "onnx", "tqdm"}
-SIM_ONLY = {"pybullet", "pybullet_data", "pybullet_utils"}
 
 
 def usage() -> str:
@@ -51,15 +51,12 @@ def main(argv: list[str] | None = None) -> None:
     sys.argv = [f"pickplace {mode}", *rest]
     try:
         runpy.run_module(module, run_name="__main__", alter_sys=True)
-    except ModuleNotFoundError as e:
-        top = (e.name or "").split(".")[0]
-        extra = "train" if top in TRAIN_ONLY else "sim" if top in SIM_ONLY else None
-        if extra is None:
+    except ModuleNotFoundError as e:  # at import: a mode whose module needs an extra
+        line = missing_extra(e)
+        if line is None:
             raise
-        print(f"pickplace {mode}: error: needs {top}, which the base install leaves out: "
-              f"pip install 'pickplace[{extra}]'", file=sys.stderr)
+        print(f"pickplace {mode}: error: {line}", file=sys.stderr)
         raise SystemExit(2) from None
-
 
 if __name__ == "__main__":
     main()

@@ -16,7 +16,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace import CONFIG_DIR  # entry points and tests import it from here
-from pickplace.errors import ConfigError, UserError  # UserError: older scripts import it here
+from pickplace.errors import ConfigError, UserError, missing_extra  # UserError: old scripts
 from pickplace.schema import check, check_outputs
 
 
@@ -242,5 +242,10 @@ def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str
         except (UserError, FileNotFoundError, PermissionError) as e:
             _drop_empty_run_dir()
             fail(prog, str(e))
+        except ModuleNotFoundError as e:  # a lazy import of what an extra brings (plots...)
+            if missing_extra(e) is None:
+                raise
+            _drop_empty_run_dir()
+            fail(prog, missing_extra(e))
 
     _run()

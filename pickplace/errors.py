@@ -17,3 +17,21 @@ class UserError(PickplaceError):
 
 class ConfigError(UserError):
     """A config value out of its range or of the wrong type; the message names the key."""
+
+
+# What the base install (`pip install pickplace`) leaves out, by the extra that brings it.
+EXTRAS = {
+    "train": ("torch", "torchvision", "tensorboard", "matplotlib", "scipy", "onnx", "tqdm"),
+    "sim": ("pybullet", "pybullet_data", "pybullet_utils"),
+}
+
+
+def missing_extra(e: ModuleNotFoundError) -> str | None:
+    """The one line for a module an extra brings (`needs torch ...: pip install
+    'pickplace[train]'`), or None when the missing module is none of theirs (a real bug)."""
+    top = (e.name or "").split(".")[0]
+    for extra, modules in EXTRAS.items():
+        if top in modules:
+            return (f"needs {top}, which the base install leaves out: "
+                    f"pip install 'pickplace[{extra}]'")
+    return None

@@ -1,7 +1,7 @@
-"""The README's bad-input table, run row by row as printed: each command in a fresh folder laid
-out as the table says (`notadir.jpg` a file, `ro/` a folder nobody may write, ...), its exit
-status and its stderr compared with the row, character for character. A row with exit 2 must
-also leave that folder exactly as it was: nothing written, nothing renamed."""
+"""The bad-input table of docs/bad-input.md, run row by row as printed: each command in a fresh
+folder laid out as the table says (`notadir.jpg` a file, `ro/` a folder nobody may write, ...),
+its exit status and its stderr compared with the row, character for character. A row with exit 2
+must also leave that folder exactly as it was: nothing written, nothing renamed."""
 
 from __future__ import annotations
 
@@ -24,8 +24,8 @@ START, END = "<!-- bad-input table -->", "<!-- end of the bad-input table -->"
 
 
 def rows() -> list[tuple[str, str, int, str]]:
-    """(case, command, exit status, stderr) of each row of the README's table."""
-    text = (ROOT / "README.md").read_text()
+    """(case, command, exit status, stderr) of each row of the docs' table."""
+    text = (ROOT / "docs" / "bad-input.md").read_text()
     body = text[text.index(START) + len(START):text.index(END)]
     out = []
     for line in body.strip().splitlines()[2:]:  # past the header and its rule
@@ -47,7 +47,7 @@ def stock(tmp_path_factory):
 
 
 def _desk(stock: Path, where: Path) -> Path:
-    """The folder a row runs in; the README's table says what each name in it is."""
+    """The folder a row runs in; the docs' table says what each name in it is."""
     where.mkdir()
     shutil.copytree(stock / "data" / "small", where / "data" / "small")
     shutil.copytree(stock / "work" / "mlp", where / "exp")

@@ -1,4 +1,4 @@
-"""pickplace/schema/tables.py: rules the README states, held by the command line."""
+"""pickplace/schema/tables.py: rules docs/bad-input.md states, held by the command line."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""The README's "label a new dataset" recipe, for real: photos with no label files and a
-data.yaml of new class names, boxed through the studio's API into its audit file, then
+"""The "label a new dataset" recipe of docs/own-data.md, for real: photos with no label files
+and a data.yaml of new class names, boxed through the studio's API into its audit file, then
 `python -m pickplace.train ... data.audit=` trains on exactly those boxes."""
 
 from __future__ import annotations
