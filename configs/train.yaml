@@ -8,8 +8,10 @@ defaults:
   - optim: gd                # gd (the paper) | cg | lbfgs | adam
   - extractor: robust        # cuts the crops when data.crops=extractor (paper: 96.5 % CV, robust 99.0 %)
   - task: classify           # classify (crops: the paper) | detect (heatnet on whole frames)  (after the groups it overrides)
-  - override hydra/job_logging: stdout  # the run folder holds metrics.json and TensorBoard events
   - _self_
+  - hparams_search: null     # mlp | heatnet: an Optuna search (configs/hparams_search/), no -m needed
+                             #   (after _self_: its settings override this file's)
+  - override hydra/job_logging: stdout  # the run folder holds metrics.json and TensorBoard events
 
 hidden: 25                   # hidden units of the MLP (the paper's best: 25)
 lam: 1.0                     # the cost's lambda (eq. 8); ex4's value, the paper gives none
@@ -32,7 +34,7 @@ hydra:
     config:
       override_dirname:      # sweep job folders are named by the swept settings, not by paths
         exclude_keys: [data.root, data.sets.real.root, data.sets.tray.root, cache_dir, progress,
-                       device, log_every, hydra.sweep.dir]   # (data.sets.*: data=mix's roots)
+                       device, log_every, hydra.sweep.dir, hparams_search]   # (data.sets.*: data=mix's roots)
   run:
     dir: experiments/runs/${now:%Y-%m-%d_%H-%M-%S}_${data.name}_${model.name}_h${hidden}
   sweep:

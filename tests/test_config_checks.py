@@ -246,7 +246,7 @@ def test_the_messages_say_what_is_expected():
 
 # The config groups each command composes, and a value a group option needs to be complete.
 GROUPS = {
-    "train": ["data", "preprocess", "model", "optim", "extractor"],
+    "train": ["data", "preprocess", "model", "optim", "extractor", "hparams_search"],
     "extract": ["extractor", "workspace"],
     "predict": ["extractor", "workspace"],
     "deploy": ["arm", "extractor", "workspace"],

@@ -102,10 +102,12 @@ def best_by_paper_rule(rows: list[dict]) -> dict:
 
 
 def collect(sweep_dir: Path) -> list[dict]:
-    """One row per finished job of a sweep folder."""
+    """One row per finished classifier job of a sweep folder."""
     rows = []
     for p in sorted(Path(sweep_dir).glob("*/metrics.json")):
         m = json.loads(p.read_text())
+        if "cv_accuracy_mean" not in m:  # a task=detect job: Table 1 is the classifier's
+            continue
         c = m["config"]
         rows.append(
             {
