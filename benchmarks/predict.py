@@ -54,13 +54,13 @@ OURS = first_frame_script("predictor", "Predictor")
 TORCH = """
 import sys, json, cv2, torch
 cv2.setNumThreads(1); torch.set_num_threads(1)
-from pickplace.export import build_model, load_checkpoint
+from pickplace.training.checkpoint import load, network
 from pickplace.vision.extractors import make_extractor
 from pickplace.vision.grayscale import rgb2gray
 from pickplace.vision.image import read_image
 from pickplace.vision.preprocess import preprocess
 meta = json.load(open(sys.argv[1] + "/pickplace.json"))
-net = build_model(load_checkpoint(meta["source_run"]))
+net = network(load(meta["source_run"]))
 ex = make_extractor(meta["extractor"], meta["workspace"]["px_per_cm"])
 img = read_image(sys.argv[2]); g = rgb2gray(img)
 import numpy as np
@@ -89,13 +89,12 @@ def torch_detector(weights: str):
     own scaling, padding and decoding: only the net's runtime differs from ours."""
     import torch
 
-    from pickplace.export import load_checkpoint
     from pickplace.models.heatnet import HeatNetOutputs
     from pickplace.runtime.detector import DetectPredictor
-    from pickplace.training.detect_export import build_heatnet
+    from pickplace.training.checkpoint import load, network
 
     meta = json.loads((Path(weights) / "pickplace.json").read_text())
-    net = HeatNetOutputs(build_heatnet(load_checkpoint(Path(meta["source_run"])))).eval()
+    net = HeatNetOutputs(network(load(Path(meta["source_run"])))).eval()
 
     class Session:  # the one onnxruntime call DetectPredictor makes, answered by torch
         def run(self, names, feeds):

@@ -126,10 +126,9 @@ def untrained_exports(base: Path) -> dict[str, Path]:
     tests/conftest.py's recipe, but the heatnet at its configured size."""
     import torch
 
-    from pickplace.export import export
     from pickplace.models import MLP
     from pickplace.models.heatnet import HeatNet
-    from pickplace.training.detect_export import export_detector
+    from pickplace.training.export import export, export_checkpoint
 
     torch.manual_seed(0)
     torch.set_num_threads(1)
@@ -149,7 +148,7 @@ def untrained_exports(base: Path) -> dict[str, Path]:
     dk = {"state_dict": net.state_dict(), "classes": classes, "config": dcfg,
           "px_per_cm": float(m["px_per_cm"]), "thresholds": {c: 0.3 for c in classes},
           "metrics": {"steps": 0, "held_out": None, "train_seconds": 0.0}}
-    heat = export_detector(dk, base / "run", base / "heatnet", 17, None)
+    heat = export_checkpoint({**dk, "task": "detect"}, base / "run", base / "heatnet")
     return {"classifier": mlp, "heatnet": heat}
 
 

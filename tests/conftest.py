@@ -96,10 +96,9 @@ def untrained_exports(base: Path) -> dict[str, Path]:
     by the export code) but untrained: for tests of what an export reads, not of its aim."""
     import torch
 
-    from pickplace.export import export
     from pickplace.models import MLP
     from pickplace.models.heatnet import HeatNet
-    from pickplace.training.detect_export import export_detector
+    from pickplace.training.export import export, export_checkpoint
 
     torch.manual_seed(0)
     cfg = _train_config([])
@@ -116,7 +115,7 @@ def untrained_exports(base: Path) -> dict[str, Path]:
     dk = {"state_dict": HeatNet(2, (4, 8, 8, 8), 0).state_dict(), "classes": ["CAP", "RES"],
           "config": dcfg, "px_per_cm": 20.0, "thresholds": {"CAP": 0.3, "RES": 0.3},
           "metrics": {"steps": 0, "held_out": None, "train_seconds": 0.0}}
-    heat = export_detector(dk, base / "run", base / "heatnet", 17, None)
+    heat = export_checkpoint({**dk, "task": "detect"}, base / "run", base / "heatnet")
     return {"mlp": mlp, "heatnet": heat}
 
 

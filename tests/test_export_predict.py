@@ -10,8 +10,8 @@ import torch
 
 from pickplace.data.synth import SynthConfig, build, write
 from pickplace.detections import read_jsonl
-from pickplace.export import build_model, load_checkpoint
 from pickplace.runtime.bundle import BundleError, load_bundle
+from pickplace.training import checkpoint
 from tests.conftest import run_module, run_without_torch
 
 
@@ -50,7 +50,7 @@ def trained(tmp_path_factory):
 @pytest.mark.parametrize("model", ["mlp", "cnn"])
 def test_onnx_matches_torch_within_1e_5(trained, model):
     run, exp = trained[model]
-    net = build_model(load_checkpoint(run))
+    net = checkpoint.network(checkpoint.load(run))
     x = torch.rand(64, 1, 20, 20, generator=torch.Generator().manual_seed(1))
     x[:8] = 1.0  # white crops, the Model 2 background
     with torch.no_grad():
@@ -65,7 +65,7 @@ def test_onnx_matches_torch_within_1e_5(trained, model):
 def test_metadata_carries_the_training_settings(trained):
     run, exp = trained["mlp"]
     meta = json.loads((exp / "pickplace.json").read_text())
-    ck = load_checkpoint(run)
+    ck = checkpoint.load(run)
     assert meta["classes"] == ["CAP", "RES"] and meta["preprocess"] == ck["preprocess"]
     assert meta["extractor"] == ck["config"]["extractor"]
     assert meta["workspace"]["px_per_cm"] == pytest.approx(96 / 2.54)
@@ -198,8 +198,8 @@ def test_export_of_a_run_without_a_model_is_one_line(tmp_path):
 
 
 def test_subnormal_weights_are_flushed_and_change_no_output():
-    from pickplace.export import flush_denormals
     from pickplace.models.cnn import SmallCNN
+    from pickplace.training.classify_export import flush_denormals
 
     torch.manual_seed(0)
     net = SmallCNN(2, (4, 8), 20).eval()

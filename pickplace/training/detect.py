@@ -26,9 +26,10 @@ from pickplace.detections import OTHER
 from pickplace.errors import UserError
 from pickplace.evaluation.load import evaluate_split
 from pickplace.evaluation.score import Evaluation, per_class, ratio
+from pickplace.models import build
 from pickplace.models.heatnet import HeatNet, focal_loss, reg_loss
 from pickplace.runtime.detector import heat_channels, net_input, records
-from pickplace.training import distributed
+from pickplace.training import checkpoint, distributed
 from pickplace.training.detect_data import DetectFrame, batch, load_frames
 from pickplace.training.kfold import device_of
 from pickplace.vision.locate import WorkspaceSpec
@@ -36,8 +37,14 @@ from pickplace.vision.locate import WorkspaceSpec
 GRID = np.round(np.arange(0.05, 0.95, 0.05), 2)  # candidate peak thresholds
 
 
+def detect_arch(cfg: DictConfig, n_channels: int) -> dict:
+    """heatnet's network (`models.build`) for this config: what model.pt records."""
+    return {"name": "heatnet", "n_out": n_channels, "channels": list(cfg.model.channels),
+            "blocks": int(cfg.model.blocks)}
+
+
 def make_net(cfg: DictConfig, n_classes: int) -> HeatNet:
-    return HeatNet(n_classes, tuple(cfg.model.channels), int(cfg.model.blocks))
+    return build(detect_arch(cfg, n_classes))
 
 
 ARCH = ("channels", "blocks", "px_per_cm")  # what a run to start from must share with this one
@@ -49,15 +56,9 @@ def start_from(cfg: DictConfig, net: HeatNet, channels: list[str]) -> str:
     OTHER channel (task.init_new=other) or as a fresh head starts (fresh).
     Returns the line that says so."""
     p = Path(str(cfg.task.init))
+    ck = checkpoint.load(p, "task.init", "give a task=detect run folder")
     p = p / "model.pt" if p.is_dir() else p
-    if not p.is_file():
-        raise UserError(f"task.init={cfg.task.init}: no model.pt there (give a task=detect run "
-                        "folder)")
-    try:
-        ck = torch.load(p, map_location="cpu", weights_only=False)
-    except Exception as e:  # any unreadable file is the user's to fix
-        raise UserError(f"task.init={p}: not a readable checkpoint ({e})") from None
-    if not isinstance(ck, dict) or ck.get("task") != "detect":
+    if ck["task"] != "detect":
         raise UserError(f"task.init={p}: not a task=detect run (heatnet) checkpoint")
     was = (ck.get("config") or {}).get("model") or {}
     for k in ARCH:
@@ -285,6 +286,7 @@ def train_detector(cfg: DictConfig, writer=None, log=print) -> dict[str, Any]:
     net = net.cpu().eval()
     return {
         "task": "detect",
+        "arch": detect_arch(cfg, len(channels)),
         "model": "heatnet",
         "state_dict": net.state_dict(),
         "classes": classes,
@@ -316,10 +318,7 @@ def save(run_dir: Path, ck: dict) -> None:
         write_file(run_dir / ("holdout.txt" if k == "data" else f"holdout_{k}.txt"),
                    "".join(n + "\n" for n in names).encode())
 
-    def pt(f):
-        torch.save(ck, f)
-
-    write_file(run_dir / "model.pt", pt)
+    checkpoint.save(run_dir / "model.pt", ck)
     m = {**ck["metrics"], "classes": ck["classes"], "thresholds": ck["thresholds"],
          "config": ck["config"]}
     write_file(run_dir / "metrics.json", (json.dumps(m, indent=1, default=float) + "\n").encode())

@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from pickplace.data.folds import kfold
 from pickplace.errors import UserError
-from pickplace.models import MLP, SmallCNN
+from pickplace.models import MLP, build
 from pickplace.training import trainers
 from pickplace.training.batched_gd import Job, train_gd
 from pickplace.training.data import TrainData
@@ -99,14 +99,22 @@ def make_folds(cfg: DictConfig, data: TrainData) -> list[np.ndarray]:
         raise UserError(str(e)) from None
 
 
-def make_model(cfg: DictConfig, hidden: int, n_in: int, n_out: int, seed: int):
-    g = torch.Generator().manual_seed(seed)
+def classify_arch(cfg: DictConfig, hidden: int, n_in: int, n_out: int) -> dict:
+    """The classifier's network (`models.build`) for this config: what model.pt records."""
     if cfg.model.name == "mlp":
-        return MLP(n_in, hidden, n_out, init=str(cfg.model.init), generator=g)
+        return {"name": "mlp", "n_in": n_in, "hidden": int(hidden), "n_out": n_out}
     if cfg.model.name == "cnn":
-        torch.manual_seed(seed)
-        return SmallCNN(n_out, tuple(cfg.model.channels), int(round(math.sqrt(n_in))))
+        return {"name": "cnn", "n_out": n_out, "channels": list(cfg.model.channels),
+                "size": int(round(math.sqrt(n_in)))}
     raise UserError(f"model={cfg.model.name!r}: choose mlp or cnn")
+
+
+def make_model(cfg: DictConfig, hidden: int, n_in: int, n_out: int, seed: int):
+    arch = classify_arch(cfg, hidden, n_in, n_out)
+    if arch["name"] == "mlp":
+        return build(arch, init=str(cfg.model.init), generator=torch.Generator().manual_seed(seed))
+    torch.manual_seed(seed)  # the CNN's layers draw from the global generator
+    return build(arch)
 
 
 def _check_finite(rows: list[dict], what: str) -> None:

@@ -10,13 +10,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pickplace.atomic import write_file
-from pickplace.training import reject, trainers
+from pickplace.training import checkpoint, reject, trainers
 from pickplace.training.data import TrainData
-from pickplace.training.kfold import ConfigResult
+from pickplace.training.kfold import ConfigResult, classify_arch
 
 
 def confusion(y_true: np.ndarray, y_pred: np.ndarray, k: int) -> np.ndarray:
@@ -102,8 +101,11 @@ def sets_section(data: TrainData) -> dict[str, Any]:
 def save_checkpoint(
     path: Path, cfg: DictConfig, res: ConfigResult, data: TrainData, m: dict
 ) -> Path:
-    """model.pt: a plain dict (weights, config, classes, metrics), as in torchvision references."""
+    """model.pt of a classifier (training/checkpoint.py says the format)."""
+    size, k = int(cfg.preprocess.size), len(data.classes)
     ckpt = {
+        "task": "classify",
+        "arch": classify_arch(cfg, res.hidden, size * size, k),
         "model": cfg.model.name,
         "state_dict": res.final_state,
         "hidden": res.hidden,
@@ -114,7 +116,7 @@ def save_checkpoint(
         "config": OmegaConf.to_container(cfg, resolve=True),
         "metrics": {k: v for k, v in m.items() if k != "config"},
     }
-    return write_file(path, lambda f: torch.save(ckpt, f))
+    return checkpoint.save(path, ckpt)
 
 
 def cv_outputs(res: ConfigResult, data: TrainData) -> bytes:

@@ -155,7 +155,7 @@ def test_train_and_export_a_mix_end_to_end(sets, tmp_path):
     held = (run / "holdout_real.txt").read_text().split()
     assert len(held) == 2 * RUN and all((sets["real"] / "images" / "train" / n).is_file()
                                         for n in held)
-    from pickplace.export import export
+    from pickplace.training.export import export
 
     export(run, exp)  # in-process: a second interpreter start costs more than the export
     meta = json.loads((exp / "pickplace.json").read_text())

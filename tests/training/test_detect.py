@@ -130,13 +130,13 @@ def test_export_has_parity_and_predict_runs_it_without_torch(trained, exported, 
     import onnxruntime as ort
 
     from pickplace.models.heatnet import HeatNetOutputs
-    from pickplace.training.detect_export import build_heatnet
+    from pickplace.training.checkpoint import network
 
     x = torch.rand(1, 3, 144, 208, generator=torch.Generator().manual_seed(3))
     sess = ort.InferenceSession(str(work / "exp" / "model.onnx"))
     got = sess.run(["heat", "reg"], {"frame": x.numpy()})
     with torch.no_grad():
-        want = HeatNetOutputs(build_heatnet(ck)).eval()(x)
+        want = HeatNetOutputs(network(ck)).eval()(x)
     assert got[0].shape == (1, 3, 36, 52) and got[1].shape == (1, 6, 36, 52)
     for g, w in zip(got, want, strict=True):
         np.testing.assert_allclose(g, w.numpy(), atol=1e-4)

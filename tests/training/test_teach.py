@@ -83,7 +83,8 @@ def test_start_from_keeps_every_channel_it_had_and_starts_the_new_one(two_sets, 
     torch.manual_seed(1)
     old = HeatNet(3, (4, 8, 8, 8), 0)
     cfg = _cfg(two_sets, f"task.init={tmp_path}", f"task.init_new={init_new}")
-    ck = {"task": "detect", "channels": ["CAP", "RES", "OTHER"], "state_dict": old.state_dict(),
+    ck = {"task": "detect", "classes": ["CAP", "RES"], "channels": ["CAP", "RES", "OTHER"],
+          "state_dict": old.state_dict(),
           "config": {"model": {"channels": [4, 8, 8, 8], "blocks": 0, "px_per_cm": 20.0}}}
     torch.save(ck, tmp_path / "model.pt")
     net = make_net(cfg, 4)
@@ -102,15 +103,20 @@ def test_start_from_keeps_every_channel_it_had_and_starts_the_new_one(two_sets, 
     assert torch.equal(net.stem[0][0].weight, old.stem[0][0].weight)
 
 
+KEYS = {"state_dict": {}, "classes": ["CAP", "RES"]}  # what checkpoint.load asks of any file
+
+
 @pytest.mark.parametrize("init, ck, says", [
     ("missing", None, "no model.pt there"),
-    ("dir", {"task": "classify"}, "not a task=detect run"),
-    ("dir", {"task": "detect", "config": {"model": {"channels": [8, 8, 8, 8], "blocks": 0,
-                                                    "px_per_cm": 20.0}}},
+    ("dir", {"task": "classify", **KEYS}, "not a task=detect run"),
+    ("dir", {"task": "detect", **KEYS, "config": {"model": {"channels": [8, 8, 8, 8],
+                                                            "blocks": 0, "px_per_cm": 20.0}}},
      "its model.channels=[8, 8, 8, 8] but this run's is [4, 8, 8, 8]"),
-    ("dir", {"task": "detect", "config": {"model": {"channels": [4, 8, 8, 8], "blocks": 0,
-                                                    "px_per_cm": 20.0}}},
+    ("dir", {"task": "detect", **KEYS, "config": {"model": {"channels": [4, 8, 8, 8],
+                                                            "blocks": 0, "px_per_cm": 20.0}}},
      "a checkpoint without heatnet's weights"),
+    ("dir", {"task": "detect", **KEYS, "version": 99}, "newer than this pickplace reads"),
+    ("dir", {"task": "detect"}, "not a pickplace checkpoint"),
 ])
 def test_a_bad_run_to_start_from_is_one_line(two_sets, tmp_path, init, ck, says):
     if ck is not None:
