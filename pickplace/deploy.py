@@ -59,7 +59,7 @@ def run(cfg: DictConfig) -> None:
                    bool(cfg.resume), bool(cfg["yes"]), cfg.scene, record,
                    tuple(truth) if truth is not None else None, given(cfg.workspace))
     try:
-        Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, predictor, lay.world).run(
+        Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, predictor, lay.bench()).run(
             todo, is_stream(cfg.source), skipped)
     except Faulted:  # the cell has said what stopped and how to resume
         raise SystemExit(3) from None

@@ -72,3 +72,22 @@ def test_the_walker_sees_an_import_inside_a_function(tmp_path):
     bad.parent.mkdir(parents=True)
     bad.write_text("def f():\n    from pickplace.evaluation.match import match\n")
     assert imported(bad) == {"evaluation"}
+
+
+def sim_imports(path: Path) -> set[str]:
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                 [node.module] if isinstance(node, ast.ImportFrom) and node.module else [])
+        out |= {n for n in names if n.startswith("pickplace.arm.sim")}
+    return out
+
+
+def test_the_real_cell_is_free_of_the_simulator():
+    """Only the one factory (Layout.bench) names the simulator; the cell, the console, the
+    runner and the protocols drive whatever controller they are given."""
+    arm = PKG / "arm"
+    users = {str(p.relative_to(arm)) for p in arm.rglob("*.py")
+             if "sim" not in p.relative_to(arm).parts and sim_imports(p)}
+    assert users == {"layout.py"}
+    assert sim_imports(arm / "layout.py") == {"pickplace.arm.sim.bench"}

@@ -30,19 +30,10 @@ from typing import Any
 import numpy as np
 
 from pickplace.arm import journal as jr
-from pickplace.arm import looks
 from pickplace.arm.limits import LimitError, Limits, check
 from pickplace.arm.planner import Heights, Transform, jaws_pick, job_id, plan
 from pickplace.arm.protocols import Protocol, make_protocol
 from pickplace.arm.runner import ArmFault, Runner
-from pickplace.arm.sim.process import (
-    SimProcess,
-    read_truth,
-    scene_objects,
-    score,
-    truth_for,
-    write_scene,
-)
 from pickplace.arm.source import Job
 from pickplace.arm.transport import Disconnected, Link, open_port
 from pickplace.arm.types import Pick
@@ -103,19 +94,11 @@ def open_arm(arm: Mapping[str, Any], yes: bool):
 
 
 class Session:
-    """A connection to one controller (a sim process, or a real port's `port`, opened and
-    confirmed by `open_arm`): hello, home."""
+    """A connection to one controller on `port` (a real one, opened and confirmed by
+    `open_arm`, or a simulated one a bench started, with its `stop`): hello, home."""
 
-    def __init__(self, arm: Mapping, opts: Options, journal, state: Path, scene: Path | None,
-                 port=None, watch=None):
-        self.sim, self.link = None, None
-        if port is None:
-            self.sim = SimProcess(arm["protocol"], state, scene, arm)
-            try:
-                port = open_port(self.sim.url, arm["baud"], arm["parity"])
-            except Disconnected as e:
-                self.close()
-                raise UserError(f"arm.port={arm['port']}: {e}") from None
+    def __init__(self, arm: Mapping, opts: Options, journal, port, stop=None, watch=None):
+        self.stop, self.link = stop, None
         self.link = Link(port, opts.out / "bytes.log")
         protocol = make_protocol(arm["protocol"], settings_for(arm))
         self.runner = Runner(self.link, protocol, journal, arm["home"], int(arm["query_retries"]))
@@ -128,22 +111,22 @@ class Session:
             raise
 
     def close(self) -> dict | None:
-        """Hang up; the sim's final state when it was the sim."""
+        """Hang up; a simulated controller's final state."""
         if self.link:
             self.link.close()
-        return self.sim.stop() if self.sim else None
+        return self.stop() if self.stop else None
 
 
 class Cell:
-    """The arm, its layout (transform, limits, heights, bins) and a run's options; `run` sorts."""
+    """The arm, its layout (transform, limits, heights, bins) and a run's options; `run` sorts.
+    `bench` is the simulator behind the run (arm/sim/bench.py: its controllers, worlds, looks
+    again and scores), or None for a real arm on its port."""
 
     def __init__(self, arm: Mapping[str, Any], transform: Transform, limits: Limits,
-                 heights: Heights, opts: Options, predictor=None, world: Transform | None = None):
+                 heights: Heights, opts: Options, predictor=None, bench=None):
         self.arm, self.transform, self.limits, self.heights = arm, transform, limits, heights
-        # the sim's parts lie by `world` (arm.transform's numbers); the plan uses `transform`
-        self.world_transform = world or transform
-        self.o, self.predictor = opts, predictor
-        self.is_sim = arm["port"] == "sim"
+        self.o, self.predictor, self.bench = opts, predictor, bench
+        self.is_sim = bench is not None
         self.session: Session | None = None
         self.journal, self.records = None, []
         self.unknown: dict[tuple[str, str], dict] = {}  # (job, pick) of unknown outcome
@@ -191,7 +174,7 @@ class Cell:
             if self.session is not None:  # a stream's (or a real port's) one session ends
                 fin = self.hang_up()
                 if self.is_sim:
-                    self.sims.append(report_sim("stream", fin, self.arm["bins"]))
+                    self.sims.append(self.bench.report("stream", fin))
         except Faulted as e:
             if self.rec is not None:  # a run that stopped is the one most worth watching
                 self.rec.finish({"fault": str(e)}, self.sims)
@@ -256,7 +239,7 @@ class Cell:
         fin = self.hang_up()
         # Look again: the sim camera re-renders the scene without what the arm took away.
         for k in range(2, self.o.passes + 1 if cam is not None else 2):
-            again = looks.next_look(name, k, fin, cam, done)
+            again = self.bench.next_look(name, k, fin, cam, done)
             if again is None:
                 break
             self.connect(state, state)  # the world goes on
@@ -264,7 +247,7 @@ class Cell:
                             self.predictor.frame(again), again)
             fin = self.hang_up()
         self.left.update(self.last_left)  # what the last look left behind
-        self.sims.append(report_sim(name, fin, self.arm["bins"]))
+        self.sims.append(self.bench.report(name, fin))
         return True
 
     def open_session(self, name: str, state: Path, stream: bool) -> Path | None:
@@ -277,7 +260,8 @@ class Cell:
             if stream and self.unknown:
                 print(f"deploy: resume: a stream's frames are fresh looks: the "
                       f"{len(self.unknown)} pick(s) of unknown outcome are not replayed")
-            scene = self.world(name, state) if self.is_sim else None
+            scene = (self.bench.world(name, state, self.o.resume, self.o.scene, self.o.truth)
+                     if self.is_sim else None)
         except BaseException:
             if port is not None:
                 port.close()
@@ -317,8 +301,7 @@ class Cell:
         fresh look), or None."""
         if self.predictor is None or not (self.o.passes > 1 or self.stale(name)):
             return None
-        start = scene_file(state)  # resumed, `scene` is the last state: the start is beside it
-        return looks.camera_for(name, start if scene and start.is_file() else None)
+        return self.bench.camera(name, state, scene)
 
     def stale(self, name: str) -> list[dict]:
         """The picks of unknown outcome of the looks at image `name` (its passes included)."""
@@ -331,15 +314,16 @@ class Cell:
         job then leaves those picks out, see `job`)."""
         if not self.o.resume or cam is None or not state.is_file() or not self.stale(name):
             return None
-        try:
-            fin = json.loads(state.read_text())
-        except (OSError, json.JSONDecodeError):
-            return None
-        return looks.resume_look(name, fin, cam)
+        return self.bench.resume_look(name, state, cam)
 
     def connect(self, state: Path, scene: Path | None, port=None) -> None:
+        """A session on `port` (a real arm's, opened) or, on the sim, a fresh controller
+        starting from `scene`."""
+        stop = None
+        if port is None:
+            port, stop = self.bench.controller(state, scene)
         try:
-            self.session = Session(self.arm, self.o, self.journal, state, scene, port, self.watch)
+            self.session = Session(self.arm, self.o, self.journal, port, stop, self.watch)
         except ArmFault as e:
             print(f"deploy: fault: {e}; no pick was started (journal {self.journal_path}); "
                   "fix the cause and run again", file=sys.stderr)
@@ -423,26 +407,6 @@ class Cell:
             self.rec.look(name, frame, dets, picks, {p.id for p in done} | set(skip))
         return done
 
-    def world(self, name: str, state: Path) -> Path | None:
-        """The sim's world: a previous state when resuming, else the ground truth of the scene."""
-        if self.o.resume and state.is_file():
-            return state
-        truth, scene = None, self.o.scene
-        if scene == "auto":  # the physics world also wants each part's size and angle
-            truth = truth_for(name, shapes=self.arm.get("world") == "physics")
-        elif scene:
-            truth = list(self.o.truth) if self.o.truth is not None else read_truth(scene)
-        if truth is None:
-            print(f"deploy: {name}: no ground truth for the sim (scene=); it holds no objects")
-            return None
-        objs = scene_objects(truth, self.world_transform, self.heights.pick_z, Path(name).stem)
-        return write_scene(scene_file(state), objs, self.arm["bins"], self.arm)
-
-
-def scene_file(state: Path) -> Path:
-    """The sim's starting scene beside its state file (what the sim camera compares against)."""
-    return state.with_name(state.name.replace(".state", ".scene"))
-
 
 def unknown_line(u: Mapping[str, Any]) -> str:
     """One pick of unknown outcome: job, pick, label, where it was and how far it got."""
@@ -472,23 +436,6 @@ def print_plan(picks: list[Pick], protocol: Protocol, home) -> None:
             if m.kind == "move":
                 pos = [v if v is not None else pos[i] for i, v in enumerate((m.x, m.y, m.z))]
     print(f"deploy: dry run: {len(picks)} picks, {n} commands; nothing sent")
-
-
-def report_sim(name: str, state: dict | None, bins) -> dict:
-    if state is None:
-        print(f"deploy: {name}: the simulator left no state file")
-        return {}
-    s = score(state, bins)
-    s["truth"] = bool(state.get("objects"))  # a sim without ground truth holds no objects
-    counts = dict(sorted(s["counts"].items()))
-    if not s["truth"]:
-        print(f"deploy: {name}: sim final state {counts}; it held no objects (no ground truth), "
-              "so the sorting is not scored")
-        return s
-    print(f"deploy: {name}: sim final state {counts}; "
-          f"{s['right']}/{s['present']} objects in the right bin, {s['wrong']} wrong, "
-          f"{s['left']} left on the table")
-    return s
 
 
 def summarize(totals: Counter, latencies: list[float], sims: list[dict],

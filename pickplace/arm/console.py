@@ -42,7 +42,8 @@ class Console:
     def __init__(self, layout: Layout, predictor, source: str, opts: Options,
                  split: str | None = None, frames: int = 1, tail: int = 12):
         self.lay, self.predictor, self.source, self.opts = layout, predictor, str(source), opts
-        self.real = layout.arm["port"] != "sim"
+        self.bench = layout.bench()  # the simulator behind arm=sim, else None
+        self.real = self.bench is None
         self.feed: Feed = feed_for(self.source, predictor, split)  # the user's errors, now
         self.frames, self.tail = frames, tail
         self.lock = threading.RLock()
@@ -109,9 +110,7 @@ class Console:
 
         def hold() -> None:
             try:
-                port = open_arm(self.lay.arm, True) if self.real else None
-                state = self.opts.out / "sim" / "handeye.state.json"
-                got["s"] = Session(self.lay.arm, self.opts, None, state, None, port, watch=self)
+                got["s"] = self._session(self.opts.out / "sim" / "handeye.state.json")
             except BaseException as e:  # said by the caller
                 got["e"] = e
                 return
@@ -272,7 +271,7 @@ class Console:
                                    confirmed=True)
         lay = self.lay
         cell = Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, self.predictor,
-                    lay.world)
+                    self.bench)
         cell.watch = self
         if self.ws is not None:
             cell.workspace = self.ws  # one for the console's life: a calibration written stays
@@ -280,10 +279,14 @@ class Console:
         self.summary = cell.run(todo, stream, self.feed.skipped)
 
     def _home(self) -> None:
-        port = open_arm(self.lay.arm, True) if self.real else None
-        state = self.opts.out / "sim" / "home.state.json"
-        s = Session(self.lay.arm, self.opts, None, state, None, port, watch=self)
-        s.close()
+        self._session(self.opts.out / "sim" / "home.state.json").close()
+
+    def _session(self, state) -> Session:
+        """A session of its own (jog, home): the real arm's port, or a fresh sim writing
+        `state`."""
+        port, stop = ((open_arm(self.lay.arm, True), None) if self.real
+                      else self.bench.controller(state, None))
+        return Session(self.lay.arm, self.opts, None, port, stop, watch=self)
 
     # ---- the workspace: where a pixel lies in cm -----------------------------------------
 

@@ -82,6 +82,15 @@ class Layout:
     heights: Heights
     world: Transform  # on the sim, where its parts lie: arm.transform without its file
 
+    def bench(self):
+        """The one factory of a run's controllers: the simulator behind `arm.port=sim`
+        (arm/sim/bench.py), else None, and the cell opens the real arm's port itself."""
+        if self.arm["port"] != "sim":
+            return None
+        from pickplace.arm.sim.bench import SimBench
+
+        return SimBench(self.arm, self.world, self.heights)
+
 
 def model_classes(predictor) -> list[str]:
     """The labels a loaded model can give (a detector with a classifier: the classifier's)."""

@@ -18,11 +18,11 @@ import pytest
 from pickplace.data.synth import build, write
 from pickplace.data.synth.camera import apply
 from pickplace.data.synth.generate import (
-    _size_px,
     config_from_dict,
     render_scene,
     scene_layout,
     scene_seeds,
+    size_px,
 )
 from pickplace.data.synth.parts import local_grid, render_local, window
 from pickplace.data.synth.settings import config_from
@@ -58,7 +58,7 @@ def _frames(cfg):
     out = []
     for n, ss in zip(counts, seeds, strict=True):
         lay = scene_layout(cfg, n, ss)
-        out.append((lay, SheetFrame(lay.rng, cfg.look, _size_px(cfg.workspace_cm, 25.0))))
+        out.append((lay, SheetFrame(lay.rng, cfg.look, size_px(cfg.workspace_cm, 25.0))))
     return out
 
 
@@ -126,7 +126,7 @@ def test_each_box_is_its_body_seen_from_every_pixel_and_as_warped(tilted):
         w, h = f.size
         yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
         px, py = (a.astype(np.float32) for a in apply(f.m_inv, xx + 0.5, yy + 0.5))
-        sw, sh = _size_px(cfg.workspace_cm, 25.0)
+        sw, sh = size_px(cfg.workspace_cm, 25.0)
         warp = (np.array([[1, 0, -0.5], [0, 1, -0.5], [0, 0, 1]]) @ f.m
                 @ np.array([[1, 0, 0.5], [0, 1, 0.5], [0, 0, 1]]))
         for o, p in zip(rec["objects"], lay.parts, strict=True):

@@ -223,7 +223,7 @@ def test_default_scenes_place_for_50_seeds():
     touches = parts = 0
     for seed in range(50):
         cfg = SynthConfig(seed=seed)
-        w, h = generate._size_px(cfg.workspace_cm, cfg.look.px_per_cm)
+        w, h = generate.size_px(cfg.workspace_cm, cfg.look.px_per_cm)
         gap = cfg.gap_cm * cfg.look.px_per_cm
         counts, seeds = scene_seeds(cfg)
         assert sum(counts) == 448

@@ -20,12 +20,12 @@ import cv2
 import numpy as np
 
 from pickplace.data.synth.generate import (
-    _size_px,
     config_from_dict,
     draw_scene,
     render_scene,
     scene_layout,
     scene_seeds,
+    size_px,
 )
 
 
@@ -75,7 +75,7 @@ class Camera:
         parts = list(lay.parts)
         for k, (x, y, ang) in poses.items():
             parts[k] = dataclasses.replace(parts[k], cx=x * s, cy=y * s, angle=math.radians(ang))
-        w, h = _size_px(self.cfg.workspace_cm, s)
+        w, h = size_px(self.cfg.workspace_cm, s)
         # a part pushed off the workspace is out of the picture (it stays on the table): its
         # centre outside the frame, since one just over the edge may have leads in view and not
         # a pixel of body, which the generator never draws

@@ -120,7 +120,7 @@ class SynthConfig:
         return class_names(self.look.classes)
 
 
-def _size_px(size_cm, px_per_cm: float) -> tuple[int, int]:
+def size_px(size_cm, px_per_cm: float) -> tuple[int, int]:
     """Eq. 1-2: the workspace in pixels (width, height)."""
     w, h = (max(int(round(px_per_cm * s)), 1) for s in size_cm)
     return w, h
@@ -171,7 +171,7 @@ def make_train_other(cfg: SynthConfig, rng_seeds) -> list[tuple[str, np.ndarray,
 def _photo(cfg: SynthConfig, label: str, seed, stem: str) -> tuple[str, np.ndarray, dict, int]:
     """One part of class `label` on white from its own seed -> (stem, image, record, quality)."""
     look = cfg.look
-    w, h = _size_px(cfg.train_size_cm, look.px_per_cm)
+    w, h = size_px(cfg.train_size_cm, look.px_per_cm)
     rng = np.random.default_rng(seed)
     p = sample_part(rng, label, look)
     if 2 * 0.5 * np.hypot(p.length, p.width) + 4 > min(w, h):
@@ -208,7 +208,7 @@ def scene_layout(cfg: SynthConfig, n: int, seed) -> Layout:
     (a pure function of the seed still, so the sim camera re-renders it alike).
     """
     look = cfg.look
-    w, h = _size_px(cfg.workspace_cm, look.px_per_cm)
+    w, h = size_px(cfg.workspace_cm, look.px_per_cm)
     rng = np.random.default_rng(seed)
     cap_share = rng.uniform(0.2, 0.8)
     labels = ["CAP" if rng.random() < cap_share else "RES" for _ in range(n)]
@@ -268,7 +268,7 @@ def render_scene(cfg: SynthConfig, i: int, n: int, seed, keep: Collection[int] |
 def draw_scene(cfg: SynthConfig, i: int, layout: Layout, keep: Collection[int] | None = None):
     """Render scene `i` from its layout (whose stream it uses up) -> as `render_scene`."""
     look = cfg.look
-    w, h = _size_px(cfg.workspace_cm, look.px_per_cm)
+    w, h = size_px(cfg.workspace_cm, look.px_per_cm)
     parts, touching, rng, _ = layout
     if keep is not None:
         idx = sorted(set(keep))
