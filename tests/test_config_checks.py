@@ -250,6 +250,9 @@ GROUPS = {
     "extract": ["extractor", "workspace"],
     "predict": ["extractor", "workspace"],
     "deploy": ["arm", "extractor", "workspace"],
+    "synth": ["look"],
+    "bake": ["data"],
+    "studio": ["data", "extractor", "arm", "workspace"],
 }
 NEEDS = {("data", "yolo"): ["data.root=some/dataset"],
          ("+experiment", "teach"): ["data.sets.new.root=some/dataset", "task.init=some/run",
@@ -290,7 +293,7 @@ def test_valid_deploy_settings_pass():
     for o in (["source=0"], ["arm.speed=5000", "threads=0"],  # the planner caps the speed
               ["arm.protocol=acl", "arm.sim.faults.fail_after=3"], ["arm.limits.reach=null"],
               ["arm=uarm", "workspace=partscounter", "extractor=robust", "min_score=0.5"],
-              ["+arm.settings.grbl.rapid=true", "+arm.settings.grbl.setup_lines=[G21]"]):
+              ["arm.settings.grbl.rapid=true", "arm.settings.grbl.setup_lines=[G21]"]):
         schema.check("deploy", compose_cfg("deploy", o))
 
 
@@ -321,6 +324,44 @@ def test_every_key_of_every_config_file_has_a_rule():
             cfg = schema.plain(compose_cfg(command, o))
             missing |= {f"{command}: {k}" for k in keys(schema.COMMANDS[command], cfg)}
     assert not missing, sorted(missing)
+
+
+def test_every_rule_has_a_key_of_some_config_file():
+    """The converse: a rule whose key no config file of its command holds is a setting that
+    lives only in code (or a rule left behind when a key went)."""
+
+    def paths(table, cfgs, prefix=""):
+        """(rule path, whether some config has it) for every rule of `table`."""
+        for k, rule in table.items():
+            here = [c[k] for c in cfgs if isinstance(c, dict) and k in c]
+            if isinstance(rule, schema.Pick):
+                for opt, sub in rule.options.items():
+                    chosen = [c for c in here if isinstance(c, dict) and c.get(rule.by) == opt]
+                    yield (f"{prefix}{k}[{rule.by}={opt}]", bool(chosen))
+                    yield from paths(sub, chosen, f"{prefix}{k}.")
+            elif isinstance(rule, schema.ByKey):
+                for opt, sub in rule.options.items():
+                    subs = [c[opt] for c in here if isinstance(c, dict) and opt in c]
+                    yield (f"{prefix}{k}.{opt}", bool(subs))
+                    yield from paths(sub, subs, f"{prefix}{k}.{opt}.")
+            elif isinstance(rule, schema.Sets):
+                subs = [v for c in here if isinstance(c, dict) for v in c.values()]
+                yield (f"{prefix}{k}", bool(here))
+                yield from paths(rule.table, subs, f"{prefix}{k}.*.")
+            elif isinstance(rule, dict):
+                yield (f"{prefix}{k}", bool(here))
+                yield from paths(rule, here, f"{prefix}{k}.")
+            else:
+                yield (f"{prefix}{k}", bool(here))
+
+    missing = set()
+    for command in COMMANDS:
+        runs = [[]] + [[f"{g}={o}", *NEEDS.get((g, o), [])] for c, g, o in _options()
+                       if c == command]
+        cfgs = [schema.plain(compose_cfg(command, o)) for o in runs]
+        missing |= {f"{command}: {p}" for p, ok in paths(schema.COMMANDS[command], cfgs)
+                    if not ok}
+    assert not missing, "\n".join(sorted(missing))
 
 
 # ---- the real command line ------------------------------------------------------------------

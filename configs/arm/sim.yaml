@@ -16,6 +16,7 @@ sim:                        # only for port=sim
   homing_s: 2.0             # simulated homing duration
   grip_radius: 6.0          # mm: an object whose centre is this close to the jaws is gripped
   bin_radius: 30.0          # mm: a drop this close to a bin lands in it
+  grip_z_tol: 5.0           # mm: the point world grips a part only this close to its height
   echo: false               # acl only: echo each command, as a Controller-A terminal does
   physics:                  # only for world=physics (pickplace/arm/sim/physics.py); units mm, N, s
     hz: 480.0               #   physics steps per simulated second (small parts need short steps)

@@ -1,24 +1,15 @@
 # arm=uarm: a uArm Swift Pro on USB serial (115200 8N1): `#n G0 X Y Z F` -> `$n ok`, replies matched by n.
 # Frame: x forward from the base, y to the left, mm. The moving-check and abort codes are unconfirmed.
+defaults:
+  - settings/uarm@settings.uarm   # the protocol settings (configs/arm/settings/uarm.yaml)
+  - _self_
+
 protocol: uarm              # uArm Swift Pro G-code with sequence numbers
 port: /dev/ttyACM0          # device path, socket://host:port, or spy:///dev/ttyACM0?file=traffic.txt
 baud: 115200                # the Swift Pro's fixed rate
 parity: none                # none | even | odd (8 data bits, 1 stop bit, no flow control)
 query_retries: 2            # retries for queries only; a move of unknown outcome is never retried
-settings:                   # protocol settings, by protocol (pickplace/arm/protocols/uarm.py)
-  uarm:
-    home_pose: [200.0, 0.0, 150.0]  # no homing cycle (absolute encoders): "homing" moves here
-    grip_close: M2232 V1    # gripper close (M2231 V1 for the suction cup)
-    grip_open: M2232 V0     # gripper open
-    moving_query: M2200     # asks whether the arm still moves (unconfirmed on firmware 4.x)
-    moving_re: '\bV1\b'     # a reply to moving_query meaning "still moving"
-    abort_line: M2019       # sent on a fault to stop the arm (unconfirmed: detach motors)
-    grip_dwell_s: 0.5       # seconds for the gripper to move
-    reply_s: 2.0            # seconds to wait for `$n ok`
-    home_s: 30.0            # seconds for the move to the home pose
-    startup_s: 5.0          # seconds to wait for the first reply
-    motion_margin: 2.0      # a wait for motion may take this many times the estimated time (+1 s)
-home: [200.0, 0.0, 150.0]   # where "homing" leaves the tool; equal to settings.uarm.home_pose
+home: ${.settings.uarm.home_pose}  # where "homing" leaves the tool: the protocol's home pose
 limits:                     # every target of a job is checked before anything is sent (reject, never clamp)
   x: [100.0, 340.0]         # box, mm
   y: [-300.0, 300.0]

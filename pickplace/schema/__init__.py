@@ -23,7 +23,8 @@ from pickplace.errors import ConfigError
 from pickplace.schema.rules import MISSING, ByKey, Each, Out, Pick, Rule, Sets, Table, show
 from pickplace.schema.tables import COMMANDS, CROSS, _at
 
-__all__ = ["COMMANDS", "check", "check_outputs", "message", "outputs", "plain", "show"]
+__all__ = ["COMMANDS", "check", "check_outputs", "message", "outputs", "plain", "problem",
+           "show"]
 
 # ---- the walker -----------------------------------------------------------------------------
 
@@ -76,6 +77,20 @@ def _walk(table: Table, cfg: Mapping, prefix: str) -> tuple[str, Any, str] | Non
     return None
 
 
+def problem(command: str, cfg: Mapping) -> str | None:
+    """The message for the first key of a plain `cfg` out of `command`'s rules (its own rules
+    and its cross-key ones), or None: `check` without the raise, for library callers."""
+    found = _walk(COMMANDS[command], cfg, "")
+    if found:
+        return message(*found)
+    for rule in CROSS.get(command, ()):
+        bad = rule(cfg)
+        if bad:
+            key, why = bad
+            return message(key, _at(cfg, key), why)
+    return None
+
+
 def message(key: str, value: Any, problem: str) -> str:
     if problem == "required":
         return f"{key} is required: give {key}=..."
@@ -96,17 +111,10 @@ def plain(cfg: DictConfig | Mapping) -> dict:
 
 def check(command: str, cfg: DictConfig | Mapping) -> None:
     """Raise ConfigError naming the first key of `cfg` out of its type or range."""
-    table = COMMANDS.get(command)
-    if table is None:
-        return
-    c = plain(cfg)
-    found = _walk(table, c, "")
-    if found:
-        raise ConfigError(message(*found))
-    for rule in CROSS.get(command, []):
-        bad = rule(c)
-        if bad:
-            raise ConfigError(message(bad[0], _at(c, bad[0]), bad[1]))
+    if command in COMMANDS:
+        found = problem(command, plain(cfg))
+        if found:
+            raise ConfigError(found)
 
 
 # ---- what a command writes ------------------------------------------------------------------

@@ -199,6 +199,7 @@ ARM: Table = {
         "homing_s": NONNEG,
         "grip_radius": POSITIVE,
         "bin_radius": POSITIVE,
+        "grip_z_tol": POSITIVE,
         "echo": Bool(),
         "physics": {
             "hz": Float(gt=0), "clear_z": Float(), "table_friction": NONNEG, "rolling": NONNEG,

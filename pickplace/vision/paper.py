@@ -9,7 +9,7 @@ from this pipeline sits half a pixel up and left of the part (its centre, eq. 10
 
 from __future__ import annotations
 
-import math
+import dataclasses
 from dataclasses import dataclass
 
 import cv2
@@ -21,6 +21,7 @@ from pickplace.vision.grayscale import rgb2gray
 from pickplace.vision.image import as_bgr8
 from pickplace.vision.morphology import dilate_rect, fill_holes
 from pickplace.vision.otsu import graythresh, im2bw
+from pickplace.vision.settings import check, default
 from pickplace.vision.types import Blob
 
 STAGES = ("gray", "binary", "edges", "dilated", "filled", "boxes")
@@ -51,23 +52,16 @@ class PaperConfig:
       (the sheet's edge or a shadow at the frame border) and is dropped.
     """
 
-    canny_input: str = "binary"
-    canny: str = "matlab"
-    sigma: float = math.sqrt(2)
-    dilate: tuple[int, int] = (3, 3)
-    min_area_px: int = 150
-    max_area_frac: float = 0.5
-    gray_weights: str = "matlab"
+    canny_input: str = default("paper", "canny_input")
+    canny: str = default("paper", "canny")
+    sigma: float = default("paper", "sigma")
+    dilate: tuple[int, int] = default("paper", "dilate")
+    min_area_px: int = default("paper", "min_area_px")
+    max_area_frac: float = default("paper", "max_area_frac")
+    gray_weights: str = default("paper", "gray_weights")
 
-    def __post_init__(self) -> None:
-        if self.canny_input not in ("gray", "binary"):
-            raise ValueError(f"PaperConfig: canny_input must be 'gray' or 'binary', "
-                             f"got {self.canny_input!r}")
-        if self.canny not in ("matlab", "fast"):
-            raise ValueError(f"PaperConfig: canny must be 'matlab' or 'fast', got {self.canny!r}")
-        if not 0 < self.max_area_frac <= 1:
-            raise ValueError(f"PaperConfig: max_area_frac must be in (0, 1], "
-                             f"got {self.max_area_frac}")
+    def __post_init__(self) -> None:  # the command line's rules, for a library caller too
+        check("paper", dataclasses.asdict(self))
 
 
 def draw_boxes(bgr: np.ndarray, blobs: list[Blob]) -> np.ndarray:

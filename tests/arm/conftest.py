@@ -16,6 +16,7 @@ from pickplace.arm.journal import Journal
 from pickplace.arm.planner import Heights, Transform, plan
 from pickplace.arm.protocols import make_protocol
 from pickplace.arm.runner import Runner
+from pickplace.arm.sim.settings import sim_arm
 from pickplace.arm.transport import Link, open_port
 
 BINS = {"CAP": (-250.0, 80.0, 40.0), "RES": (250.0, 80.0, 40.0)}
@@ -48,6 +49,7 @@ class Sim:
             scene.write_text(json.dumps({"objects": objs, "bins": {k: list(v) for k, v in
                                                                      BINS.items()}}))
         args = [sys.executable, "-m", "pickplace.arm.sim", "--protocol", protocol, "--pty",
+                "--arm", json.dumps(sim_arm()),  # deploy's own config, composed once here
                 "--state", str(self.state), "--scene", str(scene), "--reach=60,420",
                 "--limits=-300,300,60,400,-5,200", *flags]
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True)

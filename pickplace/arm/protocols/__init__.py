@@ -3,16 +3,30 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import cache
+from pathlib import Path
 from typing import Any
 
+import yaml
+
+from pickplace import CONFIG_DIR
 from pickplace.arm.protocols.base import Protocol, Reply, Step
 
-__all__ = ["Protocol", "Reply", "Step", "make_protocol", "NAMES"]
+__all__ = ["Protocol", "Reply", "Step", "make_protocol", "defaults", "NAMES"]
 NAMES = ("grbl", "acl", "uarm")
 
 
+@cache
+def defaults(name: str) -> dict[str, Any]:
+    """The protocol's settings as configs/arm/settings/<name>.yaml has them: the one source of
+    every default (the classes keep none), for a caller with no composed config (the bare
+    simulated controller, a test)."""
+    return yaml.safe_load((Path(CONFIG_DIR) / "arm" / "settings" / f"{name}.yaml").read_text())
+
+
 def make_protocol(name: str, settings: Mapping[str, Any] | None = None) -> Protocol:
-    """The protocol `name` with its settings (gripper codes, regexes, homing...)."""
+    """The protocol `name` with its settings (gripper codes, regexes, homing...): `settings`
+    over the config file's defaults."""
     if name == "grbl":
         from pickplace.arm.protocols.grbl import Grbl as cls
     elif name == "acl":
@@ -21,4 +35,4 @@ def make_protocol(name: str, settings: Mapping[str, Any] | None = None) -> Proto
         from pickplace.arm.protocols.uarm import Uarm as cls
     else:
         raise ValueError(f"protocol={name!r}: choose one of {', '.join(NAMES)}")
-    return cls(**dict(settings or {}))
+    return cls(**{**defaults(name), **dict(settings or {})})

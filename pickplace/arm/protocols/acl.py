@@ -25,17 +25,18 @@ class Acl(Protocol):
 
     def __init__(
         self,
-        prompt_re: str = r"^>\s*$",
-        prompt_token: str = ">",  # how the prompt begins; it ends no line
-        done_re: str = r"^Done\.?$",
-        error_re: str = r"^\*\*\*|(?i:^error)",
-        point: str = "P1",
-        max_speed: float = 6000.0,  # arm units (mm) per minute at SPEED 100
-        grip_waits: bool = True,  # OPEN/CLOSE answer a completion before the prompt
-        reply_s: float = 3.0,
-        home_min: float = 5.0,  # homing can take minutes
-        startup_s: float = 5.0,
-        motion_margin: float = 2.0,
+        *,
+        prompt_re: str,
+        prompt_token: str,  # how the prompt begins; it ends no line
+        done_re: str,
+        error_re: str,
+        point: str,
+        max_speed: float,  # arm units (mm) per minute at SPEED 100
+        grip_waits: bool,  # OPEN/CLOSE answer a completion before the prompt
+        reply_s: float,
+        home_min: float,  # homing can take minutes
+        startup_s: float,
+        motion_margin: float,
     ):
         self.prompt = re.compile(prompt_re)
         self.prompt_token = prompt_token.encode("ascii")

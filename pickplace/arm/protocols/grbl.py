@@ -28,16 +28,17 @@ class Grbl(Protocol):
 
     def __init__(
         self,
-        grip_close: str = "M3 S1000",
-        grip_open: str = "M5",
-        grip_dwell_s: float = 0.3,
-        home_command: str = "$H",
-        setup_lines: tuple[str, ...] | list[str] = ("G21", "G90"),
-        rapid: bool = False,
-        reply_s: float = 2.0,
-        home_s: float = 120.0,
-        startup_s: float = 5.0,
-        motion_margin: float = 2.0,
+        *,
+        grip_close: str,
+        grip_open: str,
+        grip_dwell_s: float,
+        home_command: str,
+        setup_lines: tuple[str, ...] | list[str],
+        rapid: bool,
+        reply_s: float,
+        home_s: float,
+        startup_s: float,
+        motion_margin: float,
     ):
         self.grip_close, self.grip_open, self.grip_dwell_s = grip_close, grip_open, grip_dwell_s
         self.home_command, self.setup_lines, self.rapid = home_command, list(setup_lines), rapid

@@ -30,17 +30,18 @@ class Uarm(Protocol):
 
     def __init__(
         self,
-        home_pose: tuple[float, float, float] | list[float] = (200.0, 0.0, 150.0),
-        grip_close: str = "M2232 V1",
-        grip_open: str = "M2232 V0",
-        moving_query: str = "M2200",
-        moving_re: str = r"\bV1\b",
-        abort_line: str = "M2019",
-        grip_dwell_s: float = 0.5,
-        reply_s: float = 2.0,
-        home_s: float = 30.0,
-        startup_s: float = 5.0,
-        motion_margin: float = 2.0,
+        *,
+        home_pose: tuple[float, float, float] | list[float],
+        grip_close: str,
+        grip_open: str,
+        moving_query: str,
+        moving_re: str,
+        abort_line: str,
+        grip_dwell_s: float,
+        reply_s: float,
+        home_s: float,
+        startup_s: float,
+        motion_margin: float,
     ):
         self.home_pose = tuple(float(v) for v in home_pose)
         self.grip_close, self.grip_open = grip_close, grip_open

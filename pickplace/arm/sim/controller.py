@@ -30,6 +30,7 @@ import time
 import tty
 from collections import deque
 
+from pickplace.arm.sim.settings import physics_settings, sim_arm, world_settings
 from pickplace.arm.sim.world import World, load_scene, save_state
 
 GARBAGE = b"\xff\xfe\x00o\x80k?\x1b[\r\n"
@@ -326,17 +327,20 @@ def parse_args(argv=None):
     where.add_argument("--socket", type=int, metavar="PORT", help="127.0.0.1:PORT (0: any free)")
     ap.add_argument("--state", required=True, help="JSON state file, rewritten after each command")
     ap.add_argument("--scene", help="objects and bins (or a previous --state file to continue)")
-    ap.add_argument("--limits", default="-400,400,-400,400,-50,400", help="x0,x1,y0,y1,z0,z1")
+    # Every setting comes from the arm config deploy composes for arm=sim: --arm (deploy passes
+    # its own), else composed here (configs/arm/sim.yaml); the flags below override it.
+    ap.add_argument("--arm", help="the composed arm config as JSON (default: arm=sim's)")
+    ap.add_argument("--limits", help="x0,x1,y0,y1,z0,z1 (default: arm.limits)")
     ap.add_argument("--reach", help="rmin,rmax horizontal reach from the base")
-    ap.add_argument("--wrist", help="amin,amax wrist yaw range, degrees (default: any)")
-    ap.add_argument("--home", default="0,150,150", help="x,y,z after homing")
-    ap.add_argument("--time-scale", type=float, default=0.0, help="seconds simulated per second")
-    ap.add_argument("--homing-s", type=float, default=2.0)
-    ap.add_argument("--max-feed", type=float, default=6000.0, help="per minute (ACL: SPEED 100)")
+    ap.add_argument("--wrist", help="amin,amax wrist yaw range, degrees")
+    ap.add_argument("--home", help="x,y,z after homing (default: arm.home)")
+    ap.add_argument("--time-scale", type=float, help="seconds simulated per second")
+    ap.add_argument("--homing-s", type=float)
+    ap.add_argument("--max-feed", type=float, help="per minute (ACL: SPEED 100)")
     ap.add_argument("--echo", action="store_true", help="echo each command (acl)")
-    ap.add_argument("--world", choices=("point", "physics"), default="point",
+    ap.add_argument("--world", choices=("point", "physics"),
                     help="point: a grip within grip_radius takes the part; physics: pybullet")
-    ap.add_argument("--physics", default="{}", help="physics settings as JSON (physics.py)")
+    ap.add_argument("--physics", help="physics settings as JSON, over arm.sim.physics")
     for k in ("fail", "alarm", "garbage", "silent", "disconnect"):
         ap.add_argument(f"--{k}-after", type=int, metavar="N")
     ap.add_argument("--parent", type=int, metavar="PID",
@@ -374,16 +378,20 @@ def main(argv=None) -> None:
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
     watch_parent(a.parent, stop)  # first: building the physics world takes a while
-    kw = dict(limits=_floats(a.limits, 6), reach=_floats(a.reach, 2), home=_floats(a.home, 3),
-              a_limits=_floats(a.wrist, 2),
-              time_scale=a.time_scale, homing_s=a.homing_s, max_feed=a.max_feed)
-    if a.world == "physics":  # imported only here: the point world never loads pybullet
-        from pickplace.arm.sim.physics import PhysicsWorld, physics_settings
+    arm = json.loads(a.arm) if a.arm else sim_arm()
+    kw = world_settings(arm)
+    given = dict(limits=_floats(a.limits, 6), reach=_floats(a.reach, 2), home=_floats(a.home, 3),
+                 a_limits=_floats(a.wrist, 2), time_scale=a.time_scale, homing_s=a.homing_s,
+                 max_feed=a.max_feed)
+    kw.update({k: v for k, v in given.items() if v is not None})
+    if (a.world or arm.get("world", "point")) == "physics":  # the point world never loads pybullet
+        from pickplace.arm.sim.physics import PhysicsWorld
 
         try:
-            w = PhysicsWorld(**kw, physics=physics_settings(json.loads(a.physics)))
+            physics = physics_settings(json.loads(a.physics or "{}"), arm["sim"]["physics"])
         except (ValueError, json.JSONDecodeError) as e:
             raise SystemExit(f"sim: --physics: {e}") from None
+        w = PhysicsWorld(**kw, physics=physics)
     else:
         w = World(**kw)
     w.pos = list(w.home)

@@ -18,18 +18,18 @@ GEAR = -1.0  # pybullet's gear ratio that makes both pads travel alike (their ax
 
 @dataclass(frozen=True)
 class Jaws:
-    """Sizes (mm) and forces (N) of the gripper."""
+    """Sizes (mm) and forces (N) of the gripper: arm.sim.physics.jaws (configs/arm/sim.yaml)."""
 
-    opening: float = 11.0  # between the pads when open
-    pad_w: float = 4.0  # across the closing direction
-    pad_t: float = 3.0  # along it
-    pad_h: float = 20.0  # how far the pads reach down
-    tip: float = 1.5  # the tool point's height above the pads' lower ends
-    squeeze: float = 0.5  # each pad's closing force
-    close_speed: float = 40.0  # mm/s
-    friction: float = 0.8  # pad rubber on a part
-    press: float = 1.5  # how hard the tool pushes down on what it lands on (a sprung tool)
-    torsion: float = 1.0  # mm: the pads' contact patch resists a part turning about the grip
+    opening: float  # between the pads when open
+    pad_w: float  # across the closing direction
+    pad_t: float  # along it
+    pad_h: float  # how far the pads reach down
+    tip: float  # the tool point's height above the pads' lower ends
+    squeeze: float  # each pad's closing force
+    close_speed: float  # mm/s
+    friction: float  # pad rubber on a part
+    press: float  # how hard the tool pushes down on what it lands on (a sprung tool)
+    torsion: float  # mm: the pads' contact patch resists a part turning about the grip
 
 
 class Gripper:

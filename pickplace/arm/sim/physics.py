@@ -33,24 +33,10 @@ from pickplace.arm.sim.world import World
 SLICE = 48  # physics steps between looks at the serial line (0.1 s simulated at 480 Hz)
 Path = Callable[[float], tuple[list[float], float]]  # share of a move -> (tool xyz, yaw)
 
-DEFAULTS = {
-    "hz": 480.0,  # physics steps per simulated second (small parts need short steps)
-    "clear_z": 25.0,  # mm: above this nothing can be touched (the tallest can is ~14 mm)
-    "table_friction": 0.4,  # a part on the table
-    "rolling": 0.2,  # mm: rolling and spinning resistance (leads and flats stop a roll)
-    "wrist_deg_s": 180.0,  # how fast the wrist turns
-    "accel": 2000.0,  # mm/s^2: the motion controller's acceleration (a small arm's)
-    "arm_base": [0.0, -140.0],  # where the xArm 6 stands in the arm frame, mm
-    "tool_mm": 120.0,  # flange to tool point
-    "moved_mm": 1.0,  # a part that moved more than this, untouched, was disturbed
-    "ik_samples": 4,  # points checked by inverse kinematics inside each move
-    "iters": 50,  # solver iterations a step (20 lets thin parts squeeze through the pads)
-}
-
-
 @dataclass
 class PhysicsWorld(World):
-    physics: dict = field(default_factory=dict)  # DEFAULTS overridden; jaws: Jaws' fields
+    # arm.sim.physics, every key (arm/sim/settings.py physics_settings: no defaults here)
+    physics: dict = field(default_factory=dict)
     sim_s: float = 0.0
     steps: int = 0
     pads: float | None = None  # the pads' travel when the state was written (jaws closed)
@@ -63,13 +49,13 @@ class PhysicsWorld(World):
         import pybullet
         from pybullet_utils.bullet_client import BulletClient
 
-        self.cfg = {**DEFAULTS, **{k: v for k, v in self.physics.items() if k != "jaws"}}
+        self.cfg = {k: v for k, v in self.physics.items() if k != "jaws"}
         self.p = p = BulletClient(connection_mode=pybullet.DIRECT)
         p.setGravity(0, 0, -9810.0)  # mm/s^2: the cell's unit of length is the millimetre
         p.setPhysicsEngineParameter(fixedTimeStep=1.0 / self.cfg["hz"],
                                     numSolverIterations=int(self.cfg["iters"]))
         bodies.make_table(p, self.cfg["table_friction"])
-        self.jaws = Jaws(**self.physics.get("jaws", {}))
+        self.jaws = Jaws(**self.physics["jaws"])
         for b in self.bins.values():
             bodies.make_bin(p, b[:2], self.bin_radius)
         self.arm = Arm(tuple(self.cfg["arm_base"]), self.cfg["tool_mm"])
@@ -335,13 +321,3 @@ def quiet():
         os.dup2(saved[1], 2)
         for fd in (*saved, null):
             os.close(fd)
-
-
-def physics_settings(d: Mapping | None) -> dict:
-    """The `--physics` settings, checked against what exists (the jaws' too)."""
-    d = dict(d or {})
-    unknown = set(d) - set(DEFAULTS) - {"jaws"}
-    unknown |= {f"jaws.{k}" for k in set(d.get("jaws") or {}) - set(Jaws.__dataclass_fields__)}
-    if unknown:
-        raise ValueError(f"unknown physics setting(s): {', '.join(sorted(unknown))}")
-    return d

@@ -113,29 +113,17 @@ class SimProcess:
     """`python -m pickplace.arm.sim` as a child process; `url` is where a port opens it."""
 
     def __init__(self, protocol: str, state: Path, scene: Path | None, arm: Mapping[str, Any]):
-        lim, sim = arm["limits"], arm["sim"]
-        # --parent: the controller ends when this process does, even killed (it holds the pty)
+        sim = arm["sim"]
+        # --arm: the controller takes every setting from deploy's own composed config (limits,
+        # home, timing, radii, world and physics); --parent: it ends when this process does,
+        # even killed (it holds the pty)
         args = [sys.executable, "-m", "pickplace.arm.sim", "--protocol", protocol,
-                "--parent", str(os.getpid()), "--state", str(state),
-                "--time-scale", str(sim["time_scale"]), "--homing-s", str(sim["homing_s"]),
-                "--limits=" + ",".join(str(v) for v in [*lim["x"], *lim["y"], *lim["z"]]),
-                "--home=" + ",".join(str(v) for v in arm["home"])]
-        if lim.get("reach") is not None:
-            args += ["--reach=" + ",".join(str(v) for v in lim["reach"])]
-        if lim.get("a") is not None:
-            args += ["--wrist=" + ",".join(str(v) for v in lim["a"])]
-        if protocol == "acl":
-            args += ["--max-feed", str(arm["settings"].get("acl", {}).get("max_speed", 6000.0))]
+                "--parent", str(os.getpid()), "--state", str(state), "--arm", json.dumps(arm)]
         if scene is not None:
             args += ["--scene", str(scene)]
-        if sim.get("transport", "pty") == "socket":
-            args += ["--socket", "0"]
-        else:
-            args += ["--pty"]
-        if sim.get("echo"):
+        args += ["--socket", "0"] if sim["transport"] == "socket" else ["--pty"]
+        if sim["echo"]:
             args += ["--echo"]
-        if arm.get("world", "point") == "physics":
-            args += ["--world", "physics", "--physics", json.dumps(sim.get("physics") or {})]
         for k, v in (sim.get("faults") or {}).items():
             if v is not None:
                 args += [f"--{k.replace('_', '-')}", str(int(v))]
@@ -173,6 +161,7 @@ def write_scene(path: Path, objects: list[dict], bins: Mapping, arm: Mapping) ->
     path.write_text(json.dumps({
         "objects": objects, "bins": {k: list(v) for k, v in bins.items()},
         "grip_radius": sim["grip_radius"], "bin_radius": sim["bin_radius"],
+        "grip_z_tol": sim["grip_z_tol"],
     }))
     return path
 

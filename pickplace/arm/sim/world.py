@@ -19,25 +19,30 @@ from pathlib import Path
 
 from pickplace.atomic import write_file
 
+# The settings a World is made with (arm/sim/settings.py world_settings), in its state file too.
+SETTINGS = ("limits", "reach", "home", "bin_radius", "grip_radius", "grip_z_tol", "time_scale",
+            "homing_s", "max_feed", "a_limits")
 # What the physics world keeps per object (the point world's scenes never carry them).
 PHYSICS_KEYS = ("shape", "quat", "body_yaw", "rest", "disturbed")
 
 
 @dataclass
 class World:
-    limits: tuple[float, float, float, float, float, float] = (-400, 400, -400, 400, -50, 400)
-    reach: tuple[float, float] | None = None
-    home: tuple[float, float, float] = (0.0, 150.0, 150.0)
+    # The settings (arm/sim/settings.py `world_settings`: the arm=sim config's, no defaults here)
+    limits: tuple[float, float, float, float, float, float]
+    reach: tuple[float, float] | None
+    home: tuple[float, float, float]
+    bin_radius: float
+    grip_radius: float
+    grip_z_tol: float
+    time_scale: float
+    homing_s: float
+    max_feed: float
+    a_limits: tuple[float, float] | None  # wrist yaw range; None: any yaw is taken
+    # The state
     objects: list[dict] = field(default_factory=list)
     bins: dict = field(default_factory=dict)
-    bin_radius: float = 30.0
-    grip_radius: float = 6.0
-    grip_z_tol: float = 5.0
-    time_scale: float = 0.0
-    homing_s: float = 2.0
-    max_feed: float = 6000.0
-    pos: list[float] = field(default_factory=lambda: [0.0, 150.0, 150.0])
-    a_limits: tuple[float, float] | None = None  # wrist yaw range; None: any yaw is taken
+    pos: list[float] = field(default_factory=list)  # starts at home (__post_init__)
     yaw: float = 0.0  # the wrist's yaw, degrees (homing leaves it at 0)
     closed: bool = False
     homed: bool = False
@@ -45,6 +50,9 @@ class World:
     busy_until: float = 0.0
     commands: list[dict] = field(default_factory=list)
     events: list[dict] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.pos = self.pos or list(self.home)
 
     def outside(self, x: float, y: float, z: float) -> str | None:
         x0, x1, y0, y1, z0, z1 = self.limits
@@ -148,6 +156,7 @@ class World:
             "homed": self.homed, "alarm": self.alarm, "counts": bins,
             "objects": self.objects, "bins": self.bins, "commands": self.commands,
             "events": self.events,
+            "settings": {k: getattr(self, k) for k in SETTINGS},
         }
 
 

@@ -79,3 +79,39 @@ def test_a_controller_ends_when_its_parent_is_killed(tmp_path, transport):
         if not gone(int(pid), within=0):
             os.kill(int(pid), signal.SIGKILL)
     assert json.loads(state.read_text())["commands"][0]["line"] == "G21"  # written on the way out
+
+
+def _settings_when_started(args: list[str], state: Path) -> dict:
+    p = subprocess.Popen([*args, "--pty", "--state", str(state)], stdout=subprocess.PIPE,
+                         text=True)
+    try:
+        assert p.stdout.readline().startswith("PTY ")
+        end = time.monotonic() + 10
+        while not state.is_file() and time.monotonic() < end:  # written just after that line
+            time.sleep(0.02)
+        return json.loads(state.read_text())["settings"]
+    finally:
+        p.terminate()
+        p.wait(10)
+
+
+def test_the_bare_controller_composes_the_config_deploy_does(tmp_path):
+    """`python -m pickplace.arm.sim` with nothing given keeps no defaults of its own: it takes
+    arm=sim's config as deploy composes it, and deploy's --arm (here with a setting changed on
+    the command line) reaches it whole."""
+    from omegaconf import OmegaConf
+
+    from pickplace.arm.sim.settings import world_settings
+    from tests.conftest import compose_cfg
+
+    def want(*overrides):
+        arm = OmegaConf.to_container(compose_cfg("deploy", ["arm=sim", *overrides]).arm,
+                                     resolve=True)
+        return arm, json.loads(json.dumps(world_settings(arm)))  # tuples as JSON has them
+
+    _, bare = want()
+    assert _settings_when_started(SIM, tmp_path / "a.json") == bare
+    assert bare["limits"] == [-300.0, 300.0, 60.0, 400.0, -5.0, 200.0]  # grbl.yaml's, not code's
+    arm, changed = want("arm.sim.grip_radius=7.5", "arm.home=[0,160,140]")
+    got = _settings_when_started([*SIM, "--arm", json.dumps(arm)], tmp_path / "b.json")
+    assert got == changed and got["grip_radius"] == 7.5 and got["home"] == [0, 160, 140]

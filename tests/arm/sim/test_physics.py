@@ -15,6 +15,7 @@ from pickplace.arm.planner import Transform, plan
 from pickplace.arm.sim.kinematics import Arm
 from pickplace.arm.sim.physics import PhysicsWorld
 from pickplace.arm.sim.process import scene_objects
+from pickplace.arm.sim.settings import physics_settings, sim_arm, world_settings
 from pickplace.data.synth import SynthConfig
 from pickplace.data.synth.generate import scene_layout, scene_seeds
 from pickplace.data.synth.parts import KIND_CLASS
@@ -22,13 +23,14 @@ from tests.arm.conftest import BINS, HEIGHTS
 from tests.conftest import compose_cfg
 
 LIMITS = (-300.0, 300.0, 60.0, 400.0, -5.0, 200.0)
+SETTINGS = {**world_settings(sim_arm()), "limits": LIMITS, "reach": (60.0, 420.0),
+            "a_limits": (-180.0, 180.0)}
 CAN = {"kind": "electrolytic_lying", "length": 12.0, "width": 6.0, "lead": 8.0, "lead_w": 0.5}
 RES = {"kind": "resistor", "length": 6.5, "width": 2.5, "lead": 8.0, "lead_w": 0.5}
 
 
 def world(objects, **physics) -> PhysicsWorld:
-    w = PhysicsWorld(limits=LIMITS, reach=(60.0, 420.0), a_limits=(-180.0, 180.0),
-                     physics=physics)
+    w = PhysicsWorld(**SETTINGS, physics=physics_settings(physics))
     w.objects = [{"where": "table", **o} for o in objects]
     w.bins = {k: list(v) for k, v in BINS.items()}
     w.start()
@@ -148,7 +150,7 @@ def test_scene_objects_carry_size_and_yaw_for_physics_only(tmp_path):
     objs = scene_objects(truth, tr, 2.0, "s")
     assert objs[0]["shape"]["length"] == pytest.approx(6.5)  # mm: a part keeps its real size
     assert objs[0]["body_yaw"] == pytest.approx(120.0)  # 30 deg in the image, turned by 90
-    arm = {"sim": {"grip_radius": 6.0, "bin_radius": 30.0}}
+    arm = {"sim": {"grip_radius": 6.0, "bin_radius": 30.0, "grip_z_tol": 5.0}}
     point = json.loads(write_scene(tmp_path / "p.json", objs, BINS, arm).read_text())
     assert set(point["objects"][0]) == {"id", "label", "xyz"}  # the point world's scene as ever
     phys = json.loads(write_scene(tmp_path / "f.json", objs, BINS,
@@ -186,7 +188,7 @@ def test_a_restarted_controller_keeps_the_part_its_closed_jaws_held(tmp_path):
     w.move(0, 200, 60, 1500, 90.0)
     w.finish()
     save_state(tmp_path / "s.json", w)
-    again = PhysicsWorld(limits=LIMITS, reach=(60.0, 420.0), a_limits=(-180.0, 180.0))
+    again = PhysicsWorld(**SETTINGS, physics=physics_settings())
     load_scene(tmp_path / "s.json", again)
     again.start()
     assert again.closed and again.held

@@ -1,0 +1,38 @@
+"""The extractors' settings from the one place they live, configs/extractor/<name>.yaml.
+
+The settings dataclasses (`PaperConfig`, `RobustConfig`) take their defaults from here, so a
+library caller (`extract_robust(frame)`) gets what `extractor=robust` gives on the command line;
+their ranges are the schema's (`check`), the rule the command line applies.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pickplace import CONFIG_DIR
+
+
+@cache
+def _file(name: str) -> dict[str, Any]:
+    return yaml.safe_load((Path(CONFIG_DIR) / "extractor" / f"{name}.yaml").read_text())
+
+
+def default(name: str, key: str) -> Any:
+    """Extractor `name`'s value of `key` as its config file has it (lists as tuples)."""
+    v = _file(name)[key]
+    return tuple(v) if isinstance(v, list) else v
+
+
+def check(name: str, settings: Mapping[str, Any]) -> None:
+    """A ValueError naming the first setting out of its rule (the schema's, as on the command
+    line: `extractor.work_scale=0: expected a number in (0, 1]`)."""
+    from pickplace.schema import problem
+
+    found = problem("extract", {"extractor": {"name": name, **settings}})
+    if found:
+        raise ValueError(found)
