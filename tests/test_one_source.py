@@ -63,3 +63,12 @@ def test_the_simulator_keeps_no_default_of_its_own():
     assert physics_settings() == sim_arm()["sim"]["physics"]
     with pytest.raises(ValueError, match="unknown physics setting"):
         physics_settings({"gravity": 1.0})
+
+
+def test_an_extractor_class_takes_numpy_numbers_as_a_sweep_computes_them():
+    import numpy as np
+
+    cfg = RobustConfig(min_area_cm2=np.float32(0.06), reject_edge=np.bool_(True))
+    assert cfg.reject_edge and PaperConfig(min_area_px=np.int64(100)).min_area_px == 100
+    with pytest.raises(ValueError, match="work_scale"):
+        RobustConfig(work_scale=np.float64(2.0))

@@ -14,6 +14,7 @@ sim:                        # only for port=sim
   transport: pty            # pty | socket (a TCP socket on 127.0.0.1)
   time_scale: 0.0           # simulated seconds per real second (0: instant; 1: real time)
   homing_s: 2.0             # simulated homing duration
+  max_feed: 6000.0          # mm/min: the simulated GRBL machine's max rate (acl: settings.acl.max_speed)
   grip_radius: 6.0          # mm: an object whose centre is this close to the jaws is gripped
   bin_radius: 30.0          # mm: a drop this close to a bin lands in it
   grip_z_tol: 5.0           # mm: the point world grips a part only this close to its height

@@ -99,14 +99,17 @@ class Session:
 
     def __init__(self, arm: Mapping, opts: Options, journal, port, stop=None, watch=None):
         self.stop, self.link = stop, None
-        self.link = Link(port, opts.out / "bytes.log")
-        protocol = make_protocol(arm["protocol"], settings_for(arm))
-        self.runner = Runner(self.link, protocol, journal, arm["home"], int(arm["query_retries"]))
-        try:
+        try:  # whatever stops hello or homing (a fault, a Ctrl-C, an unwritable bytes.log)
+            self.link = Link(port, opts.out / "bytes.log")  # hangs up and ends a simulated one
+            protocol = make_protocol(arm["protocol"], settings_for(arm))
+            self.runner = Runner(self.link, protocol, journal, arm["home"],
+                                 int(arm["query_retries"]))
             if watch is not None:  # the console: its pause gate and its abort, before homing
                 watch.runner(self.runner)
             self.runner.connect()
-        except ArmFault:
+        except BaseException:
+            if self.link is None:
+                port.close()
             self.close()
             raise
 
@@ -360,7 +363,7 @@ class Cell:
         picks, skipped = plan(dets, self.transform, a["bins"], self.heights, a["speed"],
                               a["speed_cap"], a["slow_share"], self.o.min_score,
                               bool(a.get("orient", True)), self.limits.a,
-                              float(a.get("home_yaw", 0.0)), a["carry_yaw"])
+                              float(a["home_yaw"]), a["carry_yaw"])
         try:
             check(picks, self.limits, a["home"])
         except LimitError as e:

@@ -116,7 +116,7 @@ def layout_from(cfg: DictConfig) -> Layout:
     transform, limits = transform_from(arm["transform"]), limits_from(arm)
     heights = Heights(**{k: float(v) for k, v in arm["heights"].items()})
     try:
-        check_layout(limits, arm["home"], arm["bins"], float(arm.get("home_yaw", 0.0)))
+        check_layout(limits, arm["home"], arm["bins"], float(arm["home_yaw"]))
     except LimitError as e:
         raise UserError(str(e)) from None
     world = numbers(arm["transform"]) if arm["transform"].get("file") else transform

@@ -200,6 +200,7 @@ ARM: Table = {
         "grip_radius": POSITIVE,
         "bin_radius": POSITIVE,
         "grip_z_tol": POSITIVE,
+        "max_feed": POSITIVE,
         "echo": Bool(),
         "physics": {
             "hz": Float(gt=0), "clear_z": Float(), "table_friction": NONNEG, "rolling": NONNEG,

@@ -33,6 +33,8 @@ def check(name: str, settings: Mapping[str, Any]) -> None:
     line: `extractor.work_scale=0: expected a number in (0, 1]`)."""
     from pickplace.schema import problem
 
-    found = problem("extract", {"extractor": {"name": name, **settings}})
+    plain = {k: v.item() if hasattr(v, "item") and not isinstance(v, tuple) else v
+             for k, v in settings.items()}  # numpy scalars, as a sweep computes them
+    found = problem("extract", {"extractor": {"name": name, **plain}})
     if found:
         raise ValueError(found)

@@ -379,12 +379,12 @@ def main(argv=None) -> None:
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))
     watch_parent(a.parent, stop)  # first: building the physics world takes a while
     arm = json.loads(a.arm) if a.arm else sim_arm()
-    kw = world_settings(arm)
+    kw = world_settings(arm, a.protocol)
     given = dict(limits=_floats(a.limits, 6), reach=_floats(a.reach, 2), home=_floats(a.home, 3),
                  a_limits=_floats(a.wrist, 2), time_scale=a.time_scale, homing_s=a.homing_s,
                  max_feed=a.max_feed)
     kw.update({k: v for k, v in given.items() if v is not None})
-    if (a.world or arm.get("world", "point")) == "physics":  # the point world never loads pybullet
+    if (a.world or arm["world"]) == "physics":  # the point world never loads pybullet
         from pickplace.arm.sim.physics import PhysicsWorld
 
         try:

@@ -156,7 +156,7 @@ def write_scene(path: Path, objects: list[dict], bins: Mapping, arm: Mapping) ->
     """The sim's starting scene; the point world's objects carry only id, label and xyz."""
     path.parent.mkdir(parents=True, exist_ok=True)
     sim = arm["sim"]
-    if arm.get("world", "point") != "physics":
+    if arm["world"] != "physics":
         objects = [{k: v for k, v in o.items() if k not in PHYSICS_KEYS} for o in objects]
     path.write_text(json.dumps({
         "objects": objects, "bins": {k: list(v) for k, v in bins.items()},

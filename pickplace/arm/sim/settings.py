@@ -22,16 +22,19 @@ def sim_arm() -> dict[str, Any]:
     return OmegaConf.to_container(cfg.arm, resolve=True)
 
 
-def world_settings(arm: Mapping[str, Any]) -> dict[str, Any]:
-    """The World's settings (limits, reach, home, wrist, timing, radii) from an arm config."""
+def world_settings(arm: Mapping[str, Any], protocol: str | None = None) -> dict[str, Any]:
+    """The World's settings (limits, reach, home, wrist, timing, radii) from an arm config;
+    the feed cap is the protocol's: ACL's SPEED 100 (settings.acl.max_speed), else sim.max_feed
+    (a GRBL machine's max rate)."""
     lim, sim = arm["limits"], arm["sim"]
+    acl = (protocol or arm["protocol"]) == "acl"
     return {
         "limits": (*lim["x"], *lim["y"], *lim["z"]),
         "reach": tuple(lim["reach"]) if lim.get("reach") is not None else None,
         "a_limits": tuple(lim["a"]) if lim.get("a") is not None else None,
         "home": tuple(arm["home"]),
         "time_scale": float(sim["time_scale"]), "homing_s": float(sim["homing_s"]),
-        "max_feed": float(arm["settings"]["acl"]["max_speed"]),
+        "max_feed": float(arm["settings"]["acl"]["max_speed"] if acl else sim["max_feed"]),
         "grip_radius": float(sim["grip_radius"]), "bin_radius": float(sim["bin_radius"]),
         "grip_z_tol": float(sim["grip_z_tol"]),
     }
