@@ -75,6 +75,29 @@ def test_acl_sim(scene, tmp_path):
     assert "SETPVC P1" in (tmp_path / "bytes.log").read_text()
 
 
+def _bins_hold_the_picks(out: Path) -> dict:
+    """The summary, once each bin is checked to hold no more than the picks sent to it (a pick
+    of a false detection grips nothing) and most picks to have carried a part."""
+    s = summary(out)
+    (state,) = (out / "sim").glob("*.state.json")
+    counts = json.loads(state.read_text())["counts"]
+    binned = {k.removeprefix("bin:"): v for k, v in counts.items() if k.startswith("bin:")}
+    picks = s["picks_by_label"]
+    assert set(binned) <= set(picks) and all(binned[k] <= picks[k] for k in binned)
+    assert sum(binned.values()) >= 0.75 * sum(picks.values())
+    return s
+
+
+def test_sorts_the_scene_with_a_small_trained_export(scene, small_export, tmp_path):
+    """A real model in CI (the demo's recipe, small): image, model, plan, the sim's bins; each
+    bin holds only parts sent to it, and the 8 parts and 2 distractors are all accounted for."""
+    r = deploy(f"weights={small_export}", f"source={scene['image']}", f"out={tmp_path}")
+    assert r.returncode == 0, r.stderr
+    s = _bins_hold_the_picks(tmp_path)
+    assert s["sim_present"] == scene["n"] == 8 and sum(s["picks_by_label"].values()) >= 4
+    assert s["sim_right"] + s["sim_others"] - s["sim_others_in_bins"] <= 10
+
+
 @pytest.mark.skipif(not (DEMO / "model.onnx").is_file(), reason="no checkpoints/demo (make demo)")
 def test_sorts_the_scene_with_the_demo_export(scene, tmp_path):
     r = deploy(f"weights={DEMO}", f"source={scene['image']}", f"out={tmp_path}")
@@ -83,8 +106,7 @@ def test_sorts_the_scene_with_the_demo_export(scene, tmp_path):
     assert summary(tmp_path)["sim_right_share"] >= 0.85
 
 
-@pytest.mark.skipif(not (DEMO / "model.onnx").is_file(), reason="no checkpoints/demo (make demo)")
-def test_video_source(scene, tmp_path):
+def test_video_source(scene, small_export, tmp_path):
     img = cv2.imread(str(scene["image"]))
     video = tmp_path / "cam.avi"
     w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 5,
@@ -95,10 +117,12 @@ def test_video_source(scene, tmp_path):
     truth = tmp_path / "truth.json"
     meta = json.loads((scene["root"] / "meta" / "scenes.json").read_text())
     truth.write_text(json.dumps({"objects": meta["images"][0]["objects"]}))
-    r = deploy(f"weights={DEMO}", f"source={video}", f"out={tmp_path}/o", f"scene={truth}",
-               "frames=1")
+    r = deploy(f"weights={small_export}", f"source={video}", f"out={tmp_path}/o",
+               f"scene={truth}", "frames=1")
     assert r.returncode == 0, r.stderr
-    assert "#frame0" in r.stdout and summary(tmp_path / "o")["sim_right_share"] >= 0.85
+    assert "#frame0" in r.stdout
+    s = _bins_hold_the_picks(tmp_path / "o")  # one session for the stream: its one state file
+    assert s["sim_present"] == scene["n"] and sum(s["picks_by_label"].values()) >= 4
 
 
 
