@@ -95,7 +95,7 @@ def test_sorts_the_scene_with_a_small_trained_export(scene, small_export, tmp_pa
     assert r.returncode == 0, r.stderr
     s = _bins_hold_the_picks(tmp_path)
     assert s["sim_present"] == scene["n"] == 8 and sum(s["picks_by_label"].values()) >= 4
-    assert s["sim_right"] + s["sim_others"] - s["sim_others_in_bins"] <= 10
+    assert s["sim_others"] == 2 and s["sim_right"] <= sum(s["picks_by_label"].values())
 
 
 @pytest.mark.skipif(not (DEMO / "model.onnx").is_file(), reason="no checkpoints/demo (make demo)")
