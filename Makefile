@@ -3,7 +3,7 @@ PY      := .venv/bin/python
 VENV    := .venv/.installed
 PYFLAGS ?=
 
-.PHONY: install demo test lint docs docs-serve data train table1 cnn real extract bench sim2real detect cell tb clean
+.PHONY: install demo test test-fast lint docs docs-serve data train table1 cnn real extract bench sim2real detect cell tb clean
 
 install: $(VENV)
 
@@ -20,6 +20,13 @@ demo: $(VENV)
 test: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
 	$(PY) -m pytest
+
+# The same suite on every core (pytest-xdist) while you work: ~11 min instead of ~17 on 2 cores.
+# CI runs `make test` one test at a time, where the tests that kill a run mid-pick or drive a
+# browser against a moving arm have the machine to themselves.
+test-fast: $(VENV)
+	$(PY) -m ruff check pickplace tests benchmarks
+	$(PY) -m pytest -n auto
 
 lint: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks

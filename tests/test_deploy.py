@@ -525,9 +525,21 @@ def _controllers(tag: str) -> list[int]:
     return pids
 
 
-def _kill_mid_pick(out: Path, *args: str) -> None:
+def _kill_mid_pick(out: Path, *args: str, tries: int = 3) -> None:
     """Run deploy with the sim slowed down and SIGKILL it once a pick after the first one done
-    has closed the jaws on its part (its release still to come); then wait for its controller."""
+    has closed the jaws on its part (its release still to come); then wait for its controller.
+    On a loaded machine the kill can land after that pick let go: then the run is made again
+    (the state every caller needs is one pick of unknown outcome whose jaws may hold a part)."""
+    for _ in range(tries):
+        _kill_once(out, *args)
+        unknown = jr.unknown_picks(jr.read(out / "journal.jsonl"))
+        if len(unknown) == 1 and next(iter(unknown.values())).get("may_hold"):
+            return
+        shutil.rmtree(out)
+    raise AssertionError(f"no kill in {tries} tries caught a pick holding its part")
+
+
+def _kill_once(out: Path, *args: str) -> None:
     p = subprocess.Popen([sys.executable, "-m", "pickplace.deploy", *args, f"out={out}",
                           "arm.sim.time_scale=0.05"], cwd=ROOT, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL)

@@ -150,7 +150,7 @@ def test_scene_objects_carry_size_and_yaw_for_physics_only(tmp_path):
     objs = scene_objects(truth, tr, 2.0, "s")
     assert objs[0]["shape"]["length"] == pytest.approx(6.5)  # mm: a part keeps its real size
     assert objs[0]["body_yaw"] == pytest.approx(120.0)  # 30 deg in the image, turned by 90
-    arm = {"sim": {"grip_radius": 6.0, "bin_radius": 30.0, "grip_z_tol": 5.0}}
+    arm = {"world": "point", "sim": {"grip_radius": 6.0, "bin_radius": 30.0, "grip_z_tol": 5.0}}
     point = json.loads(write_scene(tmp_path / "p.json", objs, BINS, arm).read_text())
     assert set(point["objects"][0]) == {"id", "label", "xyz"}  # the point world's scene as ever
     phys = json.loads(write_scene(tmp_path / "f.json", objs, BINS,
