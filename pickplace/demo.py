@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from pickplace.data.yolo import meta_path
 from pickplace.paper import TABLE1_CHOICE_ACCURACY, TEXT
 
 DATA = Path("data/synthetic")
@@ -60,7 +61,7 @@ def main() -> None:
         "sort": stage("sort a scene with the simulated arm", "pickplace.deploy",
                       f"weights={EXPORT}", f"source={SCENE}", "arm=sim", f"out={SORT}"),
     }
-    scenes, train = (json.loads((DATA / "meta" / f"{s}.json").read_text())["images"]
+    scenes, train = (json.loads(meta_path(DATA, s).read_text())["images"]
                      for s in ("scenes", "train"))
     n_other = sum(o["label"] == "OTHER" for r in train for o in r["objects"])
     n_dis = sum(o["label"] == "OTHER" for r in scenes for o in r["objects"])

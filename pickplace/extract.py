@@ -16,27 +16,17 @@ from pickplace.cli import hydra_main
 from pickplace.data.sources import keep_only, list_source, read_each, read_names
 from pickplace.detections import detection, draw, write_jsonl
 from pickplace.errors import UserError
+from pickplace.runtime.predictor import workspace_from
 from pickplace.schema.given import notes, say, split_note
-from pickplace.vision.calibration import read_calibration
 from pickplace.vision.extractors import make_extractor
 from pickplace.vision.image import write_image
 from pickplace.vision.locate import WorkspaceSpec, locate
 
 
 def workspace_spec(cfg: DictConfig) -> WorkspaceSpec:
-    """The workspace settings of a composed config, validated."""
-    w = OmegaConf.to_container(cfg, resolve=True)
+    """The workspace settings of a composed config, validated (runtime's one reader of them)."""
     try:
-        return WorkspaceSpec(
-            px_per_cm=float(w["px_per_cm"]),
-            size_cm=None if w.get("size_cm") is None else tuple(float(v) for v in w["size_cm"]),
-            corners_px=None
-            if w.get("corners_px") is None
-            else tuple(tuple(float(v) for v in c) for c in w["corners_px"]),
-            calibration=None
-            if w.get("calibration") is None
-            else read_calibration(w["calibration"]),
-        )
+        return workspace_from(OmegaConf.to_container(cfg, resolve=True))
     except (TypeError, ValueError) as e:
         raise UserError(str(e)) from None
 

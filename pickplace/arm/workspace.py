@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pickplace.data.yolo import meta_of
 from pickplace.vision.calibration import Calibration
 from pickplace.vision.locate import WorkspaceSpec
 
@@ -37,7 +38,7 @@ def scene_workspace(image: str | Path) -> WorkspaceSpec | None:
     frame). A framed or tray frame's record has its cm -> frame px homography (`cm_to_px`); a
     plain scene is the workspace at the meta's scale."""
     p = Path(image)
-    meta = _meta(p.parent.parent.parent / "meta" / f"{p.parent.name}.json")
+    meta = _meta(meta_of(p))
     if not meta or "images" not in meta:
         return None
     rec = next((r for r in meta["images"] if r.get("file") == p.name), None)

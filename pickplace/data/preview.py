@@ -13,6 +13,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
+from pickplace.data.yolo import meta_path
 from pickplace.detections import colour_of
 from pickplace.errors import UserError
 from pickplace.vision.image import write_image
@@ -64,8 +65,8 @@ def annotate(img: np.ndarray, objects: list[dict], scale: float = 1.0) -> np.nda
 def run(cfg: DictConfig) -> None:
     root, out = Path(cfg.root), Path(cfg.out)
     try:
-        train = json.loads((root / "meta" / "train.json").read_text())
-        scenes = json.loads((root / "meta" / "scenes.json").read_text())
+        train = json.loads(meta_path(root, "train").read_text())
+        scenes = json.loads(meta_path(root, "scenes").read_text())
     except (OSError, json.JSONDecodeError) as e:
         raise UserError(f"{root}: cannot read its meta ({e})") from None
     out.mkdir(parents=True, exist_ok=True)

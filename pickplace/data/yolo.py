@@ -112,6 +112,18 @@ def label_path(root: Path, split: str, image: Path) -> Path:
     return Path(root) / "labels" / split / f"{Path(image).stem}.txt"
 
 
+def meta_path(root: Path, split: str) -> Path:
+    """meta/<split>.json: the synthetic generator's truth beside a split (its parts, its scale,
+    the settings it was drawn with); real datasets have none."""
+    return Path(root) / "meta" / f"{split}.json"
+
+
+def meta_of(image: Path) -> Path:
+    """The meta file of an image laid out as <root>/images/<split>/<name>."""
+    p = Path(image)
+    return meta_path(p.parent.parent.parent, p.parent.name)
+
+
 def read_labels(root: Path, split: str, image: Path, width: int, height: int,
                 audit: Mapping[str, FrameAudit] | None = None,
                 names: Sequence[str] = ()) -> list[Box]:

@@ -12,7 +12,14 @@ import numpy as np
 from pickplace.data.audit import FrameAudit, frame_key
 from pickplace.data.exhaustive import rule_for
 from pickplace.data.sources import keep_only
-from pickplace.data.yolo import label_path, pixel_box, read_data_yaml, read_labels, split_images
+from pickplace.data.yolo import (
+    label_path,
+    meta_path,
+    pixel_box,
+    read_data_yaml,
+    read_labels,
+    split_images,
+)
 from pickplace.evaluation.score import Evaluation, Frame, score_frame
 
 
@@ -63,7 +70,7 @@ def match_records(images: Sequence[Path], records: Sequence[dict]):
 
 def read_meta(root: Path, split: str) -> dict[str, dict] | None:
     """meta/<split>.json (the synthetic generator's truth) by image file name, when present."""
-    path = Path(root) / "meta" / f"{split}.json"
+    path = meta_path(root, split)
     if not path.is_file():
         return None
     try:

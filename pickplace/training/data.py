@@ -136,25 +136,29 @@ def _two_classes(label: str, cs: CropSet, where: str) -> None:
                         "classes are its data.yaml names")
 
 
-def _runs(d: DictConfig, key: str, files: list[str]) -> np.ndarray:
-    """Each image's group: its capture run (group_by=run), else the image itself."""
+def kept_out(d: DictConfig, key: str, files: list[str], seed: int,
+             share: float | None = None) -> tuple[np.ndarray, set[int], set[int]]:
+    """The dataset rules of both tasks, once: (each image's group, the images held out, the
+    images excluded). A group is a capture run (group_by=run) or the image itself; whole groups
+    are held out until `share` (data.holdout unless given) of the images; `exclude` names
+    frames the dataset's own README says are mislabelled, dropped from training and holdout."""
     if d.group_by == "run":
-        return capture_runs(files, float(d.run_gap_s))
-    if d.group_by == "none":
-        return np.arange(len(files))
-    raise UserError(f"{key}.group_by={d.group_by!r}: choose none or run")
+        runs = capture_runs(files, float(d.run_gap_s))
+    elif d.group_by == "none":
+        runs = np.arange(len(files))
+    else:
+        raise UserError(f"{key}.group_by={d.group_by!r}: choose none or run")
+    share = float(d.get("holdout", 0.0) if share is None else share)
+    held = holdout_images(files, runs, share, seed, f"{key}.holdout")
+    bad = {i for i, f in enumerate(files) if Path(f).stem in set(d.get("exclude") or [])}
+    return runs, held - bad, bad
 
 
 def _keep_out(cfg: DictConfig, d: DictConfig, key: str, cs: CropSet
               ) -> tuple[CropSet, np.ndarray, list[str]]:
     """The crops left for training after the dataset's holdout and excluded frames, the group of
     each (its image's run), and the names of the frames held out."""
-    runs = _runs(d, key, cs.files)
-    held = holdout_images(cs.files, runs, float(d.get("holdout", 0.0)), int(cfg.seed),
-                          f"{key}.holdout")
-    # Frames the dataset's own README says are mislabelled are dropped from training and holdout.
-    bad = {i for i, f in enumerate(cs.files) if Path(f).stem in set(d.get("exclude") or [])}
-    held -= bad
+    runs, held, bad = kept_out(d, key, cs.files, int(cfg.seed))
     keep = np.array([i not in held and i not in bad for i in cs.image], bool)
     cs = cs.subset(keep, holdout_images=len(held), excluded_images=len(bad),
                    holdout_crops=int(np.isin(cs.image, list(held)).sum()))

@@ -7,7 +7,7 @@ labels exhaustively (`data.exhaustive`, as the classifier's partial labels; a fr
 has the audit's boxes and classes instead). Every frame is scaled
 so one cm spans `model.px_per_cm` pixels (a synthetic frame by its own meta scale, a real one by its
 dataset's `px_per_cm`): the net meets parts at one size, and scale augmentation covers the error
-of a user's workspace scale. Held-out frames use the classifier's rule (`holdout_images`), so the
+of a user's workspace scale. Held-out frames use the classifier's rule (`kept_out`), so the
 same capture runs are held out as in `data.holdout=`.
 """
 
@@ -24,14 +24,13 @@ from omegaconf import DictConfig, OmegaConf
 
 from pickplace.data.audit import frame_key, read_audit
 from pickplace.data.exhaustive import audit_overrides, exhaustive_classes
-from pickplace.data.folds import capture_runs
 from pickplace.data.sources import resolve_root
 from pickplace.data.yolo import read_data_yaml, read_labels, split_images
 from pickplace.detections import OTHER
 from pickplace.errors import UserError
 from pickplace.evaluation.load import read_meta
 from pickplace.runtime.detector import heat_channels, scaled
-from pickplace.training.data import audit_path, holdout_images
+from pickplace.training.data import audit_path, kept_out
 from pickplace.vision.heatmap import Targets, build_targets
 
 
@@ -130,18 +129,14 @@ def load_frames(cfg: DictConfig, split_key: str = "split", log=sys.stderr
                                      f"{where}.exhaustive", audit_overrides(audit, split))
         except (ValueError, FileNotFoundError) as e:
             raise UserError(str(e).replace("data.audit=", f"{where}.audit=")) from None
-        runs = capture_runs([str(p) for p in files], float(d.run_gap_s)) \
-            if d.group_by == "run" else np.arange(len(files))
-        share = d.get("holdout", 0.0)
+        share = None  # the dataset's data.holdout, as the classifier's
         if cfg.task.get("holdout") is not None and d.group_by == "run":
             share = cfg.task.holdout  # task=detect's validation runs
-        held = holdout_images([str(p) for p in files], runs, float(share),
-                              int(cfg.seed), f"{where}.holdout")
-        bad = set(d.get("exclude") or [])
+        _, held, bad = kept_out(d, where, [str(p) for p in files], int(cfg.seed), share)
         meta = read_meta(root, split)
         n0, h0 = len(train) + len(held_out), len(held_out)
         for i, p in enumerate(files):
-            if p.stem in bad:
+            if i in bad:
                 continue
             full = lab[p.name]
             if unnamed:  # in full only where every part is boxed (then only the OTHER unsure)

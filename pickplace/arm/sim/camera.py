@@ -27,6 +27,7 @@ from pickplace.data.synth.generate import (
     scene_seeds,
     size_px,
 )
+from pickplace.data.yolo import meta_of
 
 
 class Camera:
@@ -42,9 +43,8 @@ class Camera:
     @classmethod
     def for_image(cls, image: str | Path) -> Camera | None:
         p = Path(image)
-        meta_path = p.parent.parent.parent / "meta" / f"{p.parent.name}.json"
         try:
-            meta = json.loads(meta_path.read_text())
+            meta = json.loads(meta_of(p).read_text())
         except (OSError, json.JSONDecodeError):
             return None
         if "config" not in meta or meta.get("split") != "scenes":

@@ -14,6 +14,7 @@ from typing import Any
 
 from pickplace.arm.planner import Transform, body_yaw_arm
 from pickplace.arm.sim.world import PHYSICS_KEYS
+from pickplace.data.yolo import meta_of
 from pickplace.errors import UserError
 
 MM_PER_CM = 10.0
@@ -71,7 +72,7 @@ def truth_for(image: str | Path, shapes: bool = False) -> list[dict] | None:
     body's angle in the image.
     """
     p = Path(image)
-    meta = p.parent.parent.parent / "meta" / f"{p.parent.name}.json"
+    meta = meta_of(p)
     if not meta.is_file():
         return None
     try:

@@ -33,7 +33,7 @@ from pickplace.data.synth.scene import (
 )
 from pickplace.data.synth.sheet import SheetFrame
 from pickplace.data.synth.tray import TrayLook, markers_misfit, tray_frame
-from pickplace.data.yolo import data_yaml_text, format_label
+from pickplace.data.yolo import data_yaml_text, format_label, meta_path
 from pickplace.errors import UserError
 from pickplace.paper import PX_PER_CM_96DPI
 
@@ -455,7 +455,7 @@ def write(cfg: SynthConfig, splits: dict[str, list], out: Path) -> Path:
                 "classes": cfg.names,
                 "images": [rec for _, _, rec, _ in items],
             }
-            (tmp / "meta" / f"{split}.json").write_text(json.dumps(meta, indent=1) + "\n")
+            meta_path(tmp, split).write_text(json.dumps(meta, indent=1) + "\n")
         (tmp / "data.yaml").write_text(
             data_yaml_text(
                 cfg.names,
