@@ -54,8 +54,14 @@ class TrainData:
         for one dataset; for a mix one holdout_<set>.txt per set that holds frames out (names in
         one file must all belong to one dataset root)."""
         if not self.sets:
-            return {"holdout.txt": self.holdout} if self.holdout else {}
-        return {f"holdout_{k}.txt": s.holdout for k, s in self.sets.items() if s.holdout}
+            return {holdout_file("data"): self.holdout} if self.holdout else {}
+        return {holdout_file(k): s.holdout for k, s in self.sets.items() if s.holdout}
+
+
+def holdout_file(key: str) -> str:
+    """The run folder's list of a dataset's held-out frames (predict/evaluate `only=`): one
+    dataset's holdout.txt, or holdout_<set>.txt for a set of a mix."""
+    return "holdout.txt" if key == "data" else f"holdout_{key}.txt"
 
 
 def holdout_images(files: list[str], runs: np.ndarray, share: float, seed: int,

@@ -30,6 +30,7 @@ from pickplace.models import build
 from pickplace.models.heatnet import HeatNet, focal_loss, reg_loss
 from pickplace.runtime.detector import heat_channels, net_input, records
 from pickplace.training import checkpoint, distributed
+from pickplace.training.data import holdout_file
 from pickplace.training.detect_data import DetectFrame, batch, load_frames
 from pickplace.training.kfold import device_of
 from pickplace.vision.locate import WorkspaceSpec
@@ -315,7 +316,7 @@ def save(run_dir: Path, ck: dict) -> None:
         k, name = n.split("/", 1)
         held[k].append(name)
     for k, names in held.items():
-        write_file(run_dir / ("holdout.txt" if k == "data" else f"holdout_{k}.txt"),
+        write_file(run_dir / holdout_file(k),
                    "".join(n + "\n" for n in names).encode())
 
     checkpoint.save(run_dir / "model.pt", ck)

@@ -14,7 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pickplace.atomic import write_file
 from pickplace.training import checkpoint, reject, trainers
-from pickplace.training.data import TrainData
+from pickplace.training.data import TrainData, holdout_file
 from pickplace.training.kfold import ConfigResult, classify_arch
 
 
@@ -92,7 +92,7 @@ def sets_section(data: TrainData) -> dict[str, Any]:
             "split": s.spec.split,
             "n_crops": s.n_crops,
             "crop_stats": s.stats,
-            "holdout": f"holdout_{k}.txt" if s.holdout else None,
+            "holdout": holdout_file(k) if s.holdout else None,
         }
         for k, s in data.sets.items()
     }
