@@ -8,23 +8,14 @@ their ranges are the schema's (`check`), the rule the command line applies.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from functools import cache
-from pathlib import Path
 from typing import Any
 
-import yaml
-
-from pickplace import CONFIG_DIR
-
-
-@cache
-def _file(name: str) -> dict[str, Any]:
-    return yaml.safe_load((Path(CONFIG_DIR) / "extractor" / f"{name}.yaml").read_text())
+from pickplace import config_file
 
 
 def default(name: str, key: str) -> Any:
     """Extractor `name`'s value of `key` as its config file has it (lists as tuples)."""
-    v = _file(name)[key]
+    v = config_file("extractor", f"{name}.yaml")[key]
     return tuple(v) if isinstance(v, list) else v
 
 

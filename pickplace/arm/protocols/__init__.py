@@ -3,25 +3,20 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from functools import cache
-from pathlib import Path
 from typing import Any
 
-import yaml
-
-from pickplace import CONFIG_DIR
+from pickplace import config_file
 from pickplace.arm.protocols.base import Protocol, Reply, Step
 
 __all__ = ["Protocol", "Reply", "Step", "make_protocol", "defaults", "NAMES"]
 NAMES = ("grbl", "acl", "uarm")
 
 
-@cache
 def defaults(name: str) -> dict[str, Any]:
     """The protocol's settings as configs/arm/settings/<name>.yaml has them: the one source of
     every default (the classes keep none), for a caller with no composed config (the bare
     simulated controller, a test)."""
-    return yaml.safe_load((Path(CONFIG_DIR) / "arm" / "settings" / f"{name}.yaml").read_text())
+    return config_file("arm", "settings", f"{name}.yaml")
 
 
 def make_protocol(name: str, settings: Mapping[str, Any] | None = None) -> Protocol:
