@@ -194,8 +194,7 @@ class Runner:
             if p.id in unknown:
                 self.say(f"arm: {p.id} left out: its outcome is unknown (journal); not retried")
                 continue
-            if self.gate is not None:  # held before a pick journals itself sent: none left
-                self.gate()
+            self._hold()  # held before a pick journals itself sent: none left
             self.pick = p.id
             self._j(False, event="pick", pick=p.id, state="sent", label=p.label)
             *body, last = p.moves
@@ -218,9 +217,20 @@ class Runner:
         self._move(Move("jog", "move", *(float(v) for v in xyz), speed=float(speed)))
         self._move(Move("jog", "wait"))
 
-    def _move(self, m) -> None:
-        if self.gate is not None:
+    def _hold(self) -> None:
+        """The console's gate: it may hold here, or raise the operator's abort. That abort goes
+        through `stop`, so the protocol's stop is sent whichever thread gets there first: an
+        Abort pressed between two moves would otherwise end the job (and close the port)
+        before the Abort's own thread sent it."""
+        if self.gate is None:
+            return
+        try:
             self.gate()
+        except ArmFault as e:
+            raise self.stop(str(e)) from None
+
+    def _move(self, m) -> None:
+        self._hold()
         if self.fault:  # aborted while held
             raise ArmFault(self.fault)
         self.step = m.name

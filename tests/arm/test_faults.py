@@ -121,3 +121,31 @@ def test_sim_state_json(tmp_path):
     state = sim.stop()
     assert state["homed"] and state["counts"] == {"bin:CAP": 1, "bin:RES": 1}
     assert json.dumps(state) and set(BINS) == set(state["bins"])
+
+
+@pytest.mark.parametrize("protocol", ["grbl", "acl"])
+def test_an_abort_between_two_moves_still_sends_the_stop(tmp_path, protocol):
+    """The console's gate raising the operator's abort (an Abort pressed while no reply is
+    awaited) goes out as the protocol's stop before the job ends and its port closes."""
+    dets = detections(2)
+    sim = Sim(tmp_path, protocol, dets, None, *(["--echo"] if protocol == "acl" else []))
+    r, link = runner_for(sim, protocol, tmp_path / "j.jsonl", tmp_path / "bytes.log")
+    calls = []
+
+    def gate():
+        calls.append(1)
+        if len(calls) == 3:  # the third move of the first pick
+            raise ArmFault("aborted by the operator")
+
+    r.connect()
+    r.gate = gate
+    with pytest.raises(ArmFault, match="aborted by the operator"):
+        r.run_job("job", picks_for(dets))
+    link.close()
+    r.journal.close()
+    sim.stop()
+    log = (tmp_path / "bytes.log").read_text()
+    assert ("TX 21" in log and "TX 18" in log) if protocol == "grbl" else "'A\\r'" in log
+    faults = [x for x in jr.read(tmp_path / "j.jsonl") if x.get("event") == "fault"]
+    assert [f["reason"] for f in faults] == ["aborted by the operator"]
+    assert r.fault == "aborted by the operator" and not r.homed
