@@ -372,22 +372,32 @@ def test_the_default_dataset_keeps_its_bytes(default_dataset):
 
 
 def test_each_look_yaml_composes_to_its_dataclass_defaults():
-    """configs/look/*.yaml and the dataclasses cannot drift apart: paper composes to exactly
-    SynthConfig(), tray to TrayLook() with the counts its yaml sets, the rest as SynthConfig()."""
-    from dataclasses import fields
+    """One source: SynthConfig, Look and TrayLook hold exactly the keys of configs/synth.yaml
+    and configs/look/*.yaml, with their values (taken from there, none of their own); paper
+    composes to exactly SynthConfig(), tray to TrayLook() with the counts its yaml sets."""
+    from dataclasses import asdict, fields
 
     from omegaconf import OmegaConf
 
     from pickplace.data.synth.settings import CONFIGS, look_config
     from pickplace.data.synth.tray import TrayLook
+    from pickplace.paper import PX_PER_CM_96DPI
 
+    def plain(d):
+        return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+    synth = OmegaConf.to_container(OmegaConf.load(CONFIGS / "synth.yaml"))
+    top = {k: v for k, v in plain(synth).items() if k not in ("defaults", "hydra", "out")}
+    assert top.pop("px_per_cm") == SynthConfig().look.px_per_cm == PX_PER_CM_96DPI
+    assert {f.name for f in fields(SynthConfig)} - {"look"} == set(top)
+    assert {k: getattr(SynthConfig(), k) for k in top} == top
+    paper = plain(OmegaConf.to_container(OmegaConf.load(CONFIGS / "look" / "paper.yaml"))["look"])
+    assert paper.pop("name") == "paper"
+    assert plain(asdict(SynthConfig().look)) == {**paper, "px_per_cm": PX_PER_CM_96DPI}
     assert look_config("paper") == SynthConfig()
-    paper = OmegaConf.load(CONFIGS / "look" / "paper.yaml")
-    assert set(paper.look) == {"name"} | {f.name for f in fields(Look)} - {"px_per_cm"}
+    yaml = OmegaConf.to_container(OmegaConf.load(CONFIGS / "look" / "tray.yaml"))
+    assert plain(asdict(TrayLook())) == {**plain(yaml["look"]), "px_per_cm": yaml["px_per_cm"]}
     tray = look_config("tray")
     assert tray.look == TrayLook() and tray.tray and not SynthConfig().tray
-    yaml = OmegaConf.load(CONFIGS / "look" / "tray.yaml")
-    assert set(yaml.look) == {f.name for f in fields(TrayLook)} - {"px_per_cm"}  # every key said
-    top = {k: v for k, v in OmegaConf.to_container(yaml).items() if k not in ("look", "out")}
-    assert top.pop("px_per_cm") == TrayLook().px_per_cm
-    assert top and tray == replace(SynthConfig(), **top, look=TrayLook())
+    counts = {k: v for k, v in plain(yaml).items() if k not in ("look", "out", "px_per_cm")}
+    assert counts and tray == replace(SynthConfig(), **counts, look=TrayLook())

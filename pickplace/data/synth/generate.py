@@ -16,6 +16,7 @@ import numpy as np
 
 from pickplace.atomic import build_dir
 from pickplace.data.synth.camera import apply
+from pickplace.data.synth.defaults import synth
 from pickplace.data.synth.markers import QUIET_CM, Markers
 from pickplace.data.synth.parts import Part
 from pickplace.data.synth.scene import (
@@ -35,7 +36,6 @@ from pickplace.data.synth.sheet import SheetFrame
 from pickplace.data.synth.tray import TrayLook, markers_misfit, tray_frame
 from pickplace.data.yolo import data_yaml_text, format_label, meta_path
 from pickplace.errors import UserError
-from pickplace.paper import PX_PER_CM_96DPI
 
 # The settings that count things: each a whole number >= 0.
 COUNTS = ("n_train", "n_train_other", "n_scenes", "n_scene_objects", "distractors_per_scene")
@@ -43,21 +43,21 @@ COUNTS = ("n_train", "n_train_other", "n_scenes", "n_scene_objects", "distractor
 
 @dataclass(frozen=True)
 class SynthConfig:
-    """What to make; see configs/synth.yaml for the meaning of every field."""
+    """What to make; each default is configs/synth.yaml's, which says what every field means."""
 
-    seed: int = 0
-    n_train: int = 312
-    n_scenes: int = 32
-    n_scene_objects: int = 448
-    touch_share: float = 0.1
-    distractors_per_scene: int = 3
-    n_train_other: int = 104
-    workspace_cm: tuple[float, float] = (30.0, 20.0)
-    train_size_cm: tuple[float, float] = (5.0, 3.75)
-    gap_cm: float = 0.15
-    look: Look | TrayLook = Look(px_per_cm=PX_PER_CM_96DPI)
-    markers: bool = False  # scenes: the four calibration markers at the workspace corners
-    marker_cm: float = 3.0  # their side, black border included
+    seed: int = synth("seed")
+    n_train: int = synth("n_train")
+    n_scenes: int = synth("n_scenes")
+    n_scene_objects: int = synth("n_scene_objects")
+    touch_share: float = synth("touch_share")
+    distractors_per_scene: int = synth("distractors_per_scene")
+    n_train_other: int = synth("n_train_other")
+    workspace_cm: tuple[float, float] = synth("workspace_cm")
+    train_size_cm: tuple[float, float] = synth("train_size_cm")
+    gap_cm: float = synth("gap_cm")
+    look: Look | TrayLook = Look(px_per_cm=synth("px_per_cm"))
+    markers: bool = synth("markers")  # scenes: the four calibration markers at the corners
+    marker_cm: float = synth("marker_cm")  # their side, black border included
 
     @property
     def tray(self) -> bool:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from pickplace.data.synth.defaults import look
 from pickplace.data.synth.parts import (
     BAND_COLOURS,
     KIND_CLASS,
@@ -85,21 +86,22 @@ def check_kinds(classes: Classes, kinds: Kinds) -> None:
 
 @dataclass(frozen=True)
 class Look:
-    """How parts and photos look: sizes in cm and the photo's degradations."""
+    """How parts and photos look: sizes in cm and the photo's degradations. Each default is
+    configs/look/paper.yaml's, which says what it does."""
 
-    px_per_cm: float
-    size_spread: float = 0.15  # each part scaled by U(1 - s, 1 + s)
-    lead_len_cm: tuple[float, float] = (0.3, 1.2)
-    lead_w_cm: float = 0.05
-    blue_resistor_share: float = 0.4
-    shadow: float = 0.35  # darkening under a part, 0 = none
-    lighting: float = 0.12  # strength of the lighting gradient across the frame
-    noise: tuple[float, float] = (1.5, 3.5)  # sensor noise sigma, grey levels
-    blur: tuple[float, float] = (0.35, 0.8)  # Gaussian blur sigma, px
-    jpeg_quality: tuple[int, int] = (80, 95)
-    tilt_deg: float = 0.0  # scenes: camera tilt up to this, degrees (sheet.py)
-    classes: Classes = None  # which kinds are which class (configs/look/paper.yaml)
-    kinds: Kinds = None  # every part drawn from these kinds by share, whatever its class
+    px_per_cm: float  # the caller's: synth.yaml's px_per_cm for the paper look
+    size_spread: float = look("paper", "size_spread")  # each part scaled by U(1 - s, 1 + s)
+    lead_len_cm: tuple[float, float] = look("paper", "lead_len_cm")
+    lead_w_cm: float = look("paper", "lead_w_cm")
+    blue_resistor_share: float = look("paper", "blue_resistor_share")
+    shadow: float = look("paper", "shadow")  # darkening under a part, 0 = none
+    lighting: float = look("paper", "lighting")  # the lighting gradient's strength
+    noise: tuple[float, float] = look("paper", "noise")  # sensor noise sigma, grey levels
+    blur: tuple[float, float] = look("paper", "blur")  # Gaussian blur sigma, px
+    jpeg_quality: tuple[int, int] = look("paper", "jpeg_quality")
+    tilt_deg: float = look("paper", "tilt_deg")  # scenes: camera tilt up to this (sheet.py)
+    classes: Classes = look("paper", "classes")  # which kinds are which class
+    kinds: Kinds = look("paper", "kinds")  # every part drawn from these kinds by share
 
 
 def _jitter(rng: np.random.Generator, bgr, amount: float = 18.0) -> np.ndarray:

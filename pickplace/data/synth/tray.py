@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from pickplace.data.synth import camera, desk, markers
+from pickplace.data.synth.defaults import look
 from pickplace.data.synth.markers import QUIET_CM, Markers
 from pickplace.data.synth.parts import LEAD_BGR, Part, lead_ends, render_local
 from pickplace.data.synth.scene import (
@@ -35,44 +36,45 @@ from pickplace.data.synth.scene import (
 
 @dataclass(frozen=True)
 class TrayLook:
-    """Settings of look=tray; configs/look/tray.yaml says what each one does."""
+    """Settings of look=tray; each default is configs/look/tray.yaml's, which says what each
+    one does."""
 
     name: str = "tray"
-    px_per_cm: float = 40.0  # the nominal scale, for the data config (each frame draws its own)
-    image_px: tuple[int, int] = (1280, 720)
-    scale_px_per_cm: tuple[float, float] = (30.0, 60.0)
-    tilt_deg: float = 10.0
-    size_spread: float = 0.15
-    lead_len_cm: tuple[float, float] = (1.0, 4.0)
-    lead_w_cm: float = 0.05
-    lead_kink_deg: float = 35.0
-    blue_resistor_share: float = 0.35
-    resistor_saturation: tuple[float, float] = (1.0, 1.0)
-    cap_kinds: tuple[float, float, float] = (0.75, 0.15, 0.1)
-    train_objects: tuple[int, int] = (8, 28)
-    pile_depth: tuple[float, float] = (0.5, 1.0)
-    desk_wood_share: float = 0.3
-    desk_clutter_share: float = 0.4
-    tray_cm: tuple[float, float] = (18.0, 26.0)
-    tray_rim_cm: tuple[float, float] = (0.8, 1.6)
-    scratches: tuple[int, int] = (5, 30)
-    reflections: tuple[int, int] = (0, 3)
-    hand_share: float = 0.5
-    fingers: tuple[int, int] = (1, 3)
-    shadow: tuple[float, float] = (0.15, 0.45)
-    shadow_offset_px: tuple[float, float] = (2.0, 9.0)
-    shadow_blur_px: tuple[float, float] = (1.5, 5.0)
-    white_balance: tuple[float, float] = (0.94, 1.06)
-    exposure: tuple[float, float] = (0.85, 1.25)
-    vignette: float = 0.3
-    focus_blur: tuple[float, float] = (0.4, 1.2)
-    motion_blur_share: float = 0.25
-    motion_blur_px: tuple[float, float] = (2.0, 9.0)
-    noise: tuple[float, float] = (1.5, 4.0)
-    shot_noise: float = 0.02
-    jpeg_quality: tuple[int, int] = (55, 90)
-    classes: Classes = None  # which kinds are which class (scene.py kind_classes)
-    kinds: Kinds = None  # every part drawn from these kinds by share, whatever its class
+    px_per_cm: float = look("tray", "px_per_cm")
+    image_px: tuple[int, int] = look("tray", "image_px")
+    scale_px_per_cm: tuple[float, float] = look("tray", "scale_px_per_cm")
+    tilt_deg: float = look("tray", "tilt_deg")
+    size_spread: float = look("tray", "size_spread")
+    lead_len_cm: tuple[float, float] = look("tray", "lead_len_cm")
+    lead_w_cm: float = look("tray", "lead_w_cm")
+    lead_kink_deg: float = look("tray", "lead_kink_deg")
+    blue_resistor_share: float = look("tray", "blue_resistor_share")
+    resistor_saturation: tuple[float, float] = look("tray", "resistor_saturation")
+    cap_kinds: tuple[float, float, float] = look("tray", "cap_kinds")
+    train_objects: tuple[int, int] = look("tray", "train_objects")
+    pile_depth: tuple[float, float] = look("tray", "pile_depth")
+    desk_wood_share: float = look("tray", "desk_wood_share")
+    desk_clutter_share: float = look("tray", "desk_clutter_share")
+    tray_cm: tuple[float, float] = look("tray", "tray_cm")
+    tray_rim_cm: tuple[float, float] = look("tray", "tray_rim_cm")
+    scratches: tuple[int, int] = look("tray", "scratches")
+    reflections: tuple[int, int] = look("tray", "reflections")
+    hand_share: float = look("tray", "hand_share")
+    fingers: tuple[int, int] = look("tray", "fingers")
+    shadow: tuple[float, float] = look("tray", "shadow")
+    shadow_offset_px: tuple[float, float] = look("tray", "shadow_offset_px")
+    shadow_blur_px: tuple[float, float] = look("tray", "shadow_blur_px")
+    white_balance: tuple[float, float] = look("tray", "white_balance")
+    exposure: tuple[float, float] = look("tray", "exposure")
+    vignette: float = look("tray", "vignette")
+    focus_blur: tuple[float, float] = look("tray", "focus_blur")
+    motion_blur_share: float = look("tray", "motion_blur_share")
+    motion_blur_px: tuple[float, float] = look("tray", "motion_blur_px")
+    noise: tuple[float, float] = look("tray", "noise")
+    shot_noise: float = look("tray", "shot_noise")
+    jpeg_quality: tuple[int, int] = look("tray", "jpeg_quality")
+    classes: Classes = look("tray", "classes")
+    kinds: Kinds = look("tray", "kinds")
 
     def validate(self) -> None:
         """Raise ValueError naming the first setting that cannot make a frame."""
