@@ -22,8 +22,10 @@ class Disconnected(IOError):
     """The port went away (EOF, device removed, peer closed)."""
 
 
-def open_port(url: str, baud: int = 115200, parity: str = "none", timeout: float = 0.05):
-    """A pyserial port for a device path or URL, 8 data bits, 1 stop bit, no flow control."""
+def open_port(url: str, baud: int, parity: str, timeout: float = 0.05):
+    """A pyserial port for a device path or URL, 8 data bits, 1 stop bit, no flow control;
+    `baud` and `parity` are the arm config's (no default here: a wrong one garbles every byte).
+    `timeout` is a read's polling slice, not a setting: every wait has its own deadline."""
     if parity not in PARITY:
         raise ValueError(f"parity={parity!r}: choose none, even or odd")
     try:

@@ -63,7 +63,7 @@ class Sim:
 
 
 def runner_for(sim: Sim, protocol: str, journal: Path, log: Path | None = None):
-    link = Link(open_port(sim.path, 115200), log)
+    link = Link(open_port(sim.path, 115200, "none"), log)
     r = Runner(link, make_protocol(protocol, FAST[protocol]), Journal(journal), HOME,
                say=lambda s: None)
     return r, link

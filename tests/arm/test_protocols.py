@@ -55,7 +55,7 @@ def test_grbl_parse():
 
 
 def _run(protocol, path, picks, settings=None):
-    link = Link(open_port(path, 115200))
+    link = Link(open_port(path, 115200, "none"))
     r = Runner(link, make_protocol(protocol, settings or FAST.get(protocol, {})), None, HOME,
                say=lambda s: None)
     try:
@@ -190,7 +190,7 @@ def test_uarm_error(peer):
 
 def test_journal_written(tmp_path, peer):
     p = peer(lambda line: BANNER if line == b"\x18" else b"ok\r\n")
-    link = Link(open_port(p.path), tmp_path / "bytes.log")
+    link = Link(open_port(p.path, 115200, "none"), tmp_path / "bytes.log")
     r = Runner(link, make_protocol("grbl", FAST["grbl"]), Journal(tmp_path / "j.jsonl"), HOME)
     r.connect()
     r.run_job("j", picks_for([{"label": "CAP", "center_cm": [5, 5]}]))

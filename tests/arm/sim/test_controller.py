@@ -38,7 +38,7 @@ def test_a_pty_controller_ends_when_its_peer_hangs_up(tmp_path):
     sim = subprocess.Popen([*SIM, "--pty", "--state", str(state)], stdout=subprocess.PIPE,
                            text=True)
     try:
-        link = Link(open_port(sim.stdout.readline().split()[1]))
+        link = Link(open_port(sim.stdout.readline().split()[1], 115200, "none"))
         link.write(b"G21\n")
         assert link.read_line(time.monotonic() + 5) is not None  # the banner, then "ok"
         link.close()
@@ -66,7 +66,8 @@ def test_a_controller_ends_when_its_parent_is_killed(tmp_path, transport):
                               text=True)
     pid, kind, url = parent.stdout.readline().split()
     assert kind in ("PTY", "SOCKET")
-    link = Link(open_port(url))  # a peer that stays: only the parent's death can end it
+    # a peer that stays: only the parent's death can end it
+    link = Link(open_port(url, 115200, "none"))
     try:
         link.write(b"G21\n")
         assert link.read_line(time.monotonic() + 5) is not None
