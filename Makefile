@@ -3,7 +3,7 @@ PY      := .venv/bin/python
 VENV    := .venv/.installed
 PYFLAGS ?=
 
-.PHONY: install demo test test-fast lint docs docs-serve data train table1 cnn real extract bench sim2real detect cell tb clean
+.PHONY: install demo test lint docs docs-serve data train table1 cnn real extract bench sim2real detect cell tb clean
 
 install: $(VENV)
 
@@ -17,16 +17,13 @@ $(VENV): pyproject.toml
 demo: $(VENV)
 	$(PY) -m pickplace.demo $(PYFLAGS)
 
+# The suite on every core (pytest-xdist), then the tests marked `alone` one at a time: they time
+# an abort or a kill against a moving arm, which a loaded machine stretches. `pytest` by itself
+# runs everything one at a time.
 test: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
-	$(PY) -m pytest
-
-# The same suite on every core (pytest-xdist) while you work: ~11 min instead of ~17 on 2 cores.
-# CI runs `make test` one test at a time, where the tests that kill a run mid-pick or drive a
-# browser against a moving arm have the machine to themselves.
-test-fast: $(VENV)
-	$(PY) -m ruff check pickplace tests benchmarks
-	$(PY) -m pytest -n auto
+	$(PY) -m pytest -n auto --dist worksteal -m "not alone"
+	$(PY) -m pytest -m alone
 
 lint: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks

@@ -7,6 +7,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+# Under pytest-xdist each worker is one core: torch's, OpenMP's and OpenCV's thread pools would
+# each take every core again, and the workers' spinning threads then fight (a heatnet fixture
+# took 60 s instead of 6). One thread per worker, set before any of them is imported, and
+# inherited by the commands a test starts.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                 "OPENCV_FOR_THREADS_NUM"):
+        os.environ.setdefault(_var, "1")
+
 import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
@@ -23,17 +32,78 @@ def compose_cfg(name: str, overrides: list[str] | None = None) -> DictConfig:
         return compose(name, overrides=overrides or [], return_hydra_config=True)
 
 
-def run_module(module: str, *args: str, cwd: Path | None = None, timeout: float = 300):
-    """Run `python -m module args...` as a user would; returns the CompletedProcess."""
-    env = {**os.environ, "PYTHONHASHSEED": "0"}
-    return subprocess.run(
-        [sys.executable, "-m", module, *args],
-        cwd=cwd or ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
+def run_module(module: str, *args: str, cwd: Path | None = None, timeout: float = 300,
+               fresh: bool = False) -> subprocess.CompletedProcess:
+    """Run `python -m module args...` as a user would; returns the CompletedProcess.
+
+    In this process by default: the same `__main__` code, argv, exit code and printed lines,
+    without the ~2 s a fresh interpreter pays to import torch, Hydra and OpenCV again (most of
+    the suite's subprocesses were that). `fresh=True`, or PICKPLACE_TESTS_FRESH=1 for the whole
+    suite, runs a real child process: for what only a process boundary shows (a timeout, an
+    import that must not happen, a signal)."""
+    if fresh or os.environ.get("PICKPLACE_TESTS_FRESH") == "1":
+        env = {**os.environ, "PYTHONHASHSEED": "0"}
+        return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd or ROOT, env=env,
+                              capture_output=True, text=True, timeout=timeout)
+    return _in_process(module, list(args), Path(cwd or ROOT))
+
+
+def _python_warning_filters() -> None:
+    """The filters a fresh `python -m` starts with (not pytest's), so what it would print shows."""
+    import warnings
+
+    warnings.resetwarnings()
+    for category in (ResourceWarning, ImportWarning, PendingDeprecationWarning,
+                     DeprecationWarning):
+        warnings.filterwarnings("ignore", category=category)
+    warnings.filterwarnings("default", category=DeprecationWarning, module="__main__")
+    # runpy's note that the module was imported before (by a test): it runs afresh all the same
+    warnings.filterwarnings("ignore", "'pickplace", RuntimeWarning)
+
+
+def _in_process(module: str, args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    import contextlib
+    import io
+    import logging
+    import runpy
+    import traceback
+    import warnings
+
+    from hydra.core.global_hydra import GlobalHydra
+
+    out, err = io.StringIO(), io.StringIO()
+    argv, stdin, here, root = sys.argv, sys.stdin, Path.cwd(), logging.getLogger()
+    handlers, level = list(root.handlers), root.level
+    code: int = 0
+    try:
+        os.chdir(cwd)
+        sys.argv = [module.rsplit(".", 1)[-1], *args]
+        sys.stdin = io.StringIO("")  # as subprocess.run's child without a terminal: EOF
+        GlobalHydra.instance().clear()  # as a fresh interpreter finds it
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
+                warnings.catch_warnings(record=True) as caught:
+            _python_warning_filters()
+            try:
+                runpy.run_module(module, run_name="__main__", alter_sys=True)
+            except SystemExit as e:
+                code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+                if isinstance(e.code, str):
+                    print(e.code, file=sys.stderr)
+            except BaseException:  # what a real process would print on its way out
+                traceback.print_exc()
+                code = 1
+            for w in caught:  # a warning a user would see is on stderr, as in a process
+                err.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno))
+    finally:
+        sys.argv, sys.stdin = argv, stdin
+        os.chdir(here)
+        GlobalHydra.instance().clear()
+        for h in list(root.handlers):  # Hydra's job logging pointed these at `out`
+            if h not in handlers:
+                root.removeHandler(h)
+        root.setLevel(level)
+    return subprocess.CompletedProcess([sys.executable, "-m", module, *args], code,
+                                       out.getvalue(), err.getvalue())
 
 
 def run_without_torch(module: str, *args: str, timeout: float = 180):

@@ -11,14 +11,12 @@ import re
 import shlex
 import shutil
 import subprocess
-import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
 from pickplace.data.synth import SynthConfig, build, write
-from tests.conftest import ROOT, untrained_exports
+from tests.conftest import ROOT, run_module, untrained_exports
 
 START, END = "<!-- bad-input table -->", "<!-- end of the bad-input table -->"
 
@@ -79,7 +77,7 @@ def _tree(root: Path) -> dict[str, bytes | None]:
             for p in sorted(root.rglob("*")) if "data/cache" not in str(p)}
 
 
-def _run(stock: Path, base: Path, k: int, cmd: str) -> tuple[int, str, bool]:
+def _run(stock: Path, base: Path, k: int, cmd: str, fresh: bool = False) -> tuple[int, str, bool]:
     where = _desk(stock, base / f"row{k}")
     ro = where / "ro"
     root = os.geteuid() == 0  # root writes past mode bits: a read-only file system stops it
@@ -90,10 +88,9 @@ def _run(stock: Path, base: Path, k: int, cmd: str) -> tuple[int, str, bool]:
         ro.chmod(0o555)
     try:
         before = _tree(where)
-        argv = shlex.split(cmd)
-        argv[0] = sys.executable if argv[0] == "python" else argv[0]
-        r = subprocess.run(argv, cwd=where, capture_output=True, text=True, timeout=300,
-                           stdin=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        python, flag, module, *args = shlex.split(cmd)
+        assert (python, flag) == ("python", "-m"), cmd  # every row is a `python -m` command
+        r = run_module(module, *args, cwd=where, fresh=fresh)
         err = r.stderr.strip()
         if root:
             err = err.replace("ro: read-only file system", "ro: permission denied")
@@ -120,9 +117,7 @@ def test_every_row_of_the_readme_table_says_what_it_prints(stock, tmp_path):
     if os.geteuid() == 0 and not _can_mount(tmp_path / "probe"):
         pytest.skip("root without mount: no read-only folder to be had")
     table = rows()
-    with ThreadPoolExecutor(2) as pool:
-        got = list(pool.map(lambda kr: _run(stock, tmp_path, kr[0], kr[1][1]),
-                            enumerate(table)))
+    got = [_run(stock, tmp_path, k, cmd) for k, (_, cmd, _, _) in enumerate(table)]
     wrong = []
     for (case, cmd, code, want), (rc, err, same) in zip(table, got, strict=True):
         if rc != code or err != want:
@@ -135,5 +130,15 @@ def test_every_row_of_the_readme_table_says_what_it_prints(stock, tmp_path):
 
 
 def test_the_harness_reads_the_real_stderr(stock, tmp_path):
-    rc, err, _ = _run(stock, tmp_path, 0, "python -m pickplace.train hidden=-5")
+    """The rows run in this process (tests/conftest.py run_module); these run as real processes,
+    one row of each kind of command, so what a user's terminal gets is checked too."""
+    rc, err, _ = _run(stock, tmp_path, 0, "python -m pickplace.train hidden=-5", fresh=True)
     assert rc == 2 and re.fullmatch(r"train: error: hidden=-5: expected an integer >= 1", err)
+    table, seen = rows(), set()
+    for k, (case, cmd, code, want) in enumerate(table):
+        module = cmd.split()[2]
+        if module in seen or module == "pickplace.train":
+            continue
+        seen.add(module)
+        assert _run(stock, tmp_path, 100 + k, cmd, fresh=True)[:2] == (code, want), case
+    assert len(seen) >= 6

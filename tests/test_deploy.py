@@ -588,6 +588,7 @@ def three(scene, tmp_path_factory):
     return {"jsonl": base / "three.jsonl", "scene": truth}
 
 
+@pytest.mark.alone  # killed mid-pick on a timer: steadiest alone on the machine
 @pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="needs Linux /proc")
 @pytest.mark.parametrize("world,transport", [("point", "pty"), ("physics", "socket")])
 def test_a_killed_deploy_leaves_no_controller_and_resume_replays_nothing_unknown(
@@ -635,6 +636,7 @@ def test_a_killed_deploy_leaves_no_controller_and_resume_replays_nothing_unknown
     assert [o["where"] for o in fin["objects"]] == [f"bin:{o['label']}" for o in fin["objects"]]
 
 
+@pytest.mark.alone  # killed mid-pick on a timer: steadiest alone on the machine
 @pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="needs Linux /proc")
 def test_resume_looks_again_with_the_sim_camera_and_plans_from_that(scene, clip, tmp_path):
     """A synthetic still with weights: the sim camera shows the table as the killed run left

@@ -157,6 +157,7 @@ def test_the_studio_settings_match_calibrates():
         cal.markers, cal.marker_cm, list(cal.workspace.size_cm), cal.out)
 
 
+@pytest.mark.alone  # timed against a moving arm: steadiest alone on the machine
 def test_abort_stops_a_jog_and_a_connect_at_once(tmp_path):
     import threading
     import time

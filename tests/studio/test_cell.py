@@ -92,6 +92,7 @@ def test_a_job_runs_to_done_and_writes_deploys_run_folder(scenes, tmp_path):
     assert s["state"] == "done" and s["job"].endswith("scene_001.jpg")
 
 
+@pytest.mark.alone  # timed against a moving arm: steadiest alone on the machine
 @pytest.mark.parametrize("protocol", ["grbl", "acl"])
 def test_abort_stops_mid_move_and_deploy_resumes_the_journal(scenes, tmp_path, protocol):
     jsonl, n = scenes
@@ -126,6 +127,7 @@ def test_abort_stops_mid_move_and_deploy_resumes_the_journal(scenes, tmp_path, p
     assert summary["sim_right"] >= summary["sim_present"] - len(unknown)
 
 
+@pytest.mark.alone  # timed against a moving arm: steadiest alone on the machine
 def test_pause_and_one_tab_controls_the_others_may_only_abort(tmp_path):
     jsonl, _ = truth_jsonl(tmp_path, 1, 6)  # few parts: the resumed run below is short
     c, con = client_for([f"source={jsonl}", f"out={tmp_path}", "arm.sim.time_scale=0.05"])

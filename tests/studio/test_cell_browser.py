@@ -81,6 +81,7 @@ def picks(pg) -> int:
     return int(pg.text_content("#picks").split()[0])
 
 
+@pytest.mark.alone  # timed against a moving arm: steadiest alone on the machine
 @pytest.mark.parametrize("world", ["point", "physics"])
 def test_start_pause_resume_abort_and_deploy_resumes(browser, small, tmp_path, world):
     jsonl, n = small
