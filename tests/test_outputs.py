@@ -85,7 +85,7 @@ def test_an_output_in_a_read_only_folder_is_one_line_for_every_command(tmp_path,
 def test_the_real_process_says_it_in_one_line_and_creates_nothing(tmp_path):
     (tmp_path / "notadir.jpg").write_bytes(b"a file")
     r = run_module("pickplace.predict", "weights=w", "source=in", "out=notadir.jpg/x.jsonl",
-                   "save_images=true", cwd=tmp_path)
+                   "save_images=true", cwd=tmp_path, fresh=True)
     assert r.returncode == 2, r.stderr
     assert r.stderr.strip() == ("predict: error: out=notadir.jpg/x.jsonl: cannot write there "
                                 "(notadir.jpg is a file, not a folder)")
