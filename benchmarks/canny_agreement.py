@@ -3,6 +3,9 @@
     python benchmarks/canny_agreement.py --root data/synthetic --split scenes --limit 32
     python benchmarks/canny_agreement.py --frame-only      # just the 1280x720 timings
 
+A whole run (no --frame-only) also writes its figures as markdown to --out
+(experiments/results/canny_agreement.md), which docs/extraction.md includes.
+
 For every image of ROOT/images/SPLIT (the YOLO layout `python -m pickplace.data.synth` writes)
 it compares the two edge maps on the grey image and on its Otsu binary (the paper's Canny input)
 by F1, exact and with 1 px tolerance, and times both Cannys and the whole paper extractor on one
@@ -79,12 +82,15 @@ def main() -> int:
     ap.add_argument("--limit", type=int, default=0, help="at most this many images (0: all)")
     ap.add_argument("--repeat", type=int, default=3, help="timing runs per measurement")
     ap.add_argument("--frame-only", action="store_true", help="only the 1280x720 timings")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] /
+                    "experiments" / "results" / "canny_agreement.md")
     args = ap.parse_args()
     cv2.setNumThreads(1)
 
     frame = frame_1280x720()
     print("1280x720 frame, one core (ms, best of --repeat):")
-    for k, v in time_frame(frame, max(args.repeat, 5)).items():
+    big = time_frame(frame, max(args.repeat, 5))
+    for k, v in big.items():
         print(f"  {k:24s} {v:7.2f}")
     if args.frame_only:
         return 0
@@ -120,6 +126,23 @@ def main() -> int:
     print("ms per frame on one core (canny on the grey image; extractor with its defaults):")
     for k, v in ms.items():
         print("  " + summary(k, v))
+    from pickplace.atomic import write_file
+
+    med = {k: statistics.median(v) for k, v in f1.items()}
+    lim = f" --limit {args.limit}" if args.limit else ""
+    text = (f"*`.venv/bin/python benchmarks/canny_agreement.py --root {args.root} --split "
+            f"{args.split}{lim}` ({len(paths)} images; one core):*\n\n"
+            "| canny_fast against canny_matlab | edge F1, pixel-exact | within 1 px |\n"
+            "|---|---|---|\n"
+            f"| on the Otsu binary (the paper extractor's input) | {med['binary exact']:.3f} | "
+            f"{med['binary 1px']:.3f} |\n"
+            f"| on the grey image | {med['gray exact']:.3f} | {med['gray 1px']:.3f} |\n\n"
+            f"On a 1280x720 frame (best of {max(args.repeat, 5)}): canny_fast "
+            f"{big['canny_fast']:.1f} ms, canny_matlab {big['canny_matlab']:.1f} ms; the paper "
+            f"extractor {big['extract_paper(fast)']:.1f} ms with the fast one, "
+            f"{big['extract_paper(matlab)']:.1f} ms with the faithful one.\n")
+    write_file(args.out, text.encode())
+    print(f"wrote {args.out}")
     return 0
 
 

@@ -1,12 +1,14 @@
 """Extraction speed on 1280x720 frames, one core, decoding excluded: ours against two baselines.
 
     .venv/bin/python benchmarks/extract.py [--frames 12] [--repeats 5]
+        [--out experiments/results/extract_speed.md]
 
 Runs, on the same frames (real partscounter frames when ../shared/data/partscounter is present,
 and synthetic scenes resized to 1280x720): our `robust` (fast Canny), our `paper` with the fast and
 with the faithful MATLAB Canny, a plain OpenCV version of the paper's pipeline (cvtColor, Otsu,
 blur + cv2.Canny, dilate, flood-fill, connected components) and a scikit-image implementation of the
-same pipeline. Prints median ms/frame and each one's ratio to the plain OpenCV baseline.
+same pipeline. Prints median ms/frame and each one's ratio to the plain OpenCV baseline, and
+writes them as the markdown table docs/extraction.md includes.
 """
 
 from __future__ import annotations
@@ -90,8 +92,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=12, help="frames per source")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--out", type=Path, default=ROOT / "experiments" / "results" /
+                    "extract_speed.md", help="the markdown table (written whole)")
     args = ap.parse_args()
     cv2.setNumThreads(1)
+    from pickplace.atomic import write_file
     from pickplace.vision.extractors import make_extractor
 
     methods = {
@@ -102,7 +107,9 @@ def main() -> None:
         "ours: paper, faithful MATLAB Canny": make_extractor({"name": "paper", "canny": "matlab"}),
     }
     fr = frames(args.frames)
-    for kind in sorted({k for k, _ in fr}):
+    kinds = sorted({k for k, _ in fr})
+    cells: dict[str, list[str]] = {name: [] for name in methods}
+    for kind in kinds:
         imgs = [im for k, im in fr if k == kind]
         print(f"\n{kind} frames: {len(imgs)} x 1280x720, one core, median ms/frame")
         base = None
@@ -110,6 +117,14 @@ def main() -> None:
             ms = time_ms(fn, imgs, args.repeats)
             base = base or ms
             print(f"  {name:40s} {ms:8.2f} ms   {ms / base:5.2f}x baseline")
+            cells[name].append(f"{ms:.1f} ms ({ms / base:.2f}x)")
+    text = (f"*`.venv/bin/python benchmarks/extract.py --frames {args.frames} --repeats "
+            f"{args.repeats}` (median ms/frame, one core, decoding excluded):*\n\n"
+            f"| speed, 1280x720, one core | {' | '.join(f'{k} frames' for k in kinds)} |\n"
+            f"|---|{'---|' * len(kinds)}\n"
+            + "".join(f"| {name} | {' | '.join(c)} |\n" for name, c in cells.items()))
+    write_file(args.out, text.encode())
+    print(f"\nwrote {args.out}")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """Feature-extraction accuracy and speed of the extractors, on synthetic scenes and real photos.
 
     .venv/bin/python benchmarks/extract_accuracy.py --extractor both --dataset both
+        [--out experiments/results/extract_accuracy.md]
 
 Scoring is the paper's FE rule (pickplace.evaluation.match): an object is found when exactly one
 detection centre lies inside its body box; precision = found / detections; centre error = the
@@ -107,6 +108,12 @@ def extractors(which: str, ds: Dataset):
             print(f"paper: pickplace.vision.paper not available ({e}): skipped", file=sys.stderr)
         else:
             out.append(("paper", extract_paper))
+            if ds.name == "synthetic":  # the text's other order: Canny on the grey image
+                from pickplace.vision.paper import PaperConfig
+
+                grey = PaperConfig(canny_input="gray")
+                out.append(("paper, Canny on the grey image",
+                            lambda bgr: extract_paper(bgr, grey)))
     return out
 
 
@@ -122,7 +129,9 @@ def run(fn, ds: Dataset, repeat: int) -> tuple[list[np.ndarray], list[float]]:
     return centres, times
 
 
-def report(name: str, ds: Dataset, centres: list[np.ndarray], times: list[float]) -> None:
+def report(name: str, ds: Dataset, centres: list[np.ndarray], times: list[float]) -> list[str]:
+    """Prints the run's line (and per class on partscounter); returns its markdown rows: the
+    table's row, then the per-class notes."""
     matches = [match_frame(f.boxes, c) for f, c in zip(ds.frames, centres, strict=True)]
     sc = score(matches, [len(c) for c in centres], [ds.px_per_cm] * len(matches))
     err = float(np.median(sc.center_err)) if sc.center_err.size else float("nan")
@@ -130,16 +139,21 @@ def report(name: str, ds: Dataset, centres: list[np.ndarray], times: list[float]
           f"detections {sc.detections:5d}  found {100 * sc.recall:6.2f} %  precision "
           f"{100 * sc.precision:6.2f} %  median centre error {err:.3f} cm  "
           f"{np.median(times):5.2f} ms/frame (median)")
-    if ds.name == "partscounter":
-        for cls, prefix in CLASS_FRAMES.items():
-            per_class(cls, prefix, ds, centres, matches)
+    h, w = ds.frames[0].bgr.shape[:2]
+    row = (f"| {name} | {ds.name} ({sc.objects} labelled objects, {len(ds.frames)} frames) | "
+           f"{100 * sc.recall:.1f} % | {100 * sc.precision:.1f} % | {err:.3f} cm | "
+           f"{np.median(times):.1f} ({w}x{h}) |")
+    notes = [per_class(name, cls, prefix, ds, centres, matches) for cls, prefix in
+             CLASS_FRAMES.items()] if ds.name == "partscounter" else []
+    return [row, *filter(None, notes)]
 
 
-def per_class(cls: str, prefix: str, ds: Dataset, centres, matches) -> None:
-    """Recall and precision on the frames labelled for one class."""
+def per_class(who: str, cls: str, prefix: str, ds: Dataset, centres, matches) -> str | None:
+    """Recall and precision on the frames labelled for one class (printed; returned as a
+    markdown line)."""
     idx = [k for k, f in enumerate(ds.frames) if f.name.startswith(prefix)]
     if not idx:
-        return
+        return None
     objects = sum(len(ds.frames[k].boxes) for k in idx)
     found = sum(matches[k].found for k in idx)
     dets = sum(len(centres[k]) for k in idx)
@@ -149,6 +163,9 @@ def per_class(cls: str, prefix: str, ds: Dataset, centres, matches) -> None:
           f"{100 * found / max(objects, 1):5.2f} %; of {dets} detections {hits} "
           f"({100 * hits / max(dets, 1):5.2f} %) hit a labelled {cls} (found/detections "
           f"{100 * found / max(dets, 1):5.2f} %), {dets - hits} fall on nothing labelled")
+    return (f"- {who}: {cls} on the {len(idx)} `{prefix}*` frames: {objects} objects, "
+            f"found {100 * found / max(objects, 1):.1f} %; {100 * hits / max(dets, 1):.1f} % "
+            f"of the {dets} detections hit a labelled {cls}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -158,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--limit", type=int, default=None, help="first N frames of each dataset")
     ap.add_argument("--repeat", type=int, default=3, help="timed runs per frame")
     ap.add_argument("--px-per-cm", type=float, default=None, help="partscounter scale override")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] /
+                    "experiments" / "results" / "extract_accuracy.md",
+                    help="the markdown table (written whole, when every dataset asked for ran)")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)  # the speed target is for one core
     datasets = []
@@ -171,14 +191,28 @@ def main(argv: list[str] | None = None) -> int:
         if ds is None and args.dataset == "partscounter":
             return 2
         datasets.append(ds)
-    ran = False
+    rows, notes = [], []
     for ds in filter(None, datasets):
         print(f"# {ds.name}: {len(ds.frames)} frames at {ds.px_per_cm:.3f} px/cm")
         for name, fn in extractors(args.extractor, ds):
             centres, times = run(fn, ds, args.repeat)
-            report(name, ds, centres, times)
-            ran = True
-    return 0 if ran else 2
+            row, *more = report(name, ds, centres, times)
+            rows.append(row)
+            notes += more
+    if not rows:
+        return 2
+    if args.limit is None and all(datasets):  # the whole of each: the figures the docs show
+        from pickplace.atomic import write_file
+
+        text = (f"*`.venv/bin/python benchmarks/extract_accuracy.py --extractor {args.extractor} "
+                f"--dataset {args.dataset}` (one core, decoding excluded, median ms):*\n\n"
+                "| extractor | data | found | precision | median centre error | ms/frame |\n"
+                "|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n"
+                + ("\nPer class on partscounter (each frame labels one class only):\n\n"
+                   + "\n".join(notes) + "\n" if notes else ""))
+        write_file(args.out, text.encode())
+        print(f"wrote {args.out}")
+    return 0
 
 
 if __name__ == "__main__":
