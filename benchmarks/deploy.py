@@ -56,7 +56,10 @@ def latency(weights: Path, n_frames: int = 32) -> float:
     tmp = Path(tempfile.mkdtemp())
     sim = subprocess.Popen([sys.executable, "-m", "pickplace.arm.sim", "--pty", "--state",
                             str(tmp / "st.json")], stdout=subprocess.PIPE, text=True)
-    link = Link(open_port(sim.stdout.readline().split()[1]))
+    from pickplace.arm.sim.settings import sim_arm
+
+    arm = sim_arm()  # deploy's arm=sim: its line settings
+    link = Link(open_port(sim.stdout.readline().split()[1], arm["baud"], arm["parity"]))
     r = Runner(link, make_protocol("grbl"), Journal(tmp / "j.jsonl"), (0, 150, 150),
                say=lambda s: None)
     r.connect()
@@ -90,14 +93,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--weights", type=Path, default=DEMO,
                     help="export folder (checkpoints/demo; `make cnn` writes checkpoints/cnn)")
-    w = ap.parse_args().weights
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] /
+                    "experiments" / "results" / "deploy.md", help="the markdown table")
+    a = ap.parse_args()
+    w = a.weights
     if not (w / "model.onnx").is_file():
         raise SystemExit(f"benchmarks/deploy.py: no {w}/model.onnx (`make demo` writes "
                          f"checkpoints/demo)")
-    print(f"cores allowed: {len(os.sched_getaffinity(0))}")
+    cores = len(os.sched_getaffinity(0))
+    print(f"cores allowed: {cores}")
     ms = latency(w)
     print(f"frame to first command (1280x720, {w}, sim, motion excluded): median "
           f"{ms:.1f} ms (target <= 20 ms)")
+    rows = [f"| frame to first arm command (1280x720, motion excluded), median | {ms:.1f} ms |"]
     for passes in (1, 3):  # one look, then the sim camera looking again after each job
         s = sorting(str(DATA), [f"weights={w}", f"passes={passes}"])
         others = (f"; {s['sim_others'] - s['sim_others_in_bins']}/{s['sim_others']} OTHER "
@@ -107,10 +115,28 @@ def main() -> None:
               f"{s['sim_present']} objects in the right bin = {100 * s['sim_right_share']:.1f} % "
               f"(target >= 98 %){others}; deploy's own median frame to first command "
               f"{s['first_command_ms_median']:.1f} ms")
+        rows.append(f"| objects in the right bin, `passes={passes}` | {s['sim_right']}/"
+                    f"{s['sim_present']} = {100 * s['sim_right_share']:.1f} % |")
+        if s.get("sim_others"):
+            rows.append(f"| OTHER distractors in no bin, `passes={passes}` | "
+                        f"{s['sim_others'] - s['sim_others_in_bins']}/{s['sim_others']} = "
+                        f"{100 * s['sim_others_left_share']:.1f} % |")
     with tempfile.TemporaryDirectory() as tmp:
         g = sorting(str(truth_jsonl(DATA, Path(tmp) / "truth.jsonl", angles=False)), [])
     print(f"sorting, ground-truth detections (the arm side alone): {g['sim_right']}/"
           f"{g['sim_present']} = {100 * g['sim_right_share']:.1f} %")
+    rows.append(f"| objects in the right bin from true detections (the arm side alone) | "
+                f"{g['sim_right']}/{g['sim_present']} = {100 * g['sim_right_share']:.1f} % |")
+    from pickplace.atomic import write_file
+
+    shown = w.resolve().relative_to(ROOT) if w.resolve().is_relative_to(ROOT) else w
+    pin = "taskset -c 0 " if cores == 1 else ""  # how one runs it on one core
+    text = (f"*`{pin}.venv/bin/python benchmarks/deploy.py --weights {shown}` ({cores} "
+            f"core{'s' * (cores > 1)}; the {DATA.relative_to(ROOT)} scenes on the simulated arm, "
+            "arm=sim, point world):*\n\n| figure | value |\n|---|---|\n" + "\n".join(rows)
+            + "\n")
+    write_file(a.out, text.encode())
+    print(f"wrote {a.out}")
 
 
 if __name__ == "__main__":

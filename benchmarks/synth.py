@@ -1,9 +1,10 @@
 """How long the synthetic datasets take to make (targets here: look=paper < 30 s, look=tray < 60 s).
 
     .venv/bin/python benchmarks/synth.py [--repeats 3] [--look paper,tray]
+        [--out experiments/results/synth.md]
 
 Prints the median wall time of building + writing each look's default dataset into a temp folder
-(look=tray makes its frames in worker processes: one per core, at most 8).
+(look=tray makes its frames in worker processes: one per core, at most 8), and writes the table.
 """
 
 from __future__ import annotations
@@ -25,7 +26,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--look", default="paper,tray", help="comma list of paper, tray")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] /
+                    "experiments" / "results" / "synth.md", help="the markdown table")
     args = ap.parse_args()
+    rows = []
     for look in args.look.split(","):
         cfg = look_config(look)
         times = []
@@ -41,6 +45,17 @@ def main() -> None:
             f"{os.cpu_count()} cores): median {statistics.median(times):.2f} s over {len(times)} "
             f"runs (min {min(times):.2f}, max {max(times):.2f}); target < {TARGET_S[look]} s"
         )
+        rows.append(f"| `look={look}` | {cfg.n_train} train + {other} OTHER; {cfg.n_scenes} "
+                    f"scenes of {cfg.n_scene_objects} parts + {cfg.distractors_per_scene} "
+                    f"distractors each | {statistics.median(times):.1f} s |")
+    from pickplace.atomic import write_file
+
+    text = (f"*`.venv/bin/python benchmarks/synth.py --repeats {args.repeats} --look {args.look}` "
+            f"({os.cpu_count()} cores, median of {args.repeats}):*\n\n"
+            "| dataset | what it holds | build + write |\n|---|---|---|\n" + "\n".join(rows)
+            + "\n")
+    write_file(args.out, text.encode())
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":
