@@ -1,6 +1,6 @@
 """Calibration by markers on tilted synthetic frames (issue 14, item 4; target: median <= 0.2 cm).
 
-    .venv/bin/python benchmarks/calibrate.py [--tilt 10]
+    .venv/bin/python benchmarks/calibrate.py [--tilt 10] [--out experiments/results/calibrate.md]
 
 Builds the 32 default synthetic scenes with `markers=true look.tilt_deg=10` (each frame tilted
 uniformly in [0, 10] degrees towards a random side) into a temp folder, calibrates every frame
@@ -81,7 +81,15 @@ def errors(root: Path, cfg) -> tuple[dict[str, list[float]], list[float], int]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tilt", type=float, default=10.0, help="look.tilt_deg (max tilt, degrees)")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] /
+                    "experiments" / "results" / "calibrate.md", help="the markdown it prints")
     args = ap.parse_args()
+    lines: list[str] = []
+
+    def say(line: str) -> None:
+        print(line)
+        lines.append(line)
+
     overrides = ["markers=true", f"look.tilt_deg={args.tilt:g}"]
     # No training photos: the scenes draw from their own streams, so they are the default's.
     cfg = look_config("paper", [*overrides, "n_train=0", "n_train_other=0"])
@@ -95,21 +103,28 @@ def main() -> None:
         errs, reproj, found_all = errors(root, cfg)
         t_cal = (time.perf_counter() - t1) / len(tilts)
     n_obj = len(errs["calibrated"])
-    print(f"calibration by markers: {len(tilts)} scenes, {n_obj} objects, tilt "
-          f"{min(tilts):.1f}-{max(tilts):.1f} deg (median {np.median(tilts):.1f}); all four "
-          f"markers found in {found_all}/{len(tilts)} frames; reprojection error median "
-          f"{np.median(reproj):.3f} mm (worst frame {max(reproj):.3f} mm)")
-    print("| px -> cm | median centre error | p90 | max |")
-    print("|---|---|---|---|")
+    say(f"calibration by markers: {len(tilts)} scenes, {n_obj} objects, tilt "
+        f"{min(tilts):.1f}-{max(tilts):.1f} deg (median {np.median(tilts):.1f}); all four "
+        f"markers found in {found_all}/{len(tilts)} frames; reprojection error median "
+        f"{np.median(reproj):.3f} mm (worst frame {max(reproj):.3f} mm)")
+    say("| px -> cm | median centre error | p90 | max |")
+    say("|---|---|---|---|")
     for name, e in errs.items():
         e = np.asarray(e)
-        print(f"| {name} | {np.median(e):.3f} cm | {np.percentile(e, 90):.3f} cm | "
-              f"{e.max():.3f} cm |")
+        say(f"| {name} | {np.median(e):.3f} cm | {np.percentile(e, 90):.3f} cm | "
+            f"{e.max():.3f} cm |")
     med = float(np.median(errs["calibrated"]))
-    print(f"target: calibrated median <= {TARGET_CM} cm: {'met' if med <= TARGET_CM else 'MISSED'}"
-          f"; build {t_build:.1f} s, calibrate {1000 * t_cal:.0f} ms a frame")
-    print(f"command: .venv/bin/python benchmarks/calibrate.py --tilt {args.tilt:g}  (synth "
-          f"{' '.join(overrides)})")
+    say(f"target: calibrated median <= {TARGET_CM} cm: {'met' if med <= TARGET_CM else 'MISSED'}"
+        f"; build {t_build:.1f} s, calibrate {1000 * t_cal:.0f} ms a frame")
+    from pickplace.atomic import write_file
+
+    head = (f"*`.venv/bin/python benchmarks/calibrate.py --tilt {args.tilt:g}` (synth "
+            f"{' '.join(overrides)}):*")
+    print(head)
+    summary, table, target = lines[0], lines[1:-1], lines[-1]
+    text = "\n\n".join([head, summary + ".", "\n".join(table), target + "."]) + "\n"
+    write_file(args.out, text.encode())
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":

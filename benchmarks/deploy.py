@@ -59,12 +59,12 @@ def latency(weights: Path, n_frames: int = 32) -> float:
     from pickplace.arm.sim.settings import sim_arm
 
     arm = sim_arm()  # deploy's arm=sim: its line settings
-    link = Link(open_port(sim.stdout.readline().split()[1], arm["baud"], arm["parity"]))
-    r = Runner(link, make_protocol("grbl"), Journal(tmp / "j.jsonl"), (0, 150, 150),
-               say=lambda s: None)
-    r.connect()
-    out = []
-    try:
+    out, link = [], None
+    try:  # the controller ends with the benchmark, whatever stops it
+        link = Link(open_port(sim.stdout.readline().split()[1], arm["baud"], arm["parity"]))
+        r = Runner(link, make_protocol("grbl"), Journal(tmp / "j.jsonl"), (0, 150, 150),
+                   say=lambda s: None)
+        r.connect()
         for k, f in enumerate(frames):
             t0 = time.perf_counter()
             dets = pred.frame(f)
@@ -74,7 +74,8 @@ def latency(weights: Path, n_frames: int = 32) -> float:
             r.run_job(f"bench{k}", picks[:1])  # one pick: the latency is to its first command
             out.append(1000 * (r.first_move_t - t0))
     finally:
-        link.close()
+        if link is not None:
+            link.close()
         sim.terminate()
         sim.wait(10)
     return float(np.median(out))

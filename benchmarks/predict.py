@@ -2,6 +2,7 @@
 per 1280x720 frame on one core), beside the same pipeline classifying with torch.
 
     .venv/bin/python benchmarks/predict.py [--weights checkpoints/demo] [--frames 12] [--starts 5]
+        [--out experiments/results/predict_<export folder's name>.md]
 
 Start-up: wall time from spawning a fresh Python to its first frame's detections, for our
 onnxruntime predictor and for one that loads model.pt with torch. Per frame: extraction +
@@ -123,7 +124,12 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=12)
     ap.add_argument("--starts", type=int, default=5)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--out", type=Path, default=None,
+                    help="the markdown table (default experiments/results/predict_NAME.md, NAME "
+                         "the export folder's name)")
     args = ap.parse_args()
+    args.out = args.out or ROOT / "experiments" / "results" / \
+        f"predict_{Path(args.weights).resolve().name}.md"
     if not (Path(args.weights) / "pickplace.json").is_file():
         raise SystemExit(f"predict benchmark: no export at {args.weights} (run `make demo`)")
     cv2.setNumThreads(1)
@@ -140,6 +146,8 @@ def main() -> None:
     t_ours = statistics.median(ours)
     print(f"  ours: onnxruntime + numpy + OpenCV   {t_ours:6.2f} s   (target 1.5 s)")
     print(f"  same pipeline, torch classifier      {statistics.median(torch_):6.2f} s")
+    rows = [f"| start-up to the first frame's detections (median of {args.starts} fresh "
+            f"processes) | {t_ours:.2f} s | {statistics.median(torch_):.2f} s |"]
 
     from pickplace.runtime.bundle import load_bundle
     from pickplace.runtime.predictor import Predictor
@@ -159,6 +167,27 @@ def main() -> None:
         print(f"{kind} frames: {len(imgs)} x 1280x720, one core: median "
               f"{1000 * statistics.median(per):.1f} ms/frame (extract + classify, "
               f"{np.median(n_det):.0f} objects/frame; target 15 ms)")
+        rows.append(f"| a {kind} 1280x720 frame, one core: extract + classify "
+                    f"({np.median(n_det):.0f} objects/frame) | "
+                    f"{1000 * statistics.median(per):.1f} ms | |")
+    write_table(args, rows, "same pipeline, torch classifier")
+
+
+def write_table(args, rows: list[str], baseline: str) -> None:
+    """The run's figures as the markdown table the docs include (written whole)."""
+    from pickplace.atomic import write_file
+
+    w = Path(args.weights).resolve()
+    shown = w.relative_to(ROOT) if w.is_relative_to(ROOT) else w
+    import os
+
+    pin = "taskset -c 0 " if len(os.sched_getaffinity(0)) == 1 else ""  # pinned to one core
+    text = (f"*`{pin}.venv/bin/python benchmarks/predict.py --weights {shown}` (one thread, "
+            "image decoding excluded, medians):*\n\n"
+            f"| {shown} | ours: onnxruntime + numpy + OpenCV | {baseline} |\n|---|---|---|\n"
+            + "\n".join(rows) + "\n")
+    write_file(args.out, text.encode())
+    print(f"wrote {args.out}")
 
 
 def per_frame_ms(fn, imgs: list[np.ndarray], repeats: int) -> tuple[float, float]:
@@ -187,6 +216,8 @@ def detector(args, fr: list[tuple[str, np.ndarray]]) -> None:
     print(f"  ours: onnxruntime + numpy + OpenCV   {statistics.median(ours):6.2f} s   "
           "(target 1.5 s)")
     print(f"  same net in torch                    {statistics.median(torch_):6.2f} s")
+    rows = [f"| start-up to the first frame's detections (median of {args.starts} fresh "
+            f"processes) | {statistics.median(ours):.2f} s | {statistics.median(torch_):.2f} s |"]
 
     import torch
 
@@ -207,6 +238,9 @@ def detector(args, fr: list[tuple[str, np.ndarray]]) -> None:
         print(f"{kind} frames: {len(imgs)} x 1280x720, one core: median {ms:.1f} ms/frame "
               f"(scale + heatnet + decode, {n:.0f} detections/frame; target 20 ms); same net "
               f"in torch {ms_t:.1f} ms/frame")
+        rows.append(f"| a {kind} 1280x720 frame, one core: scale + heatnet + decode "
+                    f"({n:.0f} detections/frame) | {ms:.1f} ms | {ms_t:.1f} ms |")
+    write_table(args, rows, "same net in torch")
 
 
 if __name__ == "__main__":
