@@ -35,3 +35,15 @@ def missing_extra(e: ModuleNotFoundError) -> str | None:
             return (f"needs {top}, which the base install leaves out: "
                     f"pip install 'pickplace[{extra}]'")
     return None
+
+
+def require(prog: str, module: str) -> None:
+    """For an entry point, before the imports that need `module` (an extra's): on an install
+    without it, `prog: error: needs torch, ...` and exit 2, not an import traceback."""
+    import importlib.util
+    import sys
+
+    if importlib.util.find_spec(module) is None:
+        line = missing_extra(ModuleNotFoundError(name=module)) or f"needs {module}"
+        print(f"{prog}: error: {line}", file=sys.stderr)
+        raise SystemExit(2)

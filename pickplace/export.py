@@ -14,9 +14,11 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
-from pickplace.errors import UserError
+from pickplace.errors import UserError, require
 from pickplace.runtime.bundle import META
-from pickplace.training.export import export
+
+require("export", "torch")  # the lean install: one line naming the extra, not a traceback
+from pickplace.training.export import export  # noqa: E402
 
 
 def run(cfg: DictConfig) -> None:

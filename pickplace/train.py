@@ -15,11 +15,14 @@ from omegaconf import DictConfig, OmegaConf
 
 from pickplace.atomic import write_file
 from pickplace.cli import hydra_main
+from pickplace.errors import require
 from pickplace.schema.given import notes, say
-from pickplace.training import report
-from pickplace.training.data import load_train_data
-from pickplace.training.kfold import run_grid
-from pickplace.training.sweep import batched_results, sweep_grid
+
+require("train", "torch")  # the lean install: one line naming the extra, not a traceback
+from pickplace.training import report  # noqa: E402
+from pickplace.training.data import load_train_data  # noqa: E402
+from pickplace.training.kfold import run_grid  # noqa: E402
+from pickplace.training.sweep import batched_results, sweep_grid  # noqa: E402
 
 
 def _finished(run_dir: Path, cfg: DictConfig) -> bool:

@@ -24,7 +24,24 @@ def _run(*args, cwd: Path | None = None, timeout: float = 300) -> subprocess.Com
 
 @pytest.fixture(scope="module")
 def lean(tmp_path_factory) -> dict:
-    base = tmp_path_factory.mktemp("lean")
+    """The wheel with no extras in a fresh venv, built once per test session: under pytest-xdist
+    the workers share one (built under a lock: two `pip wheel` of one source tree collide)."""
+    import fcntl
+    import os
+
+    temp = tmp_path_factory.getbasetemp()
+    shared = temp.parent if os.environ.get("PYTEST_XDIST_WORKER") else temp
+    base = shared / "lean"
+    with open(shared / "lean.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (base / "done").is_file():
+            _build(base)
+            (base / "done").touch()
+    work = tmp_path_factory.mktemp("lean_work")  # outside the repo: configs from the package
+    return {"venv": base / "venv", "bin": base / "venv" / "bin" / "pickplace", "work": work}
+
+
+def _build(base: Path) -> None:
     r = _run(sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", base / "wheel", ROOT)
     assert r.returncode == 0, r.stderr
     (wheel,) = (base / "wheel").glob("pickplace-*.whl")
@@ -33,9 +50,6 @@ def lean(tmp_path_factory) -> dict:
     assert r.returncode == 0, r.stderr
     r = _run(venv / "bin" / "python", "-m", "pip", "install", "-q", wheel, timeout=600)
     assert r.returncode == 0, r.stderr
-    work = base / "work"  # outside the repo: the configs must come from the installed package
-    work.mkdir()
-    return {"venv": venv, "bin": venv / "bin" / "pickplace", "work": work}
 
 
 def test_the_base_install_is_small_and_has_no_torch(lean):
@@ -91,6 +105,15 @@ def test_what_needs_an_extra_says_which_in_one_line(lean, args, extra, missing):
     line = r.stderr.strip()
     assert len(line.splitlines()) == 1 and "Traceback" not in line
     assert missing in line and f"pip install 'pickplace[{extra}]'" in line
+
+
+@pytest.mark.parametrize(("module", "prog"), [("pickplace.train", "train"),
+                                            ("pickplace.export", "export")])
+def test_python_m_of_a_mode_that_needs_torch_is_one_line_too(lean, module, prog):
+    r = _run(lean["venv"] / "bin" / "python", "-m", module, cwd=lean["work"])
+    assert r.returncode == 2 and r.stderr == (
+        f"{prog}: error: needs torch, which the base install leaves out: "
+        "pip install 'pickplace[train]'\n"), r.stderr
 
 
 def test_an_unknown_mode_is_one_line(lean):
