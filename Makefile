@@ -18,12 +18,14 @@ demo: $(VENV)
 	$(PY) -m pickplace.demo $(PYFLAGS)
 
 # The suite on every core (pytest-xdist), then the tests marked `alone` one at a time: they time
-# an abort or a kill against a moving arm, which a loaded machine stretches. `pytest` by itself
-# runs everything one at a time.
+# an abort or a kill against a moving arm, which a loaded machine stretches. ALONE names the files
+# that hold them (collecting only those saves ~15 s; tests/test_makefile.py checks the list).
+# `pytest` by itself runs everything one at a time.
+ALONE = tests/studio/test_cell.py tests/studio/test_cell_browser.py tests/studio/test_calibrate_page.py tests/test_deploy.py
 test: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
 	$(PY) -m pytest -n auto --dist worksteal -m "not alone"
-	$(PY) -m pytest -m alone
+	$(PY) -m pytest -m alone $(ALONE)
 
 lint: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
