@@ -19,7 +19,7 @@ from pickplace.errors import require
 from pickplace.schema.given import notes, say
 
 require("train", "torch")  # the lean install: one line naming the extra, not a traceback
-from pickplace.training import report  # noqa: E402
+from pickplace.training import checkpoint, report  # noqa: E402
 from pickplace.training.data import load_train_data  # noqa: E402
 from pickplace.training.kfold import run_grid  # noqa: E402
 from pickplace.training.sweep import batched_results, sweep_grid  # noqa: E402
@@ -28,7 +28,7 @@ from pickplace.training.sweep import batched_results, sweep_grid  # noqa: E402
 def _finished(run_dir: Path, cfg: DictConfig) -> bool:
     """A previous run of exactly this config completed here (its metrics.json is last written)."""
     p = run_dir / "metrics.json"
-    if not p.is_file() or (cfg.final_model and not (run_dir / "model.pt").is_file()):
+    if not p.is_file() or (cfg.final_model and not checkpoint.path_of(run_dir).is_file()):
         return False
     try:
         old = json.loads(p.read_text())["config"]
@@ -70,7 +70,7 @@ def run(cfg: DictConfig) -> float:
         write_file(run_dir / name, "".join(n + "\n" for n in held).encode())
     write_file(run_dir / "cv_outputs.jsonl", report.cv_outputs(res, d))
     if cfg.final_model:
-        report.save_checkpoint(run_dir / "model.pt", cfg, res, d, m)
+        report.save_checkpoint(checkpoint.path_of(run_dir), cfg, res, d, m)
     report.write_metrics(run_dir / "metrics.json", m)  # last: its presence means "finished"
     folds = " ".join(f"{100 * a:.2f}" for a in res.fold_acc)
     batched = f", batched with {res.batched_with} configs" if res.batched_with > 1 else ""

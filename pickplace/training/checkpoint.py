@@ -31,12 +31,17 @@ def save(path: Path, ck: dict[str, Any]) -> Path:
     return write_file(Path(path), lambda f: torch.save({**ck, "version": VERSION}, f))
 
 
+def path_of(where: str | Path) -> Path:
+    """The model.pt a run folder (or a model.pt path) names."""
+    p = Path(where)
+    return p / "model.pt" if p.is_dir() or not p.suffix else p  # the file's one name
+
+
 def load(where: str | Path, what: str = "run",
          hint: str = "train with final_model=true") -> dict[str, Any]:
     """The checkpoint of a run folder (its model.pt) or of a model.pt file. A missing, unreadable,
     foreign or newer file is a UserError naming `what=where`."""
-    p = Path(where)
-    path = p / "model.pt" if p.is_dir() or not p.suffix else p
+    path = path_of(where)
     if not path.is_file():
         raise UserError(f"{what}={where}: no model.pt there ({hint})")
     try:

@@ -56,9 +56,8 @@ def start_from(cfg: DictConfig, net: HeatNet, channels: list[str]) -> str:
     Each heat channel it has keeps its weights; a new one (a class taught now) starts from its
     OTHER channel (task.init_new=other) or as a fresh head starts (fresh).
     Returns the line that says so."""
-    p = Path(str(cfg.task.init))
-    ck = checkpoint.load(p, "task.init", "give a task=detect run folder")
-    p = p / "model.pt" if p.is_dir() else p
+    ck = checkpoint.load(cfg.task.init, "task.init", "give a task=detect run folder")
+    p = checkpoint.path_of(cfg.task.init)
     if ck["task"] != "detect":
         raise UserError(f"task.init={p}: not a task=detect run (heatnet) checkpoint")
     was = (ck.get("config") or {}).get("model") or {}
@@ -319,7 +318,7 @@ def save(run_dir: Path, ck: dict) -> None:
         write_file(run_dir / holdout_file(k),
                    "".join(n + "\n" for n in names).encode())
 
-    checkpoint.save(run_dir / "model.pt", ck)
+    checkpoint.save(checkpoint.path_of(run_dir), ck)
     m = {**ck["metrics"], "classes": ck["classes"], "thresholds": ck["thresholds"],
          "config": ck["config"]}
     write_file(run_dir / "metrics.json", (json.dumps(m, indent=1, default=float) + "\n").encode())
@@ -337,8 +336,7 @@ def fit_and_save(cfg: DictConfig, run_dir: Path) -> dict:
             ck = train_detector(cfg, tb)
         save(run_dir, ck)
     if world > 1:
-        net = make_net(cfg, len(ck["channels"]))
-        net.load_state_dict(ck["state_dict"])
+        net = checkpoint.network(ck)
         print(f"train: rank {rank} of {world}: weights {distributed.digest(net)}", flush=True)
         distributed.finish()
     return ck
