@@ -45,3 +45,12 @@ def test_every_local_link_leads_somewhere():
     links = re.findall(r"\]\(((?:docs/|CHANGELOG)[^)#]*)", README)
     assert len(links) >= 10
     assert not [p for p in links if not (ROOT / p).exists()]
+
+
+def test_the_demo_summary_is_the_one_make_demo_wrote():
+    """The quick start's summary is experiments/results/demo.md's, line for line (make demo
+    writes that file; copy it again after a rerun that moves a figure)."""
+    start = README.index("```text\n== summary")
+    shown = README[start:README.index("```\n", start + 3) + 3]
+    demo = (ROOT / "experiments" / "results" / "demo.md").read_text()
+    assert shown in demo and shown.count("\n") >= 10
