@@ -201,7 +201,10 @@ def main(argv: list[str] | None = None) -> int:
             notes += more
     if not rows:
         return 2
-    if args.limit is None and all(datasets):  # the whole of each: the figures the docs show
+    # the docs' command only (every extractor on the whole of both datasets): a partial run
+    # prints, and leaves the docs' table as it was
+    whole = args.limit is None and args.extractor == args.dataset == "both" and all(datasets)
+    if whole:
         from pickplace.atomic import write_file
 
         text = (f"*`.venv/bin/python benchmarks/extract_accuracy.py --extractor {args.extractor} "

@@ -46,8 +46,8 @@ def main() -> None:
             f"runs (min {min(times):.2f}, max {max(times):.2f}); target < {TARGET_S[look]} s"
         )
         rows.append(f"| `look={look}` | {cfg.n_train} train + {other} OTHER; {cfg.n_scenes} "
-                    f"scenes of {cfg.n_scene_objects} parts + {cfg.distractors_per_scene} "
-                    f"distractors each | {statistics.median(times):.1f} s |")
+                    f"scenes, {cfg.n_scene_objects} parts in all + {cfg.distractors_per_scene} "
+                    f"distractors a scene | {statistics.median(times):.1f} s |")
     from pickplace.atomic import write_file
 
     text = (f"*`.venv/bin/python benchmarks/synth.py --repeats {args.repeats} --look {args.look}` "

@@ -44,8 +44,9 @@ def run_module(module: str, *args: str, cwd: Path | None = None, timeout: float 
     if fresh or os.environ.get("PICKPLACE_TESTS_FRESH") == "1":
         env = {**os.environ, "PYTHONHASHSEED": "0"}
         return subprocess.run([sys.executable, "-m", module, *args], cwd=cwd or ROOT, env=env,
-                              capture_output=True, text=True, timeout=timeout)
-    return _in_process(module, list(args), Path(cwd or ROOT))
+                              capture_output=True, text=True, timeout=timeout,
+                              stdin=subprocess.DEVNULL)
+    return _in_process(module, list(args), Path(cwd or ROOT), timeout)
 
 
 def _python_warning_filters() -> None:
@@ -61,7 +62,39 @@ def _python_warning_filters() -> None:
     warnings.filterwarnings("ignore", "'pickplace", RuntimeWarning)
 
 
-def _in_process(module: str, args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+class _Late(BaseException):
+    """The in-process run's timeout (SIGALRM), raised where the command stands: a BaseException,
+    so no `except Exception` in the command swallows it."""
+
+
+def _alarm(timeout: float):
+    """A context that raises _Late after `timeout` s in the main thread (as subprocess.run's
+    timeout ends a child); nothing where a signal cannot be had."""
+    import contextlib
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() or not timeout:
+        return contextlib.nullcontext()
+
+    @contextlib.contextmanager
+    def armed():
+        def late(*_):
+            raise _Late()
+
+        old = signal.signal(signal.SIGALRM, late)
+        signal.setitimer(signal.ITIMER_REAL, timeout)
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, old)
+
+    return armed()
+
+
+def _in_process(module: str, args: list[str], cwd: Path,
+                timeout: float) -> subprocess.CompletedProcess:
     import contextlib
     import io
     import logging
@@ -74,7 +107,7 @@ def _in_process(module: str, args: list[str], cwd: Path) -> subprocess.Completed
     out, err = io.StringIO(), io.StringIO()
     argv, stdin, here, root = sys.argv, sys.stdin, Path.cwd(), logging.getLogger()
     handlers, level = list(root.handlers), root.level
-    code: int = 0
+    code, late = 0, False
     try:
         os.chdir(cwd)
         sys.argv = [module.rsplit(".", 1)[-1], *args]
@@ -84,12 +117,15 @@ def _in_process(module: str, args: list[str], cwd: Path) -> subprocess.Completed
                 warnings.catch_warnings(record=True) as caught:
             _python_warning_filters()
             try:
-                runpy.run_module(module, run_name="__main__", alter_sys=True)
+                with _alarm(timeout):
+                    runpy.run_module(module, run_name="__main__", alter_sys=True)
+            except _Late:  # as subprocess.run says it, once this process is back in order
+                late = True
             except SystemExit as e:
                 code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
                 if isinstance(e.code, str):
                     print(e.code, file=sys.stderr)
-            except BaseException:  # what a real process would print on its way out
+            except Exception:  # what a real process would print on its way out
                 traceback.print_exc()
                 code = 1
             for w in caught:  # a warning a user would see is on stderr, as in a process
@@ -102,6 +138,8 @@ def _in_process(module: str, args: list[str], cwd: Path) -> subprocess.Completed
             if h not in handlers:
                 root.removeHandler(h)
         root.setLevel(level)
+    if late:
+        raise subprocess.TimeoutExpired([module, *args], timeout, out.getvalue(), err.getvalue())
     return subprocess.CompletedProcess([sys.executable, "-m", module, *args], code,
                                        out.getvalue(), err.getvalue())
 

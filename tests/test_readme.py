@@ -47,10 +47,17 @@ def test_every_local_link_leads_somewhere():
     assert not [p for p in links if not (ROOT / p).exists()]
 
 
+def _summary(text: str) -> str:
+    """The `== summary` block of `text`, its timings blanked: they are each machine's own, so a
+    user's `make demo` (which rewrites demo.md) is no reason for `make test` to fail."""
+    start = text.index("```text\n== summary")
+    block = text[start:text.index("```\n", start + 3) + 3]
+    return re.sub(r"\d+\.\d s\b", "_ s", block)
+
+
 def test_the_demo_summary_is_the_one_make_demo_wrote():
-    """The quick start's summary is experiments/results/demo.md's, line for line (make demo
-    writes that file; copy it again after a rerun that moves a figure)."""
-    start = README.index("```text\n== summary")
-    shown = README[start:README.index("```\n", start + 3) + 3]
-    demo = (ROOT / "experiments" / "results" / "demo.md").read_text()
-    assert shown in demo and shown.count("\n") >= 10
+    """The quick start's summary is experiments/results/demo.md's, line for line, timings
+    aside (make demo writes that file; copy it again after a rerun that moves a figure)."""
+    shown = _summary(README)
+    assert shown == _summary((ROOT / "experiments" / "results" / "demo.md").read_text())
+    assert shown.count("\n") >= 10 and "CV 98.9 %" in shown

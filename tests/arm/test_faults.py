@@ -144,8 +144,11 @@ def test_an_abort_between_two_moves_still_sends_the_stop(tmp_path, protocol):
     link.close()
     r.journal.close()
     sim.stop()
-    log = (tmp_path / "bytes.log").read_text()
-    assert ("TX 21" in log and "TX 18" in log) if protocol == "grbl" else "'A\\r'" in log
+    # the last bytes sent are the protocol's stop, whole (grbl's hello sent 0x18 too)
+    sent = [bytes.fromhex(line.split("  ")[0].split(" TX ")[1])
+            for line in (tmp_path / "bytes.log").read_text().splitlines() if " TX " in line]
+    stop = r.p.abort()
+    assert sent[-len(stop):] == stop and sent[-len(stop) - 1] not in stop
     faults = [x for x in jr.read(tmp_path / "j.jsonl") if x.get("event") == "fault"]
     assert [f["reason"] for f in faults] == ["aborted by the operator"]
     assert r.fault == "aborted by the operator" and not r.homed
