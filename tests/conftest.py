@@ -93,6 +93,29 @@ def _alarm(timeout: float):
     return armed()
 
 
+def _fds():
+    """File descriptors 1 and 2 into temp files for the run: what a child process the command
+    starts (the simulated controller, the generator's workers) or C code writes there lands in
+    the result's stdout / stderr, as it would in a child's pipes."""
+    import contextlib
+    import tempfile
+
+    @contextlib.contextmanager
+    def caught():
+        files = [tempfile.TemporaryFile(), tempfile.TemporaryFile()]
+        saved = [os.dup(1), os.dup(2)]
+        try:
+            for fd, f in zip((1, 2), files, strict=True):
+                os.dup2(f.fileno(), fd)
+            yield files
+        finally:
+            for fd, old in zip((1, 2), saved, strict=True):
+                os.dup2(old, fd)
+                os.close(old)
+
+    return caught()
+
+
 def _in_process(module: str, args: list[str], cwd: Path,
                 timeout: float) -> subprocess.CompletedProcess:
     import contextlib
@@ -113,7 +136,7 @@ def _in_process(module: str, args: list[str], cwd: Path,
         sys.argv = [module.rsplit(".", 1)[-1], *args]
         sys.stdin = io.StringIO("")  # as subprocess.run's child without a terminal: EOF
         GlobalHydra.instance().clear()  # as a fresh interpreter finds it
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
+        with _fds() as raw, contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
                 warnings.catch_warnings(record=True) as caught:
             _python_warning_filters()
             try:
@@ -130,6 +153,9 @@ def _in_process(module: str, args: list[str], cwd: Path,
                 code = 1
             for w in caught:  # a warning a user would see is on stderr, as in a process
                 err.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno))
+            for f, text in zip(raw, (out, err), strict=True):  # the children's and C's lines
+                f.seek(0)
+                text.write(f.read().decode(errors="replace"))
     finally:
         sys.argv, sys.stdin = argv, stdin
         os.chdir(here)
