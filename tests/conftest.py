@@ -112,6 +112,8 @@ def _fds():
             for fd, old in zip((1, 2), saved, strict=True):
                 os.dup2(old, fd)
                 os.close(old)
+            for f in files:  # read by then; left open, their collection later is a warning
+                f.close()
 
     return caught()
 
