@@ -205,6 +205,7 @@ class Runner:
             self._j(event="pick", pick=p.id, state="done", label=p.label, bin=p.bin)
             done.append(p)
             self.done_ids.append(p.id)
+            self.pick = self.step = ""  # between picks none is in flight (a fault names none)
         self.pick = self.step = ""
         return done
 

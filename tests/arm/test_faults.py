@@ -152,3 +152,25 @@ def test_an_abort_between_two_moves_still_sends_the_stop(tmp_path, protocol):
     faults = [x for x in jr.read(tmp_path / "j.jsonl") if x.get("event") == "fault"]
     assert [f["reason"] for f in faults] == ["aborted by the operator"]
     assert r.fault == "aborted by the operator" and not r.homed
+    assert faults[0]["pick"] == picks_for(dets)[0].id  # mid-pick: the fault names it
+
+
+def test_an_abort_between_two_picks_names_no_pick(tmp_path):
+    dets = detections(2)
+    sim = Sim(tmp_path, "grbl", dets)
+    r, link = runner_for(sim, "grbl", tmp_path / "j.jsonl", tmp_path / "bytes.log")
+    r.connect()
+
+    def gate():
+        if r.done_ids:  # the first gate after the first pick: the second pick's, before it
+            raise ArmFault("aborted by the operator")
+
+    r.gate = gate
+    with pytest.raises(ArmFault):
+        r.run_job("job", picks_for(dets))
+    link.close()
+    r.journal.close()
+    sim.stop()
+    recs = jr.read(tmp_path / "j.jsonl")
+    assert [x.get("pick") for x in recs if x.get("event") == "fault"] == [None]
+    assert jr.furthest(recs) == {("job", r.done_ids[0]): "done"}
