@@ -128,16 +128,13 @@ def main() -> None:
           f"{g['sim_present']} = {100 * g['sim_right_share']:.1f} %")
     rows.append(f"| objects in the right bin from true detections (the arm side alone) | "
                 f"{g['sim_right']}/{g['sim_present']} = {100 * g['sim_right_share']:.1f} % |")
-    from pickplace.atomic import write_file
+    from results import table, write
 
     shown = w.resolve().relative_to(ROOT) if w.resolve().is_relative_to(ROOT) else w
     pin = "taskset -c 0 " if cores == 1 else ""  # how one runs it on one core
-    text = (f"*`{pin}.venv/bin/python benchmarks/deploy.py --weights {shown}` ({cores} "
-            f"core{'s' * (cores > 1)}; the {DATA.relative_to(ROOT)} scenes on the simulated arm, "
-            "arm=sim, point world):*\n\n| figure | value |\n|---|---|\n" + "\n".join(rows)
-            + "\n")
-    write_file(a.out, text.encode())
-    print(f"wrote {a.out}")
+    write(a.out, table(f"`{pin}.venv/bin/python benchmarks/deploy.py --weights {shown}` ({cores} "
+                       f"core{'s' * (cores > 1)}; the {DATA.relative_to(ROOT)} scenes on the "
+                       "simulated arm, arm=sim, point world):", ["figure", "value"], rows))
 
 
 if __name__ == "__main__":

@@ -96,7 +96,8 @@ def main() -> None:
                     "extract_speed.md", help="the markdown table (written whole)")
     args = ap.parse_args()
     cv2.setNumThreads(1)
-    from pickplace.atomic import write_file
+    from results import table, write
+
     from pickplace.vision.extractors import make_extractor
 
     methods = {
@@ -118,13 +119,11 @@ def main() -> None:
             base = base or ms
             print(f"  {name:40s} {ms:8.2f} ms   {ms / base:5.2f}x baseline")
             cells[name].append(f"{ms:.1f} ms ({ms / base:.2f}x)")
-    text = (f"*`.venv/bin/python benchmarks/extract.py --frames {args.frames} --repeats "
-            f"{args.repeats}` (median ms/frame, one core, decoding excluded):*\n\n"
-            f"| speed, 1280x720, one core | {' | '.join(f'{k} frames' for k in kinds)} |\n"
-            f"|---|{'---|' * len(kinds)}\n"
-            + "".join(f"| {name} | {' | '.join(c)} |\n" for name, c in cells.items()))
-    write_file(args.out, text.encode())
-    print(f"\nwrote {args.out}")
+    print()
+    caption = (f"`.venv/bin/python benchmarks/extract.py --frames {args.frames} --repeats "
+               f"{args.repeats}` (median ms/frame, one core, decoding excluded):")
+    write(args.out, table(caption, ["speed, 1280x720, one core", *(f"{k} frames" for k in kinds)],
+                          [f"| {name} | {' | '.join(c)} |" for name, c in cells.items()]))
 
 
 if __name__ == "__main__":

@@ -205,16 +205,15 @@ def main(argv: list[str] | None = None) -> int:
     # prints, and leaves the docs' table as it was
     whole = args.limit is None and args.extractor == args.dataset == "both" and all(datasets)
     if whole:
-        from pickplace.atomic import write_file
+        from results import table, write
 
-        text = (f"*`.venv/bin/python benchmarks/extract_accuracy.py --extractor {args.extractor} "
-                f"--dataset {args.dataset}` (one core, decoding excluded, median ms):*\n\n"
-                "| extractor | data | found | precision | median centre error | ms/frame |\n"
-                "|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n"
-                + ("\nPer class on partscounter (each frame labels one class only):\n\n"
-                   + "\n".join(notes) + "\n" if notes else ""))
-        write_file(args.out, text.encode())
-        print(f"wrote {args.out}")
+        per = ("\nPer class on partscounter (each frame labels one class only):\n\n"
+               + "\n".join(notes) + "\n" if notes else "")
+        write(args.out, table(f"`.venv/bin/python benchmarks/extract_accuracy.py --extractor "
+                              f"{args.extractor} --dataset {args.dataset}` (one core, decoding "
+                              "excluded, median ms):", ["extractor", "data", "found", "precision",
+                                                       "median centre error", "ms/frame"], rows,
+                              per))
     return 0
 
 

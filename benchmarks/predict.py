@@ -175,19 +175,16 @@ def main() -> None:
 
 def write_table(args, rows: list[str], baseline: str) -> None:
     """The run's figures as the markdown table the docs include (written whole)."""
-    from pickplace.atomic import write_file
+    import os
+
+    from results import table, write
 
     w = Path(args.weights).resolve()
     shown = w.relative_to(ROOT) if w.is_relative_to(ROOT) else w
-    import os
-
     pin = "taskset -c 0 " if len(os.sched_getaffinity(0)) == 1 else ""  # pinned to one core
-    text = (f"*`{pin}.venv/bin/python benchmarks/predict.py --weights {shown}` (one thread, "
-            "image decoding excluded, medians):*\n\n"
-            f"| {shown} | ours: onnxruntime + numpy + OpenCV | {baseline} |\n|---|---|---|\n"
-            + "\n".join(rows) + "\n")
-    write_file(args.out, text.encode())
-    print(f"wrote {args.out}")
+    write(args.out, table(f"`{pin}.venv/bin/python benchmarks/predict.py --weights {shown}` (one "
+                          "thread, image decoding excluded, medians):",
+                          [str(shown), "ours: onnxruntime + numpy + OpenCV", baseline], rows))
 
 
 def per_frame_ms(fn, imgs: list[np.ndarray], repeats: int) -> tuple[float, float]:

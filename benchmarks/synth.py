@@ -48,14 +48,12 @@ def main() -> None:
         rows.append(f"| `look={look}` | {cfg.n_train} train + {other} OTHER; {cfg.n_scenes} "
                     f"scenes, {cfg.n_scene_objects} parts in all + {cfg.distractors_per_scene} "
                     f"distractors a scene | {statistics.median(times):.1f} s |")
-    from pickplace.atomic import write_file
+    from results import table
+    from results import write as write_md
 
-    text = (f"*`.venv/bin/python benchmarks/synth.py --repeats {args.repeats} --look {args.look}` "
-            f"({os.cpu_count()} cores, median of {args.repeats}):*\n\n"
-            "| dataset | what it holds | build + write |\n|---|---|---|\n" + "\n".join(rows)
-            + "\n")
-    write_file(args.out, text.encode())
-    print(f"wrote {args.out}")
+    caption = (f"`.venv/bin/python benchmarks/synth.py --repeats {args.repeats} --look "
+               f"{args.look}` ({os.cpu_count()} cores, median of {args.repeats}):")
+    write_md(args.out, table(caption, ["dataset", "what it holds", "build + write"], rows))
 
 
 if __name__ == "__main__":
