@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -67,60 +68,52 @@ class _Late(BaseException):
     so no `except Exception` in the command swallows it."""
 
 
+@contextlib.contextmanager
 def _alarm(timeout: float):
-    """A context that raises _Late after `timeout` s in the main thread (as subprocess.run's
-    timeout ends a child); nothing where a signal cannot be had."""
-    import contextlib
+    """Raise _Late after `timeout` s in the main thread (as subprocess.run's timeout ends a
+    child); nothing where a signal cannot be had."""
     import signal
     import threading
 
     if threading.current_thread() is not threading.main_thread() or not timeout:
-        return contextlib.nullcontext()
+        yield
+        return
 
-    @contextlib.contextmanager
-    def armed():
-        def late(*_):
-            raise _Late()
+    def late(*_):
+        raise _Late()
 
-        old = signal.signal(signal.SIGALRM, late)
-        signal.setitimer(signal.ITIMER_REAL, timeout)
-        try:
-            yield
-        finally:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, old)
-
-    return armed()
+    old = signal.signal(signal.SIGALRM, late)
+    signal.setitimer(signal.ITIMER_REAL, timeout)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
 
 
+@contextlib.contextmanager
 def _fds():
     """File descriptors 1 and 2 into temp files for the run: what a child process the command
     starts (the simulated controller, the generator's workers) or C code writes there lands in
     the result's stdout / stderr, as it would in a child's pipes."""
-    import contextlib
     import tempfile
 
-    @contextlib.contextmanager
-    def caught():
-        files = [tempfile.TemporaryFile(), tempfile.TemporaryFile()]
-        saved = [os.dup(1), os.dup(2)]
-        try:
-            for fd, f in zip((1, 2), files, strict=True):
-                os.dup2(f.fileno(), fd)
-            yield files
-        finally:
-            for fd, old in zip((1, 2), saved, strict=True):
-                os.dup2(old, fd)
-                os.close(old)
-            for f in files:  # read by then; left open, their collection later is a warning
-                f.close()
-
-    return caught()
+    files = [tempfile.TemporaryFile(), tempfile.TemporaryFile()]
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        for fd, f in zip((1, 2), files, strict=True):
+            os.dup2(f.fileno(), fd)
+        yield files
+    finally:
+        for fd, old in zip((1, 2), saved, strict=True):
+            os.dup2(old, fd)
+            os.close(old)
+        for f in files:  # read by then; left open, their collection later is a warning
+            f.close()
 
 
 def _in_process(module: str, args: list[str], cwd: Path,
                 timeout: float) -> subprocess.CompletedProcess:
-    import contextlib
     import io
     import logging
     import runpy
