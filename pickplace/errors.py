@@ -26,10 +26,11 @@ EXTRAS = {
 }
 
 
-def missing_extra(e: ModuleNotFoundError) -> str | None:
+def missing_extra(e: ModuleNotFoundError | str) -> str | None:
     """The one line for a module an extra brings (`needs torch ...: pip install
-    'pickplace[train]'`), or None when the missing module is none of theirs (a real bug)."""
-    top = (e.name or "").split(".")[0]
+    'pickplace[train]'`), from the import's error or the module's name, or None when the
+    missing module is none of theirs (a real bug)."""
+    top = ((e if isinstance(e, str) else e.name) or "").split(".")[0]
     for extra, modules in EXTRAS.items():
         if top in modules:
             return (f"needs {top}, which the base install leaves out: "
@@ -44,6 +45,6 @@ def require(prog: str, module: str) -> None:
     import sys
 
     if importlib.util.find_spec(module) is None:
-        line = missing_extra(ModuleNotFoundError(name=module)) or f"needs {module}"
+        line = missing_extra(module) or f"needs {module}"
         print(f"{prog}: error: {line}", file=sys.stderr)
         raise SystemExit(2)
