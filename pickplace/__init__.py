@@ -19,3 +19,12 @@ def config_file(*parts: str) -> dict[str, Any]:
     import yaml  # only when a library caller needs it: not on every command's start-up
 
     return yaml.safe_load(Path(CONFIG_DIR).joinpath(*parts).read_text())
+
+
+def config_default(file: tuple[str, ...], *keys: str) -> Any:
+    """A settings dataclass's default: `keys` walked into `config_file(*file)`, a list as a
+    tuple (the dataclasses are frozen and hashable)."""
+    v: Any = config_file(*file)
+    for k in keys:
+        v = v[k]
+    return tuple(v) if isinstance(v, list) else v

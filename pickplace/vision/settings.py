@@ -10,13 +10,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from pickplace import config_file
+from pickplace import config_default
 
 
 def default(name: str, key: str) -> Any:
     """Extractor `name`'s value of `key` as its config file has it (lists as tuples)."""
-    v = config_file("extractor", f"{name}.yaml")[key]
-    return tuple(v) if isinstance(v, list) else v
+    return config_default(("extractor", f"{name}.yaml"), key)
 
 
 def check(name: str, settings: Mapping[str, Any]) -> None:

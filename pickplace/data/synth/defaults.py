@@ -9,22 +9,18 @@ from __future__ import annotations
 
 from typing import Any
 
-from pickplace import config_file
-
-
-def _plain(v: Any) -> Any:
-    return tuple(v) if isinstance(v, list) else v
+from pickplace import config_default, config_file
 
 
 def synth(key: str) -> Any:
     """configs/synth.yaml's `key` (the paper look's counts and sizes)."""
-    return _plain(config_file("synth.yaml")[key])
+    return config_default(("synth.yaml",), key)
 
 
 def look(name: str, key: str) -> Any:
     """configs/look/<name>.yaml's `look.key`; `px_per_cm` is the file's top-level scale, which
     look=tray sets and look=paper leaves to synth.yaml."""
-    file = config_file("look", f"{name}.yaml")
+    file = ("look", f"{name}.yaml")
     if key == "px_per_cm":
-        return file.get("px_per_cm", synth("px_per_cm"))
-    return _plain(file["look"][key])
+        return config_file(*file).get("px_per_cm", synth("px_per_cm"))
+    return config_default(file, "look", key)
