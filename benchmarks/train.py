@@ -1,12 +1,14 @@
 """Training time: the README's commands as a user runs them, and our batched GD against baselines.
 
     .venv/bin/python benchmarks/train.py [--iters 20000] [--skip-commands] [--both]
+        [--out experiments/results/train_speed.md]
 
-1. The commands, run exactly as the README prints them (fresh output folders, wall clock):
+1. The commands, run exactly as the docs print them (fresh output folders, wall clock):
    the Table 1 sweep `python -m pickplace.train -m +experiment=table1` (10 configurations x 5
    folds + the 10 final models, 2 x 20000 GD steps, the paper's crops), and the paper's MLP on the
-   real crops `python -m pickplace.train data=partscounter` (5 folds + final, when
-   ../shared/data/partscounter is there). `--both` adds the same sweep on `data.crops=both`.
+   real crops (5 folds + final, when ../shared/data/partscounter is there): its default
+   `data=partscounter` (label boxes, their blobs and the reject's negatives) and the two-class
+   label boxes alone. `--both` adds the same sweep on `data.crops=both`.
 2. The same Table 1 work in-process for `--iters` steps: ours (all 60 models as one program)
    against one model at a time with an eager PyTorch loop (autograd, the same arithmetic) and
    scikit-learn's MLPClassifier (logistic units, full-batch SGD, no momentum). The baselines time
@@ -14,11 +16,14 @@
    pairs; the eager loop must reach the same fold accuracies as ours.
 3. The trainer's achieved float32 GFLOP/s (the products it computes, padding included) beside
    this machine's float32 matmul GFLOP/s on a 2048 x 2048 product (the limit it could reach).
+
+It writes the three as one markdown file the docs include (benchmarks/results.py).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import statistics
 import subprocess
@@ -31,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
+from results import table, write
 
 from pickplace.cli import CONFIG_DIR
 from pickplace.training.batched_gd import Job, ex4_init, matmul_flops, train_gd
@@ -57,9 +63,10 @@ def matmul_gflops(threads: int) -> float:
     return 2 * 2048**3 / statistics.median(ts) / 1e9
 
 
-def run_command(args: list[str]) -> tuple[float, float | None]:
-    """Wall seconds of `python -m pickplace.train args` in a fresh folder, and the seconds its
-    trainer reported (the batched training of every model, start-up and reports excluded)."""
+def run_command(args: list[str]) -> tuple[float, float | None, str]:
+    """Wall seconds of `python -m pickplace.train args` in a fresh folder, the seconds its
+    trainer reported (the batched training of every model, start-up and reports excluded), and
+    what it trained (crops and CV, for a single run)."""
     with tempfile.TemporaryDirectory() as tmp:
         multi = "-m" in args
         where = f"hydra.sweep.dir={tmp}/sweep" if multi else f"hydra.run.dir={tmp}/run"
@@ -70,7 +77,11 @@ def run_command(args: list[str]) -> tuple[float, float | None]:
         if p.returncode:
             sys.exit(f"train.py: {' '.join(args)} failed:\n{p.stderr[-2000:]}")
         trained = re.search(r"^train: .* in ([0-9.]+) s", p.stdout, re.M)
-        return wall, float(trained.group(1)) if trained else None
+        what = "60 models x 40000 steps"
+        if not multi:
+            m = json.loads((Path(tmp) / "run" / "metrics.json").read_text())
+            what = f"{m['n_crops']} crops, CV {100 * m['cv_accuracy_mean']:.2f} %"
+        return wall, float(trained.group(1)) if trained else None, what
 
 
 def table1_work(iters: int):
@@ -128,7 +139,10 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--skip-commands", action="store_true", help="only the in-process comparison")
     ap.add_argument("--both", action="store_true", help="also time the data.crops=both sweep")
+    ap.add_argument("--out", type=Path, default=ROOT / "experiments" / "results" / "train_speed.md",
+                    help="the markdown the docs include")
     args = ap.parse_args()
+    md = []
 
     peak = {t: matmul_gflops(t) for t in (1, args.threads)}
     torch.set_num_threads(args.threads)
@@ -136,17 +150,22 @@ def main() -> None:
           f"{peak[args.threads]:.0f} on {args.threads}")
 
     if not args.skip_commands:
-        print("\n1. the README's commands (wall clock, fresh folders, start-up and data included)")
-        cmds = [(["-m", "+experiment=table1"], "<= 150 s")]
+        print("\n1. the docs' commands (wall clock, fresh folders, start-up and data included)")
+        cmds = [["-m", "+experiment=table1"]]
         if args.both:
-            cmds.append((["-m", "+experiment=table1", "data.crops=both"], "no target"))
+            cmds.append(["-m", "+experiment=table1", "data.crops=both"])
         if PC.is_dir():
-            cmds.append((["data=partscounter"], "<= 180 s"))
-        for cmd, target in cmds:
-            wall, train_s = run_command(cmd)
+            cmds += [["data=partscounter"],
+                     ["data=partscounter", "data.crops=labels", "data.negatives=false"]]
+        rows = []
+        for cmd in cmds:
+            wall, train_s, what = run_command(cmd)
             inner = f" (training {train_s:.1f} s)" if train_s else ""
-            print(f"  python -m pickplace.train {' '.join(cmd):40s} {wall:7.1f} s{inner}  "
-                  f"(target {target})")
+            print(f"  python -m pickplace.train {' '.join(cmd):60s} {wall:7.1f} s{inner}  {what}")
+            rows.append(f"| `python -m pickplace.train {' '.join(cmd)}` | {what} | {wall:.1f} s | "
+                        + (f"{train_s:.1f} s |" if train_s else "|"))
+        md.append(table("One run of each command as printed, data already built (wall clock)",
+                        ["command", "trains", "wall", "of it training"], rows))
 
     print(f"\n2. Table 1's 60 models in-process, {args.iters} GD steps each, "
           f"{args.threads} threads")
@@ -164,13 +183,26 @@ def main() -> None:
     print(f"  eager loop reaches the same accuracy as ours: {same}/{len(rows)}")
     print(f"  {'ours: batched GD, 60 models at once':50s} {ours:8.1f} s   1.00x")
     what = f"{n_timed} models timed, scaled x{scale:.0f}"
+    trows = [f"| ours: batched GD, 60 models at once | {ours:.1f} s | 1.0x |"]
     for name, t in (("per-model eager PyTorch loop", t_eager), ("sklearn MLPClassifier", t_sk)):
         print(f"  {name + ' (' + what + ')':50s} {t * scale:8.1f} s  {t * scale / ours:5.1f}x")
+        extra = f"; same fold accuracies: {same}/{len(rows)}" if "eager" in name else ""
+        trows.append(f"| {name} ({what}{extra}) | {t * scale:.0f} s | {t * scale / ours:.1f}x |")
 
     flops = matmul_flops(jobs, xs[0].shape[1], 2) * args.iters
-    print(f"\n3. achieved: {flops / ours / 1e9:.0f} GFLOP/s in the trainer's products "
-          f"({flops / 1e12:.2f} TFLOP in {ours:.1f} s) vs the {peak[args.threads]:.0f} GFLOP/s "
-          f"a {args.threads}-thread 2048^3 matmul reaches here")
+    achieved = (f"achieved: {flops / ours / 1e9:.0f} GFLOP/s in the trainer's products "
+                f"({flops / 1e12:.2f} TFLOP in {ours:.1f} s) vs the {peak[args.threads]:.0f} "
+                f"GFLOP/s a {args.threads}-thread 2048^3 matmul reaches here "
+                f"({peak[1]:.0f} on one thread)")
+    print(f"\n3. {achieved}")
+    md.append(table(f"Table 1's 60 models x {args.iters} steps in-process, {args.threads} threads",
+                    ["how", "time", "against ours"], trows,
+                    f"\n{achieved[0].upper() + achieved[1:]}.\n"))
+    flags = "".join(f" --{k.replace('_', '-')} {v}" for k, v in vars(args).items()
+                    if k in ("iters", "threads") and v != ap.get_default(k))
+    flags += "".join(f" --{k.replace('_', '-')}" for k in ("skip_commands", "both")
+                     if vars(args)[k])
+    write(args.out, f"*`.venv/bin/python benchmarks/train.py{flags}`:*\n\n" + "\n".join(md))
 
 
 if __name__ == "__main__":
