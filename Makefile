@@ -79,6 +79,8 @@ cnn: $(VENV)
 	$(PY) -m pickplace.predict weights=checkpoints/cnn source=data/synthetic split=scenes detector=labels out=experiments/cnn/labels.jsonl
 	$(PY) -m pickplace.evaluate predictions=experiments/cnn/scenes.jsonl source=data/synthetic split=scenes out=experiments/cnn/scenes_eval
 	$(PY) -m pickplace.evaluate predictions=experiments/cnn/labels.jsonl source=data/synthetic split=scenes out=experiments/cnn/labels_eval
+	cp experiments/cnn/scenes_eval/table2.md experiments/results/table2_synthetic_cnn.md
+	cp experiments/cnn/labels_eval/table2.md experiments/results/table2_synthetic_cnn_labels.md
 
 # The same on real photos: train on partscounter's label boxes, their blobs and the blobs on no box
 # (negatives for the class each frame labels: the reject class) with a fifth of the capture runs held
