@@ -194,14 +194,27 @@ def tiny_export(root: Path, work: Path) -> Path:
     return work / "exp"
 
 
-@pytest.fixture(scope="session")
-def small_export(tmp_path_factory) -> Path:
-    """A trained MLP export with its reject (OTHER photos in training), as `make demo` makes
-    checkpoints/demo but small, and one scene of 8 parts and 2 distractors beside it
-    (`exp/../ds/images/scenes/scene_000.jpg`): built once per session."""
+def built_once(tmp_path_factory, name: str, build) -> Path:
+    """`build(folder)` run once per test session, the pytest-xdist workers' one included: the
+    first worker to ask builds `name` under the run's shared temp root (under a lock, so the
+    others wait for it rather than build it again); returns the folder. A build that raises
+    leaves no mark, and the next to ask tries again."""
+    import fcntl
+
+    temp = tmp_path_factory.getbasetemp()
+    shared = temp.parent if os.environ.get("PYTEST_XDIST_WORKER") else temp
+    base = shared / name
+    with open(shared / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (shared / f"{name}.done").is_file():
+            build(base)
+            (shared / f"{name}.done").touch()
+    return base
+
+
+def _build_small_export(base: Path) -> None:
     from pickplace.data.synth import SynthConfig, build, write
 
-    base = tmp_path_factory.mktemp("small_export")
     cfg = SynthConfig(n_train=60, n_train_other=30, n_scenes=1, n_scene_objects=8,
                       touch_share=0.0, distractors_per_scene=2)
     root = write(cfg, build(cfg), base / "ds")
@@ -211,7 +224,15 @@ def small_export(tmp_path_factory) -> Path:
     assert r.returncode == 0, r.stderr
     r = run_module("pickplace.export", f"run={base}/run", f"out={base}/exp")
     assert r.returncode == 0, r.stderr
-    return base / "exp"
+
+
+@pytest.fixture(scope="session")
+def small_export(tmp_path_factory) -> Path:
+    """A trained MLP export with its reject (OTHER photos in training), as `make demo` makes
+    checkpoints/demo but small, and one scene of 8 parts and 2 distractors beside it
+    (`exp/../ds/images/scenes/scene_000.jpg`): built once per session, for every worker.
+    Tests only read it."""
+    return built_once(tmp_path_factory, "small_export", _build_small_export) / "exp"
 
 
 def _train_config(overrides: list[str]) -> dict:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import ROOT, run_module
+from tests.conftest import ROOT, built_once, run_module
 
 LIMIT_MB = 500  # issue 25's target for the robot PC's venv (the full one is ~6.5 GB)
 LEFT_OUT = ("torch", "torchvision", "tensorboard", "matplotlib", "scipy", "onnx", "pybullet")
@@ -25,30 +25,28 @@ def _run(*args, cwd: Path | None = None, timeout: float = 300) -> subprocess.Com
 @pytest.fixture(scope="module")
 def lean(tmp_path_factory) -> dict:
     """The wheel with no extras in a fresh venv, built once per test session: under pytest-xdist
-    the workers share one (built under a lock: two `pip wheel` of one source tree collide)."""
-    import fcntl
-    import os
-
-    temp = tmp_path_factory.getbasetemp()
-    shared = temp.parent if os.environ.get("PYTEST_XDIST_WORKER") else temp
-    base = shared / "lean"
-    with open(shared / "lean.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if not (base / "done").is_file():
-            _build(base)
-            (base / "done").touch()
+    the workers share one (two `pip wheel` of one source tree at once collide)."""
+    base = built_once(tmp_path_factory, "lean", _build)
     work = tmp_path_factory.mktemp("lean_work")  # outside the repo: configs from the package
     return {"venv": base / "venv", "bin": base / "venv" / "bin" / "pickplace", "work": work}
 
 
 def _build(base: Path) -> None:
-    r = _run(sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", base / "wheel", ROOT)
+    """The wheel, then a venv with it and its dependencies. Built with this venv's setuptools
+    (no isolated build env to install) and this venv's pip (`pip --python`: the new venv needs
+    no pip of its own): ~10 s less than the user's `pip install`, which installs the same."""
+    import importlib.util
+
+    reuse = ["--no-build-isolation"] if importlib.util.find_spec("setuptools") else []
+    r = _run(sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", *reuse, "-w",
+             base / "wheel", ROOT)
     assert r.returncode == 0, r.stderr
     (wheel,) = (base / "wheel").glob("pickplace-*.whl")
     venv = base / "venv"
-    r = _run(sys.executable, "-m", "venv", venv)
+    r = _run(sys.executable, "-m", "venv", "--without-pip", venv)
     assert r.returncode == 0, r.stderr
-    r = _run(venv / "bin" / "python", "-m", "pip", "install", "-q", wheel, timeout=600)
+    r = _run(sys.executable, "-m", "pip", "--python", venv / "bin" / "python", "install", "-q",
+             wheel, timeout=600)
     assert r.returncode == 0, r.stderr
 
 
@@ -61,7 +59,10 @@ def test_the_base_install_is_small_and_has_no_torch(lean):
     present, config_dir = r.stdout.splitlines()
     assert present == "[]"
     assert "site-packages" in config_dir and (Path(config_dir) / "predict.yaml").is_file()
-    mb = int(_run("du", "-sm", lean["venv"]).stdout.split()[0])
+    import pip  # the user's venv has pip too; this one was installed into from outside
+
+    mb = sum(int(_run("du", "-sm", d).stdout.split()[0])
+             for d in (lean["venv"], Path(pip.__file__).parent))
     assert mb <= LIMIT_MB, f"the base venv is {mb} MB"
 
 

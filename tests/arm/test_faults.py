@@ -27,8 +27,14 @@ def controller_lines(state):
     return [c["line"] for c in state["commands"] if "n" in c]
 
 
+# Four parts (six made the physics world step through two more picks for nothing), the fault on
+# the 41st command: grbl's third pick, acl's second (its picks take ~35 lines), so picks are
+# done both before and after it.
+PARTS, FAULT_AFTER = 4, 40
+
+
 def run_until_fault(tmp_path, protocol, fault, n, world="point"):
-    dets = detections(6)
+    dets = detections(PARTS)
     picks = picks_for(dets)
     sim = Sim(tmp_path, protocol, dets, None, f"--{fault}-after", str(n), "--world", world,
               *(["--echo"] if protocol == "acl" else []))
@@ -46,7 +52,7 @@ def run_until_fault(tmp_path, protocol, fault, n, world="point"):
 @pytest.mark.parametrize("fault", FAULTS)
 def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault, world):
     """In both worlds: the point one, and pybullet's (where the grasps are real contacts)."""
-    picks, sim, state, reason = run_until_fault(tmp_path, protocol, fault, 40, world)
+    picks, sim, state, reason = run_until_fault(tmp_path, protocol, fault, FAULT_AFTER, world)
     assert "\n" not in reason
     recs = jr.read(tmp_path / "j.jsonl")
     sent, got = sent_lines(recs), controller_lines(state)
@@ -89,7 +95,7 @@ def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault, world):
     assert sorted(dones) == sorted({p.id for p in picks} - {u["pick"]}), "a pick done twice"
     # every part in its own bin, but the unknown pick's, which may also lie where it was
     # (the fault came before its grip took hold); none in a wrong bin
-    left = {f"o{k}" for k, d in enumerate(detections(6)) if d["center_cm"] == u["source_cm"]}
+    left = {f"o{k}" for k, d in enumerate(detections(PARTS)) if d["center_cm"] == u["source_cm"]}
     assert len(left) == 1
     for o in final["objects"]:
         assert o["where"] == f"bin:{o['label']}" or (

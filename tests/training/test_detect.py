@@ -84,7 +84,6 @@ def test_real_frames_are_held_out_by_whole_capture_runs():
 
 @pytest.fixture(scope="module")
 def trained(tray, tmp_path_factory):
-    torch.set_num_threads(2)
     cfg = compose_cfg("train", [*TINY, f"data.root={tray}"])
     ck = train_detector(cfg, log=lambda *a: None)
     work = tmp_path_factory.mktemp("heatnet")
@@ -343,7 +342,6 @@ def test_an_other_peak_is_an_other_detection_with_the_classes_probs_only():
 def test_without_the_other_channel_an_export_has_the_classes_channels_only(tray, tmp_path):
     """model.other=false (the recipe before it was measured): OTHER parts are background, the
     net has a channel per class, and predict says CAP or RES only."""
-    torch.set_num_threads(2)
     cfg = compose_cfg("train", [*TINY, f"data.root={tray}", "model.other=false",
                                 "optim.steps=40"])
     ck = train_detector(cfg, log=lambda *a: None)
