@@ -22,10 +22,13 @@ demo: $(VENV)
 # that hold them (collecting only those saves ~15 s; tests/test_makefile.py checks the list).
 # `pytest` by itself runs everything one at a time.
 ALONE = tests/studio/test_cell.py tests/studio/test_cell_browser.py tests/studio/test_calibrate_page.py tests/test_deploy.py
+# PICKPLACE_TESTS_SHARED: one folder for both parts, so the second reuses the exports the first
+# built (tests/conftest.py built_once); removed when they end.
 test: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
-	$(PY) -m pytest -n auto --dist worksteal -m "not alone"
-	$(PY) -m pytest -m alone $(ALONE)
+	shared=$$(mktemp -d) && trap 'rm -rf "$$shared"' EXIT && \
+	PICKPLACE_TESTS_SHARED=$$shared $(PY) -m pytest -n auto --dist worksteal -m "not alone" && \
+	PICKPLACE_TESTS_SHARED=$$shared $(PY) -m pytest -m alone $(ALONE)
 
 lint: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
@@ -125,9 +128,10 @@ real: $(VENV)
 extract: $(VENV)
 	$(PY) -m pickplace.extract source=data/synthetic extractor=robust out=experiments/extract/scenes.jsonl save_images=true debug=true
 
-# The speed and accuracy benchmarks that run in minutes, each printed side by side with its
-# baseline. The long ones are their own targets: make table1, cnn, real, sim2real, detect, cell
-# (and benchmarks/teach.py); docs/figures.md lists every figure with its command.
+# The speed and accuracy benchmarks that run in minutes (train.py --both: most of an hour on a
+# slow day), each printed side by side with its baseline. The long ones are their own targets:
+# make table1, cnn, real, sim2real, detect, cell (and benchmarks/teach.py, train_choices.py);
+# docs/figures.md lists every figure with its command.
 # predict and deploy need an export: the demo's (made by `make demo` when missing).
 bench: $(VENV) checkpoints/demo/pickplace.json
 	$(PY) benchmarks/synth.py
@@ -140,6 +144,7 @@ bench: $(VENV) checkpoints/demo/pickplace.json
 	taskset -c 0 $(PY) benchmarks/deploy.py
 	$(PY) benchmarks/calibrate.py --tilt 10
 	$(PY) benchmarks/studio.py --out experiments/results/studio.md
+	$(PY) benchmarks/seeds.py
 
 # Sim-to-real transfer: the paper's MLP and the small CNN trained on synthetic look=paper, on the
 # tray look, on the real frames and on tray + real, each tested on the real label boxes (all, and

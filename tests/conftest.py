@@ -198,11 +198,15 @@ def built_once(tmp_path_factory, name: str, build) -> Path:
     """`build(folder)` run once per test session, the pytest-xdist workers' one included: the
     first worker to ask builds `name` under the run's shared temp root (under a lock, so the
     others wait for it rather than build it again); returns the folder. A build that raises
-    leaves no mark, and the next to ask tries again."""
+    leaves no mark, and the next to ask tries again. `make test` runs two sessions (the
+    parallel part, then the `alone` one) on one tree: PICKPLACE_TESTS_SHARED, a folder it makes
+    for that one run, lets the second reuse what the first built."""
     import fcntl
 
     temp = tmp_path_factory.getbasetemp()
     shared = temp.parent if os.environ.get("PYTEST_XDIST_WORKER") else temp
+    if os.environ.get("PICKPLACE_TESTS_SHARED"):
+        shared = Path(os.environ["PICKPLACE_TESTS_SHARED"])
     base = shared / name
     with open(shared / f"{name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)

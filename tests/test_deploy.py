@@ -20,7 +20,7 @@ from pickplace.arm.layout import limits_from, transform_from
 from pickplace.arm.limits import check
 from pickplace.arm.planner import Heights, plan
 from pickplace.data.synth import SynthConfig, build, write
-from tests.conftest import ROOT, compose_cfg, run_module, tiny_export
+from tests.conftest import ROOT, built_once, compose_cfg, run_module, tiny_export
 
 DEMO = ROOT / "checkpoints" / "demo"
 
@@ -126,11 +126,7 @@ def test_video_source(scene, small_export, tmp_path):
 
 
 
-@pytest.fixture(scope="module")
-def clip(tmp_path_factory):
-    """Three synthetic scenes of separate parts, a tiny export trained beside them, and a video
-    of the scenes (.mp4 as mp4v, or .avi as MJPG where this OpenCV cannot write mp4v)."""
-    base = tmp_path_factory.mktemp("clip")
+def _build_clip(base: Path) -> None:
     cfg = SynthConfig(n_train=40, n_train_other=0, n_scenes=3, n_scene_objects=18,
                       touch_share=0.0, distractors_per_scene=0)
     root = write(cfg, build(cfg), base / "ds")
@@ -145,8 +141,20 @@ def clip(tmp_path_factory):
     for p in scenes:
         w.write(cv2.imread(str(p)))
     w.release()
-    n = len(json.loads((root / "meta" / "scenes.json").read_text())["images"][0]["objects"])
-    return {"video": base / name, "weights": base / "exp", "n_first": n, "n": 18}
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    """Three synthetic scenes of separate parts, a tiny export trained beside them, and a video
+    of the scenes (.mp4 as mp4v, or .avi as MJPG where this OpenCV cannot write mp4v): built
+    once for every worker and both parts of `make test` (conftest.built_once); tests only read
+    it."""
+    base = built_once(tmp_path_factory, "clip", _build_clip)
+    video = next(base / n for n in ("clip.mp4", "clip.avi")
+                 if (base / n).is_file() and (base / n).stat().st_size)
+    meta = json.loads((base / "ds" / "meta" / "scenes.json").read_text())
+    return {"video": video, "weights": base / "exp", "n_first": len(meta["images"][0]["objects"]),
+            "n": 18}
 
 
 def test_a_video_of_synthetic_scenes_sorts_on_the_sim(clip, tmp_path):
