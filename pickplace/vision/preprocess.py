@@ -82,12 +82,13 @@ def imresize_bicubic(img: np.ndarray, out_shape: tuple[int, int], antialias: boo
     for dim in np.argsort(scales, kind="stable"):  # MATLAB: [~, order] = sort(scale)
         n_out = (rows, cols)[dim]
         w, ind = contributions(out.shape[dim], n_out, scales[dim], antialias, border)
-        src = np.moveaxis(out, dim, 0)
+        src = out.T if dim else out  # the dimension resized first (2-D: a transpose, which
+        # np.moveaxis also gives, at ~4 us of axis checks a call, 4 calls a crop)
         # Tap by tap, as the mex sums them: numpy reduces a middle axis in order, one tap after
         # the other (pairwise summation is for the innermost axis only), so this one-call form
         # is bit for bit the loop `acc += w[:, k, None] * src[ind[:, k]]`, 1.5x faster.
         acc = np.add.reduce(w[:, :, None] * src[ind], axis=1)
-        out = np.moveaxis(acc, 0, dim)
+        out = acc.T if dim else acc
         if is_u8:
             out = np.clip(np.floor(out + 0.5), 0, 255)
     return out.astype(np.uint8) if is_u8 else out
