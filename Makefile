@@ -26,7 +26,7 @@ ALONE = tests/studio/test_cell.py tests/studio/test_cell_browser.py tests/studio
 # built (tests/conftest.py built_once); removed when they end.
 test: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
-	shared=$$(mktemp -d) && trap 'rm -rf "$$shared"' EXIT && \
+	shared=$$(mktemp -d) && trap 'rm -rf "$$shared"' EXIT && trap 'exit 130' INT TERM && \
 	PICKPLACE_TESTS_SHARED=$$shared $(PY) -m pytest -n auto --dist worksteal -m "not alone" && \
 	PICKPLACE_TESTS_SHARED=$$shared $(PY) -m pytest -m alone $(ALONE)
 

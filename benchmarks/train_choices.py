@@ -7,8 +7,8 @@ docs discuss gives in 5-fold CV, each run as a user runs it.
 Each row is one command, in a fresh run folder, on data/synthetic (built by `make demo`): the
 default (gradient descent on both crop kinds), L-BFGS, each crop kind alone, the faithful paper
 extractor's blobs, Model 2's centred padding, and with `--cnn` the small CNN with Adam on the
-blob crops under both preprocessings (~6 min each on 2 cores). Per row: its CV accuracy (mean ±
-std over the folds, what the summary line prints), the crops it trained on, its training
+blob crops under both preprocessings (a few minutes each on 2 cores). Per row: its CV accuracy
+(mean ± std over the folds, what the summary line prints), the crops it trained on, its training
 seconds, and its final model exported and run as `make demo` runs the demo's: the classifier on
 the scenes' label boxes (`detector=labels`) and the whole system on the scenes (robust
 extractor, reject included), both scored by `pickplace.evaluate`.
@@ -66,7 +66,7 @@ def measure(args: list[str]) -> tuple[dict, dict, dict]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cnn", action="store_true", help="also the CNN rows (~6 min each)")
+    ap.add_argument("--cnn", action="store_true", help="also the CNN rows (a few minutes each)")
     ap.add_argument("--out", type=Path,
                     default=ROOT / "experiments" / "results" / "train_choices.md")
     args = ap.parse_args()
