@@ -1,6 +1,7 @@
 """The benchmarks are not run by the suite (they take minutes to hours), but each must still
 import and parse its options as the code stands: every script's `--help`, in one fresh
-interpreter (a moved or renamed function they import fails here). What breaks only while
+interpreter, and every name a script imports from the package, at its top or inside a function
+(a moved or renamed function fails here). What breaks only while
 measuring (`benchmarks/deploy.py` once called `open_port` without the line settings it had
 lost the defaults of) shows only when the benchmark is run. And the seed table, which needs no
 measurement, is rebuilt from the files in the repo."""
@@ -46,6 +47,28 @@ def test_every_benchmark_imports_and_parses_its_options():
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip().splitlines()[-1] == "ALL OK", r.stdout
+
+
+def test_every_name_a_benchmark_imports_from_the_package_is_there():
+    """`--help` exits before the imports inside functions run: each `from pickplace... import
+    name`, wherever it stands in a script, names a module and an attribute that exist."""
+    import ast
+    import importlib
+
+    missing = []
+    for path in scripts():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("pickplace"):
+                mod = importlib.import_module(node.module)
+                missing += [f"{path.name}:{node.lineno}: {node.module}.{a.name}"
+                            for a in node.names if not hasattr(mod, a.name)
+                            and not (hasattr(mod, "__path__")  # a submodule of a package
+                                     and importlib.util.find_spec(f"{node.module}.{a.name}"))]
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    if a.name.startswith("pickplace") and importlib.util.find_spec(a.name) is None:
+                        missing.append(f"{path.name}:{node.lineno}: {a.name}")
+    assert not missing, missing
 
 
 def test_the_seed_table_is_what_its_command_writes(tmp_path):

@@ -37,7 +37,8 @@ def _build(base: Path) -> None:
     no pip of its own): ~10 s less than the user's `pip install`, which installs the same."""
     import importlib.util
 
-    reuse = ["--no-build-isolation"] if importlib.util.find_spec("setuptools") else []
+    reuse = (["--no-build-isolation", "--check-build-dependencies"]  # setuptools>=68 still
+             if importlib.util.find_spec("setuptools") else [])
     r = _run(sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", *reuse, "-w",
              base / "wheel", ROOT)
     assert r.returncode == 0, r.stderr
@@ -59,7 +60,9 @@ def test_the_base_install_is_small_and_has_no_torch(lean):
     present, config_dir = r.stdout.splitlines()
     assert present == "[]"
     assert "site-packages" in config_dir and (Path(config_dir) / "predict.yaml").is_file()
-    import pip  # the user's venv has pip too; this one was installed into from outside
+    # A user's venv has a pip of its own too (this one was installed into from outside): this
+    # venv's pip stands in for it, so the figure is the user's within a few MB.
+    import pip
 
     mb = sum(int(_run("du", "-sm", d).stdout.split()[0])
              for d in (lean["venv"], Path(pip.__file__).parent))
