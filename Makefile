@@ -145,6 +145,7 @@ bench: $(VENV) checkpoints/demo/pickplace.json
 	$(PY) benchmarks/calibrate.py --tilt 10
 	$(PY) benchmarks/studio.py --out experiments/results/studio.md
 	$(PY) benchmarks/seeds.py
+	@if [ -d $(PC) ] && [ -f data/tray/data.yaml ]; then $(PY) benchmarks/gap.py; fi
 
 # Sim-to-real transfer: the paper's MLP and the small CNN trained on synthetic look=paper, on the
 # tray look, on the real frames and on tray + real, each tested on the real label boxes (all, and
