@@ -144,6 +144,7 @@ bench: $(VENV) checkpoints/demo/pickplace.json
 	taskset -c 0 $(PY) benchmarks/deploy.py
 	$(PY) benchmarks/calibrate.py --tilt 10
 	$(PY) benchmarks/studio.py --out experiments/results/studio.md
+	$(PY) benchmarks/preprocess.py
 	$(PY) benchmarks/seeds.py
 	@if [ -d $(PC) ] && [ -f data/tray/data.yaml ]; then $(PY) benchmarks/gap.py; fi
 
