@@ -116,15 +116,14 @@ def main() -> None:
     med = float(np.median(errs["calibrated"]))
     say(f"target: calibrated median <= {TARGET_CM} cm: {'met' if med <= TARGET_CM else 'MISSED'}"
         f"; build {t_build:.1f} s, calibrate {1000 * t_cal:.0f} ms a frame")
-    from pickplace.atomic import write_file
+    import results
 
     head = (f"*`.venv/bin/python benchmarks/calibrate.py --tilt {args.tilt:g}` (synth "
             f"{' '.join(overrides)}):*")
     print(head)
     summary, table, target = lines[0], lines[1:-1], lines[-1]
     text = "\n\n".join([head, summary + ".", "\n".join(table), target + "."]) + "\n"
-    write_file(args.out, text.encode())
-    print(f"wrote {args.out}")
+    results.write(args.out, text)
 
 
 if __name__ == "__main__":

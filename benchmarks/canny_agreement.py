@@ -126,7 +126,7 @@ def main() -> int:
     print("ms per frame on one core (canny on the grey image; extractor with its defaults):")
     for k, v in ms.items():
         print("  " + summary(k, v))
-    from pickplace.atomic import write_file
+    from results import write
 
     med = {k: statistics.median(v) for k, v in f1.items()}
     lim = f" --limit {args.limit}" if args.limit else ""
@@ -141,8 +141,7 @@ def main() -> int:
             f"{big['canny_fast']:.1f} ms, canny_matlab {big['canny_matlab']:.1f} ms; the paper "
             f"extractor {big['extract_paper(fast)']:.1f} ms with the fast one, "
             f"{big['extract_paper(matlab)']:.1f} ms with the faithful one.\n")
-    write_file(args.out, text.encode())
-    print(f"wrote {args.out}")
+    write(args.out, text)
     return 0
 
 

@@ -11,24 +11,14 @@ pale look is built here, in that folder, with the command the docs print.
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from results import write
+from results import ROOT, command, write
 
-ROOT = Path(__file__).resolve().parent.parent
 REAL = ROOT.parent / "shared" / "data" / "partscounter"
 PALE = ["look=tray", "look.resistor_saturation=[0.05,0.4]"]
-
-
-def _run(module: str, *args: str) -> str:
-    p = subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True,
-                       text=True)
-    if p.returncode:
-        sys.exit(f"gap.py: {module} {' '.join(args)} failed:\n{p.stderr[-2000:]}")
-    return p.stdout
 
 
 def main() -> None:
@@ -39,14 +29,14 @@ def main() -> None:
         sys.exit("gap.py: needs data/tray (`make tray`) and ../shared/data/partscounter")
     parts = []
     with tempfile.TemporaryDirectory() as tmp:
-        _run("pickplace.data.synth", *PALE, f"out={tmp}/tray_pale")
+        command("gap.py", "pickplace.data.synth", *PALE, f"out={tmp}/tray_pale")
         for name, synth, shown, made in (
             ("the tray look", "data/tray", "data/tray", ""),
             ("its resistors paled", f"{tmp}/tray_pale", "data/tray_pale",
              "; made by `python -m pickplace.data.synth look=tray out=data/tray_pale "
              "'look.resistor_saturation=[0.05,0.4]'`"),
         ):
-            out = _run("pickplace.data.gap", f"synth={synth}", f"real={REAL}",
+            out = command("gap.py", "pickplace.data.gap", f"synth={synth}", f"real={REAL}",
                        f"out={tmp}/gap_{len(parts)}")
             lines = [ln for ln in out.splitlines() if ln.startswith("gap ") and ": " in ln]
             print(f"{name}:\n" + "\n".join(lines))

@@ -1,15 +1,22 @@
-"""What the benchmarks that write a results table share: the table, written whole.
+"""What the benchmarks that write a results file share: the table, written whole, and the
+project's commands run as a user runs them.
 
-Each of them (`extract.py`, `extract_accuracy.py`, `deploy.py`, `synth.py`, `predict.py`) prints
-its figures as it measures them, then writes one markdown file under experiments/results/ that
-the docs include: the command line that measured it, in italics, and the table.
+Each of them (`extract.py`, `extract_accuracy.py`, `deploy.py`, `synth.py`, `predict.py`,
+`train.py`, `train_choices.py`, `calibrate.py`, `canny_agreement.py`, `seeds.py`, `gap.py`,
+`preprocess.py`) prints its figures as it measures them, then writes one markdown file under
+experiments/results/ that the docs include: the command line that measured it, in italics, and
+the table.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 from pickplace.atomic import write_file
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def table(caption: str, header: list[str], rows: list[str], after: str = "") -> str:
@@ -23,3 +30,13 @@ def write(out: Path, text: str) -> None:
     """`text` into `out`, whole or not at all, and say where."""
     write_file(out, text.encode())
     print(f"wrote {out}")
+
+
+def command(prog: str, module: str, *args: str) -> str:
+    """`python -m module args` in the repo as a user runs it; its stdout. A failure ends the
+    benchmark `prog` with the command and the tail of its stderr."""
+    p = subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True,
+                       text=True)
+    if p.returncode:
+        sys.exit(f"{prog}: {module} {' '.join(args)} failed:\n{p.stderr[-2000:]}")
+    return p.stdout

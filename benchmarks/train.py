@@ -26,8 +26,6 @@ import argparse
 import json
 import re
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 import warnings
@@ -36,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
-from results import table, write
+from results import command, table, write
 
 from pickplace.cli import CONFIG_DIR
 from pickplace.training.batched_gd import Job, ex4_init, matmul_flops, train_gd
@@ -70,13 +68,10 @@ def run_command(args: list[str]) -> tuple[float, float | None, str]:
     with tempfile.TemporaryDirectory() as tmp:
         multi = "-m" in args
         where = f"hydra.sweep.dir={tmp}/sweep" if multi else f"hydra.run.dir={tmp}/run"
-        cmd = [sys.executable, "-m", "pickplace.train", *args, where, "progress=false"]
         t = time.perf_counter()
-        p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        stdout = command("train.py", "pickplace.train", *args, where, "progress=false")
         wall = time.perf_counter() - t
-        if p.returncode:
-            sys.exit(f"train.py: {' '.join(args)} failed:\n{p.stderr[-2000:]}")
-        trained = re.search(r"^train: .* in ([0-9.]+) s", p.stdout, re.M)
+        trained = re.search(r"^train: .* in ([0-9.]+) s", stdout, re.M)
         what = "60 models x 40000 steps"
         if not multi:
             m = json.loads((Path(tmp) / "run" / "metrics.json").read_text())

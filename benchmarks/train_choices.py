@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from results import table, write
+from results import ROOT, command, table, write
 
-ROOT = Path(__file__).resolve().parent.parent
+PROG = "train_choices.py"  # how its errors start
 DATA = "data/synthetic"  # the default data.root: the scenes are its split "scenes"
 MLP = [
     [],
@@ -41,25 +40,18 @@ CNN = [
 ]
 
 
-def _run(module: str, *args: str) -> None:
-    p = subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True,
-                       text=True)
-    if p.returncode:
-        sys.exit(f"train_choices.py: {module} {' '.join(args)} failed:\n{p.stderr[-2000:]}")
-
-
 def measure(args: list[str]) -> tuple[dict, dict, dict]:
     """metrics.json of `python -m pickplace.train args` in a fresh run folder, and evaluate's
     metrics of its export on the scenes' label boxes and on the scenes."""
     with tempfile.TemporaryDirectory() as tmp:
-        _run("pickplace.train", *args, f"hydra.run.dir={tmp}/run", "progress=false")
-        _run("pickplace.export", f"run={tmp}/run", f"out={tmp}/exp")
+        command(PROG, "pickplace.train", *args, f"hydra.run.dir={tmp}/run", "progress=false")
+        command(PROG, "pickplace.export", f"run={tmp}/run", f"out={tmp}/exp")
         scored = []
         for name, extra in (("labels", ["detector=labels"]), ("scenes", [])):
-            _run("pickplace.predict", f"weights={tmp}/exp", f"source={DATA}", "split=scenes",
-                 *extra, f"out={tmp}/{name}.jsonl")
-            _run("pickplace.evaluate", f"predictions={tmp}/{name}.jsonl", f"source={DATA}",
-                 "split=scenes", f"out={tmp}/{name}_eval")
+            command(PROG, "pickplace.predict", f"weights={tmp}/exp", f"source={DATA}",
+                    "split=scenes", *extra, f"out={tmp}/{name}.jsonl")
+            command(PROG, "pickplace.evaluate", f"predictions={tmp}/{name}.jsonl",
+                    f"source={DATA}", "split=scenes", f"out={tmp}/{name}_eval")
             scored.append(json.loads((Path(tmp) / f"{name}_eval" / "metrics.json").read_text()))
         return json.loads((Path(tmp) / "run" / "metrics.json").read_text()), *scored
 
@@ -71,7 +63,7 @@ def main() -> None:
                     default=ROOT / "experiments" / "results" / "train_choices.md")
     args = ap.parse_args()
     if not (ROOT / DATA / "meta").is_dir():
-        sys.exit("train_choices.py: no data/synthetic (run `make demo` first)")
+        sys.exit(f"{PROG}: no data/synthetic (run `make demo` first)")
     rows = []
     for extra in MLP + (CNN if args.cnn else []):
         m, labels, scenes = measure(extra)
