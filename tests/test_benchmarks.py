@@ -53,7 +53,7 @@ def test_every_name_a_benchmark_imports_from_the_package_is_there():
     """`--help` exits before the imports inside functions run: each `from pickplace... import
     name`, wherever it stands in a script, names a module and an attribute that exist."""
     import ast
-    import importlib
+    import importlib.util
 
     missing = []
     for path in scripts():
