@@ -128,11 +128,9 @@ def main() -> None:
           f"{g['sim_present']} = {100 * g['sim_right_share']:.1f} %")
     rows.append(f"| objects in the right bin from true detections (the arm side alone) | "
                 f"{g['sim_right']}/{g['sim_present']} = {100 * g['sim_right_share']:.1f} % |")
-    from results import table, write
+    from results import invocation, table, write
 
-    shown = w.resolve().relative_to(ROOT) if w.resolve().is_relative_to(ROOT) else w
-    pin = "taskset -c 0 " if cores == 1 else ""  # how one runs it on one core
-    write(a.out, table(f"`{pin}.venv/bin/python benchmarks/deploy.py --weights {shown}` ({cores} "
+    write(a.out, table(f"`{invocation('deploy.py', w)}` ({cores} "
                        f"core{'s' * (cores > 1)}; the {DATA.relative_to(ROOT)} scenes on the "
                        "simulated arm, arm=sim, point world):", ["figure", "value"], rows))
 

@@ -175,16 +175,12 @@ def main() -> None:
 
 def write_table(args, rows: list[str], baseline: str) -> None:
     """The run's figures as the markdown table the docs include (written whole)."""
-    import os
+    from results import invocation, shown, table, write
 
-    from results import table, write
-
-    w = Path(args.weights).resolve()
-    shown = w.relative_to(ROOT) if w.is_relative_to(ROOT) else w
-    pin = "taskset -c 0 " if len(os.sched_getaffinity(0)) == 1 else ""  # pinned to one core
-    write(args.out, table(f"`{pin}.venv/bin/python benchmarks/predict.py --weights {shown}` (one "
-                          "thread, image decoding excluded, medians):",
-                          [str(shown), "ours: onnxruntime + numpy + OpenCV", baseline], rows))
+    write(args.out, table(f"`{invocation('predict.py', args.weights)}` (one thread, image "
+                          "decoding excluded, medians):",
+                          [str(shown(args.weights)), "ours: onnxruntime + numpy + OpenCV",
+                           baseline], rows))
 
 
 def per_frame_ms(fn, imgs: list[np.ndarray], repeats: int) -> tuple[float, float]:

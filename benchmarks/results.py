@@ -10,6 +10,7 @@ the table.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +25,19 @@ def table(caption: str, header: list[str], rows: list[str], after: str = "") -> 
     `after` (a paragraph, or nothing)."""
     return (f"*{caption}*\n\n| {' | '.join(header)} |\n|{'---|' * len(header)}\n"
             + "".join(r + "\n" for r in rows) + after)
+
+
+def shown(path: Path) -> Path:
+    """`path` as a caption shows it: relative to the repo when it lies inside."""
+    p = Path(path).resolve()
+    return p.relative_to(ROOT) if p.is_relative_to(ROOT) else p
+
+
+def invocation(script: str, weights: Path) -> str:
+    """How the caption says the run was made: `taskset -c 0 ` first when this process may use
+    one core only."""
+    pin = "taskset -c 0 " if len(os.sched_getaffinity(0)) == 1 else ""
+    return f"{pin}.venv/bin/python benchmarks/{script} --weights {shown(weights)}"
 
 
 def write(out: Path, text: str) -> None:
