@@ -18,8 +18,7 @@ import numpy as np
 
 from pickplace.atomic import write_file
 from pickplace.data.gap import crop, montage
-from pickplace.evaluation.match import match_frame
-from pickplace.evaluation.score import Frame, false_picks, hit_classes, one_detection
+from pickplace.evaluation.score import Frame, false_picks, hit_classes, misses, one_detection
 from pickplace.vision.image import read_image
 
 MARGIN = 0.6  # of a box's long side around it: a crop shows its neighbours
@@ -42,14 +41,12 @@ def blocks(frames: list[Frame], paths: list[Path], classes: list[str]):
         one = one_detection(f.boxes, centres)
         hits = hit_classes(one, np.array(f.labels, dtype=object), len(dets))
         said = [d.get("label") for d in dets]
-        lost = [i for i, j in enumerate(one) if j < 0]
+        lost = misses(f.boxes, centres, one)
         wrong = {c: false_picks(f, centres, said, hits, c) for c in f.labelled if c in classes}
         if not lost and not any(wrong.values()):
             continue
         img = read_image(p)
-        n = match_frame(f.boxes, centres).hits
-        for i in lost:
-            why = "no centre" if n[i] == 0 else f"{int(n[i])} centres"
+        for i, why in lost:
             miss[(f.labels[i], why)].append(_mark(crop(img, f.boxes[i].astype(int), MARGIN)))
         for c, picks in wrong.items():
             for j, why in picks:

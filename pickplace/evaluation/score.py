@@ -82,6 +82,7 @@ class ClassCount:
     detections: int = 0  # detections carrying the class
     hits: int = 0  # of those, the one hit of an object of the class
     false: Counter = field(default_factory=Counter)  # the others by what they lie on (false_picks)
+    missed: Counter = field(default_factory=Counter)  # objects not found, by why (misses)
 
     def add(self, other: ClassCount) -> None:
         add_counts(self, other)
@@ -201,6 +202,7 @@ def score_frame(frame: Frame, classes: Sequence[str]) -> SceneScore:
     right = np.array([j >= 0 and said[j] == t for j, t in zip(one, truth, strict=True)], bool)
     is_cap = truth == classes[0]
     hits = hit_classes(one, truth, len(dets))
+    lost = misses(frame.boxes, centres, one)
     return SceneScore(
         image=frame.image,
         labelled=frame.labelled,
@@ -213,7 +215,8 @@ def score_frame(frame: Frame, classes: Sequence[str]) -> SceneScore:
         detections=len(dets),
         false_detections=sum(not h for h in hits),
         per_class={c: count_class(c, truth, right, said, hits,
-                                  Counter(r for _, r in false_picks(frame, centres, said, hits, c)))
+                                  Counter(r for _, r in false_picks(frame, centres, said, hits, c)),
+                                  Counter(r for i, r in lost if truth[i] == c))
                    for c in frame.labelled},
         found_nearest=int((nearest_one(frame.boxes, centres) >= 0).sum()),
         errors_px=centre_errors(box_centres(frame.boxes), dets, one, "center_px"),
@@ -233,6 +236,14 @@ def hit_classes(one: np.ndarray, truth: np.ndarray, n_dets: int) -> list[set[str
         if j >= 0:
             out[j].add(str(t))
     return out
+
+
+def misses(boxes: np.ndarray, centres: np.ndarray, one: np.ndarray) -> list[tuple[int, str]]:
+    """(index, why) of each box not found (`one` < 0): "no centre" (the detector missed it) or
+    "k centres" (a duplicate peak, or a neighbour's centre in an overlapping box)."""
+    n = match_frame(boxes, centres).hits
+    return [(int(i), "no centre" if n[i] == 0 else f"{int(n[i])} centres")
+            for i in np.nonzero(one < 0)[0]]
 
 
 def false_picks(frame: Frame, centres: np.ndarray, said: Sequence, hits: Sequence[set[str]],
@@ -255,10 +266,10 @@ def false_picks(frame: Frame, centres: np.ndarray, said: Sequence, hits: Sequenc
 
 def count_class(
     c: str, truth: np.ndarray, right: np.ndarray, said: Sequence, hits: Sequence[set[str]],
-    false: Counter | None = None,
+    false: Counter | None = None, missed: Counter | None = None,
 ) -> ClassCount:
     """Precision and recall counts of class c on a frame that labels c (`false`: its false
-    picks by what they lie on, `false_picks`)."""
+    picks by what they lie on, `false_picks`; `missed`: its objects not found by why, `misses`)."""
     # Precision is counted per detection, recall per object: one detection can hit two boxes.
     return ClassCount(
         objects=int((truth == c).sum()),
@@ -266,6 +277,7 @@ def count_class(
         detections=sum(s == c for s in said),
         hits=sum(s == c and c in h for s, h in zip(said, hits, strict=True)),
         false=false if false is not None else Counter(),
+        missed=missed if missed is not None else Counter(),
     )
 
 
@@ -378,6 +390,7 @@ def per_class(ev: Evaluation) -> dict[str, dict]:
             "correct": tot.correct,
             "frames": frames,
             "false_picks": dict(sorted(tot.false.items())),
+            "misses": dict(sorted(tot.missed.items())),
         }
     return out
 

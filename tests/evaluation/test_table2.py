@@ -247,6 +247,7 @@ def test_split_with_meta_gives_cm_errors_and_partial_prefix(tmp_path):
         "correct": 1,
         "frames": 1,
         "false_picks": {},
+        "misses": {},
     }
     assert [s["center_error_cm_median"] for s in m["scenes"]] == pytest.approx([0.2, 0.6])
     assert m["center_error_cm_median"] == pytest.approx(0.4)
@@ -281,3 +282,16 @@ def test_false_picks_say_what_they_lie_on(tmp_path):
     assert cap["false_picks"] == {"RES": 1, "no box": 1, "shared": 2}
     assert sum(cap["false_picks"].values()) == cap["detections"] - 1
     assert m["per_class"]["RES"]["false_picks"] == {}  # RES is not scored on this frame
+    assert cap["misses"] == {"2 centres": 1}  # the second CAP box, its two centres
+    assert m["per_class"]["RES"]["misses"] == {}
+
+
+def test_misses_say_why(tmp_path):
+    # one CAP box no centre reached, one with three (duplicate peaks), one RES box with none
+    labels = {"a": "0 0.15 0.15 0.1 0.1\n0 0.55 0.55 0.1 0.1\n1 0.85 0.15 0.1 0.1\n"}
+    root = _dataset(tmp_path, labels)
+    records = [rec("a.jpg", [det(54, 54, "CAP"), det(55, 55, "CAP"), det(56, 56, "CAP")])]
+    m = summarize(evaluate_split(records, root, "s", CLASSES))
+    assert m["found"] == 0
+    assert m["per_class"]["CAP"]["misses"] == {"no centre": 1, "3 centres": 1}
+    assert m["per_class"]["RES"]["misses"] == {"no centre": 1}
