@@ -160,9 +160,11 @@ sim2real: $(VENV)
 # (tray + real, 3-fold CV), heatnet (task=detect) and heatnet's boxes relabelled by that CNN, each
 # trained, exported and run by predict/evaluate on the held-out real capture runs and the tray
 # scenes. Run folders under experiments/detect/ (a finished training is reused on a rerun);
-# ~45 min on 2 free cores. Needs ../shared/data/partscounter.
+# ~45 min on 2 free cores. Then what heatnet gets wrong, from the same detections (~1 min).
+# Needs ../shared/data/partscounter.
 detect: $(VENV)
 	$(PY) benchmarks/detect.py --folds 3 --out experiments/results/detect.md
+	$(PY) benchmarks/detect_errors.py
 
 # The physical cell (issue 14): the 32 synthetic scenes sorted in the pybullet world (oriented
 # and fixed-yaw grips) and the point world, with the demo export (passes=3) and with true

@@ -3,9 +3,9 @@ project's commands run as a user runs them.
 
 Each of them (`extract.py`, `extract_accuracy.py`, `deploy.py`, `synth.py`, `predict.py`,
 `train.py`, `train_choices.py`, `calibrate.py`, `canny_agreement.py`, `seeds.py`, `gap.py`,
-`preprocess.py`) prints its figures as it measures them, then writes one markdown file under
-experiments/results/ that the docs include: the command line that measured it, in italics, and
-the table.
+`preprocess.py`, `detect_errors.py`) prints its figures as it measures them, then writes one
+markdown file under experiments/results/ that the docs include: the command line that measured
+it, in italics, and the table.
 """
 
 from __future__ import annotations

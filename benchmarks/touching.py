@@ -95,6 +95,35 @@ def why_missed(weights: Path, jsonl: Path, root: Path, split: str, classes: tupl
     return out
 
 
+def tables(jsonl: Path, root: Path, split: str, classes: tuple[str, ...],
+           weights: Path | None = None) -> list[str]:
+    """The markdown lines: found by centres per part kind and class, the parts of neither class,
+    and with `weights` the nearest rule's misses told by their heatmap."""
+    c = counts(jsonl, root, split, classes)
+    md = ["| parts | class | n | found (1 centre) | no centre | 2+ centres | found, nearest "
+          "rule |", "|---|---|---:|---:|---:|---:|---:|"]
+    for kind in ("free", "touching"):
+        for k in classes:
+            v = [c[(kind, k, i)] for i in range(3)]
+            md.append(f"| {kind} | {k} | {sum(v)} | {v[1]} | {v[0]} | {v[2]} | "
+                      f"{c[(kind, k, 'nearest')]} |")
+    md += ["", "| part of neither class | n | the detections in its box say |", "|---|---:|---|"]
+    for kind in sorted({k[1] for k in c if k[0] == "neither"}):
+        said = {k[2]: v for k, v in c.items() if k[:2] == ("neither", kind)}
+        md.append(f"| {kind} | {sum(said.values())} | " + ", ".join(
+            f"{s} {v}" for s, v in sorted(said.items(), key=lambda kv: -kv[1])) + " |")
+    if weights is None:
+        return md
+    why = why_missed(weights, jsonl, root, split, classes)
+    md += ["", "| parts the nearest rule does not find | class | duplicate | merged | faint |",
+           "|---|---|---:|---:|---:|"]
+    for kind in ("free", "touching"):
+        for k in classes:
+            md.append(f"| {kind} | {k} | " + " | ".join(
+                str(why[(kind, k, w)]) for w in ("duplicate", "merged", "faint")) + " |")
+    return md
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--predictions", type=Path, required=True, help="a predict JSONL")
@@ -104,31 +133,9 @@ def main() -> None:
     ap.add_argument("--weights", type=Path, default=None,
                     help="the heatnet export that made the predictions: why each miss is one")
     a = ap.parse_args()
-    classes = tuple(a.classes.split(","))
-    c = counts(a.predictions, a.root, a.split, classes)
     print(f"{a.predictions} on {a.root} split {a.split}")
-    print("| parts | class | n | found (1 centre) | no centre | 2+ centres | found, nearest rule |")
-    print("|---|---|---:|---:|---:|---:|---:|")
-    for kind in ("free", "touching"):
-        for k in classes:
-            v = [c[(kind, k, i)] for i in range(3)]
-            print(f"| {kind} | {k} | {sum(v)} | {v[1]} | {v[0]} | {v[2]} | "
-                  f"{c[(kind, k, 'nearest')]} |")
-    print("\n| part of neither class | n | the detections in its box say |")
-    print("|---|---:|---|")
-    for kind in sorted({k[1] for k in c if k[0] == "neither"}):
-        said = {k[2]: v for k, v in c.items() if k[:2] == ("neither", kind)}
-        print(f"| {kind} | {sum(said.values())} | " + ", ".join(
-            f"{s} {v}" for s, v in sorted(said.items(), key=lambda kv: -kv[1])) + " |")
-    if a.weights is None:
-        return
-    why = why_missed(a.weights, a.predictions, a.root, a.split, classes)
-    print(f"\n| parts the nearest rule misses ({a.weights}) | class | duplicate | merged | faint |")
-    print("|---|---|---:|---:|---:|")
-    for kind in ("free", "touching"):
-        for k in classes:
-            print(f"| {kind} | {k} | " + " | ".join(
-                str(why[(kind, k, w)]) for w in ("duplicate", "merged", "faint")) + " |")
+    print("\n".join(tables(a.predictions, a.root, a.split, tuple(a.classes.split(",")),
+                           a.weights)))
 
 
 if __name__ == "__main__":
