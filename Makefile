@@ -17,18 +17,22 @@ $(VENV): pyproject.toml
 demo: $(VENV)
 	$(PY) -m pickplace.demo $(PYFLAGS)
 
-# The suite on every core (pytest-xdist), then the tests marked `alone` one at a time: they time
-# an abort or a kill against a moving arm, which a loaded machine stretches. ALONE names the files
-# that hold them (collecting only those saves ~15 s; tests/test_makefile.py checks the list).
-# `pytest` by itself runs everything one at a time.
+# The suite on every core (pytest-xdist) and, beside it in a process of its own, the tests marked
+# `alone` one at a time: they time an abort or a kill against a moving arm, so the parallel part
+# runs niced and they get a core whenever they wake (they mostly wait on the arm). Their report
+# follows the parallel part's. ALONE names the files that hold them (collecting only those saves
+# ~15 s; tests/test_makefile.py checks the list). `pytest` by itself runs everything one at a time.
 ALONE = tests/studio/test_cell.py tests/studio/test_cell_browser.py tests/studio/test_calibrate_page.py tests/test_deploy.py
-# PICKPLACE_TESTS_SHARED: one folder for both parts, so the second reuses the exports the first
-# built (tests/conftest.py built_once); removed when they end.
+# PICKPLACE_TESTS_SHARED: one folder for both parts, so an export one of them built is not built
+# again by the other (tests/conftest.py built_once); removed when they end, Ctrl-C included.
 test: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
-	shared=$$(mktemp -d) && trap 'rm -rf "$$shared"' EXIT && trap 'exit 130' INT TERM && \
-	PICKPLACE_TESTS_SHARED=$$shared $(PY) -m pytest -n auto --dist worksteal -m "not alone" && \
-	PICKPLACE_TESTS_SHARED=$$shared $(PY) -m pytest -m alone $(ALONE)
+	shared=$$(mktemp -d) && trap 'rm -rf "$$shared"' EXIT && export PICKPLACE_TESTS_SHARED=$$shared && \
+	{ $(PY) -m pytest -m alone $(ALONE) > $$shared/alone.log 2>&1 & } && alone=$$! && \
+	trap 'kill $$alone 2>/dev/null; exit 130' INT TERM && \
+	nice -n 10 $(PY) -m pytest -n auto --dist worksteal -m "not alone"; par=$$?; \
+	wait $$alone; rc=$$?; echo "--- beside it, the tests marked alone:"; cat $$shared/alone.log; \
+	[ $$par = 0 ] && [ $$rc = 0 ]
 
 lint: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks

@@ -199,8 +199,8 @@ def built_once(tmp_path_factory, name: str, build) -> Path:
     first worker to ask builds `name` under the run's shared temp root (under a lock, so the
     others wait for it rather than build it again); returns the folder. A build that raises
     leaves no mark, and the next to ask tries again. `make test` runs two sessions (the
-    parallel part, then the `alone` one) on one tree: PICKPLACE_TESTS_SHARED, a folder it makes
-    for that one run, lets the second reuse what the first built."""
+    parallel part, and the `alone` one beside it) on one tree: PICKPLACE_TESTS_SHARED, a folder
+    it makes for that one run, lets each reuse what the other built."""
     import fcntl
 
     temp = tmp_path_factory.getbasetemp()
