@@ -29,7 +29,7 @@ test: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
 	shared=$$(mktemp -d) && trap 'rm -rf "$$shared"' EXIT && export PICKPLACE_TESTS_SHARED=$$shared && \
 	{ $(PY) -m pytest -m alone $(ALONE) > $$shared/alone.log 2>&1 & } && alone=$$! && \
-	trap 'kill $$alone 2>/dev/null; exit 130' INT TERM && \
+	trap 'kill -INT $$alone 2>/dev/null; wait $$alone; exit 130' INT TERM && \
 	nice -n 10 $(PY) -m pytest -n auto --dist worksteal -m "not alone"; par=$$?; \
 	wait $$alone; rc=$$?; echo "--- beside it, the tests marked alone:"; cat $$shared/alone.log; \
 	[ $$par = 0 ] && [ $$rc = 0 ]

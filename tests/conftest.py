@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +17,13 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                  "OPENCV_FOR_THREADS_NUM"):
         os.environ.setdefault(_var, "1")
+
+# `make test` starts the `alone` part in the background, and a shell starts a background command
+# with SIGINT ignored: Ctrl-C (or the Makefile's `kill -INT`) would then kill nothing, and a
+# test's `finally` that kills the deploy it started would never run. Interruptible again here,
+# for the tests and the commands they start.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 import pytest
 from hydra import compose, initialize_config_dir
