@@ -25,11 +25,14 @@ demo: $(VENV)
 ALONE = tests/studio/test_cell.py tests/studio/test_cell_browser.py tests/studio/test_calibrate_page.py tests/test_deploy.py
 # PICKPLACE_TESTS_SHARED: one folder for both parts, so an export one of them built is not built
 # again by the other (tests/conftest.py built_once); removed when they end, Ctrl-C included.
+# Ctrl-C reaches both parts already (one process group), so the INT trap only waits for the
+# alone part's cleanup (a second interrupt would cut it short); a TERM is passed on to it.
 test: $(VENV)
 	$(PY) -m ruff check pickplace tests benchmarks
 	shared=$$(mktemp -d) && trap 'rm -rf "$$shared"' EXIT && export PICKPLACE_TESTS_SHARED=$$shared && \
 	{ $(PY) -m pytest -m alone $(ALONE) > $$shared/alone.log 2>&1 & } && alone=$$! && \
-	trap 'kill -INT $$alone 2>/dev/null; wait $$alone; exit 130' INT TERM && \
+	trap 'wait $$alone; cat "$$shared/alone.log"; exit 130' INT && \
+	trap 'kill -INT $$alone 2>/dev/null; wait $$alone; cat "$$shared/alone.log"; exit 143' TERM && \
 	nice -n 10 $(PY) -m pytest -n auto --dist worksteal -m "not alone"; par=$$?; \
 	wait $$alone; rc=$$?; echo "--- beside it, the tests marked alone:"; cat $$shared/alone.log; \
 	[ $$par = 0 ] && [ $$rc = 0 ]
