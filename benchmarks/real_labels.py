@@ -39,7 +39,7 @@ def pct(v) -> str:
 def row(trained: str, scored: str) -> str:
     p = RUNS[trained] / SCORED[scored] / "metrics.json"
     if not p.is_file():
-        return f"| {trained} | {scored} | not run ({p.relative_to(ROOT)} absent) |||||||||"
+        return f"| {trained} | {scored} | not run ({p.relative_to(ROOT)} absent) ||||||||||"
     m = json.loads(p.read_text())
     c, r, s = m["per_class"]["CAP"], m["per_class"]["RES"], m["sorting"]
     lab = RUNS[trained] / LABELS[scored] / "metrics.json"
@@ -68,13 +68,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     md = ["| trained on | scored on | objects | found % | whole system % | CAP / RES precision % "
-          "| CAP / RES recall % | parts left on the table | picks in a wrong bin | RES picks | "
-          "CAP / RES frames | whole system on the label boxes % |",
+          "| CAP / RES recall % | parts left on the table | picks in a wrong bin "
+          "| RES picks on RES frames | CAP / RES frames | whole system on the label boxes % |",
           "|---|---|---:|---:|---:|---|---|---:|---:|---:|---|---:|"]
     md += [row(t, s) for t in ("shipped", "audited") for s in ("shipped", "audited")]
-    md += ["", "What each training had: label boxes, OTHER boxes and blobs on no box over every "
-           "frame read (metrics.json `crop_stats`), less the held-out frames' crops (and the "
-           "excluded frames'), the crops its CV and final model trained on:",
+    md += ["", "What each training had, from its metrics.json: label boxes, OTHER boxes and blobs "
+           "on no box over every frame read (`crop_stats`; a label box gives a crop of the box "
+           "and, when one blob lies inside it, one of the blob), the held-out frames and their "
+           "crops, and the crops its CV and final model trained on (the rest, less the excluded "
+           "frames'):",
            "", "| trained on | label boxes | OTHER boxes | blobs on no box | frames held out "
            "(their crops) | crops trained on | reject thresholds |",
            "|---|---:|---:|---:|---:|---:|---|"]
