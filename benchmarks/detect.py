@@ -55,6 +55,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from results import pct  # noqa: E402
 from sim2real import compose_train, git_state, publish  # noqa: E402  (same snapshot, commit line, output)
 
 from pickplace.atomic import write_file  # noqa: E402
@@ -129,10 +130,6 @@ def tray_extras(jsonl: Path | None, root: Path, split: str, classes: list[str]) 
     return {"touch_n": touch_n, "touch_found": touch_found, "touch_nearest": touch_nearest,
             "found_true": found, "found_nearest_true": found_nearest,
             "cm_calibrated": float(np.median(errs)) if errs else float("nan")}
-
-
-def pct(v: float | None) -> str:
-    return "—" if v is None or v != v else f"{100 * v:.1f}"
 
 
 def num(v: float | None, digits: int) -> str:

@@ -30,15 +30,11 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import touching  # noqa: E402  (the tray tables)
-from results import command, shown, write  # noqa: E402
+from results import command, pct, shown, write  # noqa: E402
 from sim2real import compose_train  # noqa: E402  (the roots and splits detect.py used)
 
 SECOND = Path("data/audits/partscounter.pass2.audit.json")  # the second look (docs/audit.md)
 DEFAULT_OUT = Path("experiments/results/detect_errors.md")
-
-
-def pct(v: float | None) -> str:
-    return "—" if v is None else f"{100 * v:.1f}"
 
 
 def scored(w: Path, src: list[str], audit: Path, name: str) -> dict:

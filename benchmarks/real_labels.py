@@ -23,17 +23,13 @@ sys.path.insert(0, str(ROOT))
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from results import write  # noqa: E402
+from results import pct, write  # noqa: E402
 
 RUNS = {"shipped": ROOT / "experiments" / "real_shipped", "audited": ROOT / "experiments" / "real"}
 SCORED = {"shipped": "holdout_eval", "audited": "holdout_eval_audited"}
 LABELS = {"shipped": "holdout_labels_eval", "audited": "holdout_labels_eval_audited"}
 TRAINED = {"shipped": ROOT / "experiments" / "runs" / "partscounter_holdout_shipped",
            "audited": ROOT / "experiments" / "runs" / "partscounter_holdout"}  # REAL_RUN
-
-
-def pct(v) -> str:
-    return "—" if v is None else f"{100 * v:.1f}"
 
 
 def row(trained: str, scored: str) -> str:

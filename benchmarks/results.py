@@ -27,6 +27,11 @@ def table(caption: str, header: list[str], rows: list[str], after: str = "") -> 
             + "".join(r + "\n" for r in rows) + after)
 
 
+def pct(v: float | None) -> str:
+    """A share as the tables print it, in %, one decimal; "—" where there is none (None, NaN)."""
+    return "—" if v is None or v != v else f"{100 * v:.1f}"
+
+
 def shown(path: Path) -> Path:
     """`path` as a caption shows it: relative to the repo when it lies inside."""
     p = Path(path).resolve()

@@ -49,6 +49,9 @@ from omegaconf import DictConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from results import pct  # noqa: E402
 
 from pickplace.atomic import write_file  # noqa: E402
 from pickplace.cli import CONFIG_DIR  # noqa: E402
@@ -128,10 +131,6 @@ def scores(model: torch.nn.Module, cfg: DictConfig, cs: CropSet, rows: np.ndarra
         out[c] = float(np.mean(pred[y == k] == k)) if np.any(y == k) else float("nan")
         out[f"n_{c}"] = int(np.sum(y == k))
     return out
-
-
-def pct(v: float) -> str:
-    return "—" if np.isnan(v) else f"{100 * v:.1f}"
 
 
 def cell(s: dict | None, classes: list[str]) -> str:
