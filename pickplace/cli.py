@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, read_write
 
 from pickplace import CONFIG_DIR  # entry points and tests import it from here
 from pickplace.errors import ConfigError, UserError, missing_extra  # UserError: old scripts
@@ -225,14 +225,11 @@ def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str
 
     Hydra reports a bad override over several lines; composing first lets us say it in one, and
     checking the composed values (pickplace/schema/) stops a bad value before Hydra makes a
-    run folder. A `-m` sweep is checked job by job before its first job starts. Each job checks
-    its config again before its task (flags such as `--config-dir` skip the first check).
+    run folder. A plain run is composed once and run as Hydra's main runs it (`_run_once`);
+    Hydra's main itself runs the rest. A `-m` sweep is checked job by job before its first job
+    starts. Each job checks its config again before its task (flags such as `--config-dir` skip
+    the first check).
     """
-    problem = _precheck(config_name, sys.argv[1:])
-    if problem:
-        fail(prog, problem)
-    _scratch_for_other_ranks()
-
     @hydra.main(config_path=CONFIG_DIR, config_name=config_name, version_base="1.3")
     def _run(cfg: DictConfig):
         try:
@@ -248,4 +245,72 @@ def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str
             _drop_empty_run_dir()
             fail(prog, missing_extra(e))
 
+    if _run_once(config_name, _run, prog):
+        return
+    problem = _precheck(config_name, sys.argv[1:])
+    if problem:
+        fail(prog, problem)
+    _scratch_for_other_ranks()
     _run()
+
+
+def _run_once(config_name: str, main, prog: str) -> bool:
+    """A plain run (no `-m`, no flag of Hydra's own) composed once, checked, and run as Hydra's
+    main would run it; False where Hydra's main must do it (a sweep the config asks for, or a
+    command line that does not compose: Hydra's main then says why).
+
+    Hydra's main composes the config twice (once only to read `hydra.mode`) and the check
+    before it once more: ~0.1 s each, most of a command's start after its imports."""
+    from hydra._internal.callbacks import Callbacks
+    from hydra._internal.hydra import Hydra
+    from hydra._internal.utils import (
+        create_automatic_config_search_path,
+        detect_calling_file_or_module_from_task_function,
+        detect_task_name,
+        run_and_report,
+    )
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.utils import run_job
+    from hydra.types import HydraContext, RunMode
+
+    ns = _hydra_args(sys.argv[1:])
+    if ns is None or ns.multirun:
+        return False
+    _scratch_for_other_ranks()
+    overrides = _hydra_args(sys.argv[1:]).overrides
+    file, module = detect_calling_file_or_module_from_task_function(main)
+    search = create_automatic_config_search_path(file, module, CONFIG_DIR)
+    try:
+        app = Hydra.create_main_hydra2(detect_task_name(file, module), search)
+        try:
+            cfg = app.compose_config(config_name, overrides, RunMode.RUN,
+                                     with_log_configuration=True)
+        except Exception:  # Hydra's main composes again and says why
+            return False
+        if cfg.hydra.mode not in (None, RunMode.RUN):
+            return False  # the config asks for a sweep (hparams_search=...)
+        try:
+            check(config_name, cfg)
+            check_outputs(config_name, cfg, False)
+        except ConfigError as e:
+            fail(prog, str(e))
+        _note_existing(cfg, False)
+        if cfg.hydra.mode is None:  # as Hydra's main records a run it was not told the mode of
+            cfg.hydra.mode = RunMode.RUN
+            with read_write(cfg.hydra.overrides):
+                cfg.hydra.overrides.hydra.append("hydra.mode=RUN")
+
+        def job() -> None:
+            callbacks = Callbacks(cfg)
+            callbacks.on_run_start(config=cfg, config_name=config_name)
+            ret = run_job(task_function=main.__wrapped__, config=cfg,
+                          job_dir_key="hydra.run.dir", job_subdir_key=None,
+                          hydra_context=HydraContext(config_loader=app.config_loader,
+                                                     callbacks=callbacks))
+            callbacks.on_run_end(config=cfg, config_name=config_name, job_return=ret)
+            _ = ret.return_value  # the task's exception, reported as Hydra's main reports it
+
+        run_and_report(job)
+    finally:
+        GlobalHydra.instance().clear()
+    return True

@@ -391,6 +391,39 @@ def test_a_sweep_with_one_bad_job_starts_no_job(tmp_path):
     assert list(tmp_path.iterdir()) == []  # no sweep folder, no multirun.yaml
 
 
+def _composes(monkeypatch) -> list[str]:
+    """The config names Hydra composes from here on (each a full load of the config tree)."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+    names, real = [], ConfigLoaderImpl.load_configuration
+
+    def counted(self, config_name, *args, **kwargs):
+        names.append(config_name)
+        return real(self, config_name, *args, **kwargs)
+
+    monkeypatch.setattr(ConfigLoaderImpl, "load_configuration", counted)
+    return names
+
+
+def test_a_plain_run_composes_its_config_once(tmp_path, monkeypatch):
+    """Hydra's main composes twice and the check before it once more (~0.1 s each): a plain
+    run is composed once, checked, then run. The task still sees Hydra's run state."""
+    names = _composes(monkeypatch)
+    r = run_module("pickplace.train", "hidden=-5", cwd=tmp_path)  # stopped by the check
+    assert r.returncode == 2 and names == ["train"], r.stderr
+    names.clear()
+    r = run_module("pickplace.predict", "weights=nowhere", cwd=tmp_path)  # by the task
+    assert r.returncode == 2 and names == ["predict"]
+    assert r.stderr == "predict: error: source=IMAGE|FOLDER|YOLO_ROOT is required\n"
+
+
+def test_a_sweep_or_a_bad_override_goes_through_hydras_main(tmp_path, monkeypatch):
+    names = _composes(monkeypatch)
+    r = run_module("pickplace.train", "hidden=1,2", cwd=tmp_path)  # a sweep without -m
+    assert r.returncode == 2 and "--multirun" in r.stderr and len(names) > 1, r.stderr
+    assert len(r.stderr.splitlines()) == 1 and list(tmp_path.iterdir()) == []
+
+
 def test_each_job_checks_again_when_the_first_check_is_skipped(tmp_path):
     """--config-dir adds configs the first check cannot see; the job's own check still stops."""
     extra = tmp_path / "extra"
