@@ -147,6 +147,7 @@ bench: $(VENV) checkpoints/demo/pickplace.json
 	$(PY) benchmarks/extract_accuracy.py --extractor both --dataset both
 	$(PY) benchmarks/train.py --both
 	$(PY) benchmarks/predict.py
+	$(PY) benchmarks/lean_install.py
 	@if [ -f checkpoints/partscounter/pickplace.json ]; then $(PY) benchmarks/predict.py --weights checkpoints/partscounter; fi
 	taskset -c 0 $(PY) benchmarks/deploy.py
 	$(PY) benchmarks/calibrate.py --tilt 10

@@ -21,7 +21,7 @@ MODES = {
     "bake": ("pickplace.data.bake", "a dataset with its audit applied, as plain YOLO files"),
     "extract": ("pickplace.extract", "objects and centres in cm from frames (no model)"),
     "train": ("pickplace.train", "train a classifier (task=classify) or heatnet (task=detect)"),
-    "export": ("pickplace.export", "a run to an export folder: model.onnx + meta.json"),
+    "export": ("pickplace.export", "a run to an export folder: model.onnx + pickplace.json"),
     "predict": ("pickplace.predict", "detections of an export on frames, as JSONL"),
     "evaluate": ("pickplace.evaluate", "predictions against labels, per class"),
     "calibrate": ("pickplace.calibrate", "workspace calibration from markers or points"),

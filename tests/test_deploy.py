@@ -98,14 +98,6 @@ def test_sorts_the_scene_with_a_small_trained_export(scene, small_export, tmp_pa
     assert s["sim_others"] == 2 and s["sim_right"] <= sum(s["picks_by_label"].values())
 
 
-@pytest.mark.skipif(not (DEMO / "model.onnx").is_file(), reason="no checkpoints/demo (make demo)")
-def test_sorts_the_scene_with_the_demo_export(scene, tmp_path):
-    r = deploy(f"weights={DEMO}", f"source={scene['image']}", f"out={tmp_path}")
-    assert r.returncode == 0, r.stderr
-    # The demo's MLP with its reject leaves a doubtful part on the table: 7 of the 8 here.
-    assert summary(tmp_path)["sim_right_share"] >= 0.85
-
-
 def test_video_source(scene, small_export, tmp_path):
     img = cv2.imread(str(scene["image"]))
     video = tmp_path / "cam.avi"

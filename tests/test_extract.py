@@ -9,6 +9,7 @@ import pytest
 from pickplace.data.synth import SynthConfig, build, write
 from pickplace.detections import read_jsonl
 from pickplace.evaluation.match import match_frame
+from pickplace.paper import PX_PER_CM_96DPI
 from tests.conftest import compose_cfg, run_module
 
 
@@ -104,9 +105,10 @@ def test_bad_options_are_one_line(tmp_path, args, culprit):
 
 
 def test_config_composes_with_each_extractor():
+    """Either extractor keeps the default workspace (its scale: 96 DPI, the paper's)."""
     for name in ("paper", "robust"):
         cfg = compose_cfg("extract", [f"extractor={name}", "source=x"])
-        assert cfg.extractor.name == name and cfg.workspace.px_per_cm > 37
+        assert cfg.extractor.name == name and cfg.workspace.px_per_cm == PX_PER_CM_96DPI
 
 
 @pytest.fixture

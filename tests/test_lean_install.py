@@ -7,14 +7,18 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import urllib.request
 from pathlib import Path
 
+import cv2
 import pytest
 
 from tests.conftest import ROOT, built_once, run_module
 
-LIMIT_MB = 500  # issue 25's target for the robot PC's venv (the full one is ~6.5 GB)
-LEFT_OUT = ("torch", "torchvision", "tensorboard", "matplotlib", "scipy", "onnx", "pybullet")
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import lean_install  # the build, and the measures its benchmark reports
+
+LIMIT_MB = 500  # the robot PC's venv at most (the full one is ~6.5 GB)
 
 
 def _run(*args, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -24,48 +28,21 @@ def _run(*args, cwd: Path | None = None, timeout: float = 300) -> subprocess.Com
 
 @pytest.fixture(scope="module")
 def lean(tmp_path_factory) -> dict:
-    """The wheel with no extras in a fresh venv, built once per test session: under pytest-xdist
-    the workers share one (two `pip wheel` of one source tree at once collide)."""
-    base = built_once(tmp_path_factory, "lean", _build)
+    """The wheel with no extras in a fresh venv (benchmarks/lean_install.py's `build`, which
+    measures it), built once per test session: under pytest-xdist the workers share one (two
+    `pip wheel` of one source tree at once collide)."""
+    base = built_once(tmp_path_factory, "lean", lean_install.build)
     work = tmp_path_factory.mktemp("lean_work")  # outside the repo: configs from the package
     return {"venv": base / "venv", "bin": base / "venv" / "bin" / "pickplace", "work": work}
 
 
-def _build(base: Path) -> None:
-    """The wheel, then a venv with it and its dependencies. Built with this venv's setuptools
-    (no isolated build env to install) and this venv's pip (`pip --python`: the new venv needs
-    no pip of its own): ~10 s less than the user's `pip install`, which installs the same."""
-    import importlib.util
-
-    reuse = (["--no-build-isolation", "--check-build-dependencies"]  # setuptools>=68 still
-             if importlib.util.find_spec("setuptools") else [])
-    r = _run(sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", *reuse, "-w",
-             base / "wheel", ROOT)
-    assert r.returncode == 0, r.stderr
-    (wheel,) = (base / "wheel").glob("pickplace-*.whl")
-    venv = base / "venv"
-    r = _run(sys.executable, "-m", "venv", "--without-pip", venv)
-    assert r.returncode == 0, r.stderr
-    r = _run(sys.executable, "-m", "pip", "--python", venv / "bin" / "python", "install", "-q",
-             wheel, timeout=600)
-    assert r.returncode == 0, r.stderr
-
-
 def test_the_base_install_is_small_and_has_no_torch(lean):
-    py = lean["venv"] / "bin" / "python"
-    code = ("import importlib.util as u, pickplace; "
-            f"print([m for m in {LEFT_OUT!r} if u.find_spec(m)]); print(pickplace.CONFIG_DIR)")
-    r = _run(py, "-c", code, cwd=lean["work"])
-    assert r.returncode == 0, r.stderr
-    present, config_dir = r.stdout.splitlines()
-    assert present == "[]"
+    assert lean_install.present(lean["venv"], lean["work"]) == []
+    r = _run(lean["venv"] / "bin" / "python", "-c", "import pickplace; print(pickplace.CONFIG_DIR)",
+             cwd=lean["work"])
+    config_dir = r.stdout.strip()
     assert "site-packages" in config_dir and (Path(config_dir) / "predict.yaml").is_file()
-    # A user's venv has a pip of its own too (this one was installed into from outside): this
-    # venv's pip stands in for it, so the figure is the user's within a few MB.
-    import pip
-
-    mb = sum(int(_run("du", "-sm", d).stdout.split()[0])
-             for d in (lean["venv"], Path(pip.__file__).parent))
+    mb = lean_install.size_mb(lean["venv"])
     assert mb <= LIMIT_MB, f"the base venv is {mb} MB"
 
 
@@ -97,6 +74,26 @@ def test_deploy_on_the_sim_gives_what_the_full_install_gives(lean, small_export,
         s.pop("first_command_ms_median"), s.pop("line")
     assert got == want and got["sim_present"] == 8 and sum(got["picks_by_label"].values()) >= 4
     assert " TX " in (tmp_path / "lean" / "bytes.log").read_text()
+
+
+def test_calibrate_and_the_studio_run_there(lean, small_export):
+    """The rest of the deployed path: calibrate prints a marker sheet, the studio serves its
+    frames page over a dataset (no torch to import: the venv has none)."""
+    r = _run(lean["bin"], "calibrate", "print=sheet.png", cwd=lean["work"])
+    assert r.returncode == 0 and cv2.imread(str(lean["work"] / "sheet.png")) is not None, r.stderr
+    root = small_export.parent / "ds"
+    p = subprocess.Popen([lean["bin"], "studio", "data=yolo", f"data.root={root}", "port=0"],
+                         cwd=lean["work"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        line = p.stdout.readline()
+        assert line.startswith(f"studio: {root} ("), p.stderr.read() if p.poll() else line
+        url = line.split(" at ")[1].strip()
+        with urllib.request.urlopen(url, timeout=30) as page:
+            assert page.status == 200 and b"<html" in page.read().lower()
+    finally:
+        p.terminate()
+        p.wait(30)
 
 
 @pytest.mark.parametrize(("args", "extra", "missing"), [

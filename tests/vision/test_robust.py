@@ -5,6 +5,7 @@ import dataclasses
 import cv2
 import numpy as np
 import pytest
+from omegaconf import ListConfig
 
 from pickplace.data.synth import SynthConfig, build
 from pickplace.evaluation.match import match_frame
@@ -16,6 +17,7 @@ from pickplace.vision.robust import (
 )
 from pickplace.vision.robust import split as sp
 from pickplace.vision.robust import stages as st
+from tests.conftest import compose_cfg
 
 PPC = 96 / 2.54  # the default scale: 37.8 px/cm
 WHITE, DARK, LEAD = (240, 240, 240), (40, 40, 45), (150, 150, 155)
@@ -199,10 +201,13 @@ def test_bad_frames_and_settings_are_errors_and_tiny_frames_are_empty():
     assert extract_robust(sheet(1, 1)) == []
 
 
-def test_partscounter_preset_is_a_config_in_cm():
-    assert isinstance(ROBUST_PARTSCOUNTER, RobustConfig)
-    assert 30 < PARTSCOUNTER_PX_PER_CM < 50
-    assert dataclasses.asdict(ROBUST_PARTSCOUNTER)["min_area_cm2"] > 0
+def test_partscounter_preset_is_what_the_command_line_composes():
+    """A library caller's preset and scale are `extractor=robust workspace=partscounter`'s."""
+    cfg = compose_cfg("extract", ["extractor=robust", "workspace=partscounter", "source=x"])
+    assert PARTSCOUNTER_PX_PER_CM == cfg.workspace.px_per_cm
+    composed = {k: tuple(v) if isinstance(v, ListConfig) else v
+                for k, v in cfg.extractor.items() if k != "name"}
+    assert dataclasses.asdict(ROBUST_PARTSCOUNTER) == composed
 
 
 def test_a_small_synthetic_scene_is_found():

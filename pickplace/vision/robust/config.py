@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from pickplace import config_default
 from pickplace.vision.settings import check, default
 
 
@@ -97,11 +98,9 @@ class RobustConfig:
         check("robust", dataclasses.asdict(self))
 
 
-# partscounter (1280x720 phone video looking down at a tray): the found bodies' rotated boxes
-# have median long sides of 43 px for the lying 5 x 11 mm cans (39 px/cm) and 28 px for the
-# 6.3 mm resistor bodies (44 px/cm); blur and shadow widen the short sides, so those were not
-# used. ~40 px/cm, good to about 10 %.
-PARTSCOUNTER_PX_PER_CM = 40.0
+# partscounter's scale, as `workspace=partscounter` has it (configs/workspace/partscounter.yaml
+# says how it was measured): for a library caller of the preset below.
+PARTSCOUNTER_PX_PER_CM = config_default(("workspace", "partscounter.yaml"), "px_per_cm")
 # The defaults were chosen on the synthetic scenes and on partscounter together (there is no
 # hold-out), and serve both; the preset names them for this data so that a later change to
 # either stays visible.
