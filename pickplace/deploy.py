@@ -19,15 +19,12 @@ does the rest.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from omegaconf import DictConfig
 
-from pickplace.arm.cell import Cell, Faulted, Options
-from pickplace.arm.layout import layout_from
-from pickplace.arm.sim.process import read_truth
+from pickplace.arm.cell import Cell, Faulted
+from pickplace.arm.layout import layout_from, options_from
+from pickplace.arm.sim.process import truth_from
 from pickplace.arm.source import is_stream, jobs
-from pickplace.arm.workspace import given
 from pickplace.cli import hydra_main
 from pickplace.errors import UserError
 from pickplace.runtime.load import detections_unused
@@ -37,11 +34,7 @@ from pickplace.schema.given import say
 def run(cfg: DictConfig) -> None:
     if cfg.source is None:
         raise UserError("source=IMAGE|FOLDER|CAMERA_INDEX|VIDEO|FILE.jsonl is required")
-    passes = cfg.passes
-    if isinstance(passes, bool) or not isinstance(passes, int) or passes < 1:
-        raise UserError(f"passes={passes!r}: a whole number of looks >= 1")
-    # scene= is read now, resuming or not: a bad file is said before anything opens
-    truth = read_truth(str(cfg.scene)) if cfg.scene not in (None, "auto") else None
+    truth = truth_from(cfg)  # resuming or not: a bad scene= is said before anything opens
     lay = layout_from(cfg)
     say("deploy", detections_unused(cfg))  # a .jsonl source runs no model: its settings unused
     predictor = None
@@ -51,13 +44,10 @@ def run(cfg: DictConfig) -> None:
         predictor = predictor_from(cfg)
         # a first inference is slow (allocations): not on a live frame
         predictor.warm()
-    record = bool(cfg.record) and not cfg.dry_run  # frames are kept only to be drawn
+    opts = options_from(cfg, truth)
     skipped: list[str] = []  # unreadable frames, said and passed over; in the summary
-    todo = jobs(cfg.source, predictor, int(cfg.frames), cfg.split, keep_frames=record,
-                skipped=skipped)
-    opts = Options(Path(cfg.out), passes, float(cfg.min_score), bool(cfg.dry_run),
-                   bool(cfg.resume), bool(cfg["yes"]), cfg.scene, record,
-                   tuple(truth) if truth is not None else None, given(cfg.workspace))
+    todo = jobs(cfg.source, predictor, int(cfg.frames), cfg.split, keep_frames=opts.record,
+                skipped=skipped)  # frames are kept only to be drawn
     try:
         Cell(lay.arm, lay.transform, lay.limits, lay.heights, opts, predictor, lay.bench()).run(
             todo, is_stream(cfg.source), skipped)

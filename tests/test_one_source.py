@@ -65,6 +65,21 @@ def test_the_simulator_keeps_no_default_of_its_own():
         physics_settings({"gravity": 1.0})
 
 
+def test_the_cells_options_and_the_sims_arm_keep_no_default_of_the_configs():
+    """Options' fields that configs/cell/default.yaml holds, and the kinematics' base and tool
+    (configs/arm/sim.yaml's physics), come from the composed config only."""
+    from pickplace.arm.cell import Options
+    from pickplace.arm.sim.kinematics import Arm
+
+    fields = {f.name: f for f in dataclasses.fields(Options)}
+    held = set(_yaml("cell", "default.yaml")) & set(fields)
+    assert held >= {"out", "passes", "min_score", "dry_run", "resume", "yes", "scene", "record"}
+    assert [n for n in held if fields[n].default is not dataclasses.MISSING] == []
+    arm = inspect.signature(Arm).parameters
+    assert {"arm_base", "tool_mm"} <= set(_yaml("arm", "sim.yaml")["sim"]["physics"])
+    assert [arm[k].default for k in ("base_mm", "tool_mm")] == [inspect.Parameter.empty] * 2
+
+
 def test_an_extractor_class_takes_numpy_numbers_as_a_sweep_computes_them():
     import numpy as np
 

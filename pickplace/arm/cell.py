@@ -43,16 +43,17 @@ from pickplace.errors import UserError
 
 @dataclass(frozen=True)
 class Options:
-    """What a run asks of the cell beyond the arm's own settings."""
+    """What a run asks of the cell beyond the arm's own settings: configs/cell/default.yaml's
+    keys, which say each one (made by layout.options_from), and what the caller found."""
 
     out: Path  # journal.jsonl, bytes.log, sim/ and summary.json
-    passes: int = 1  # looks at a synthetic still on the sim (1: once)
-    min_score: float = 0.0  # detections below it stay on the table
-    dry_run: bool = False  # print the plan and its wire commands; open nothing
-    resume: bool = False  # continue the journal: a pick journalled done is not repeated
-    yes: bool = False  # a real port moves without asking first
-    scene: str | None = "auto"  # the sim's ground truth: auto (the scene's meta), a file, or None
-    record: bool = False  # record.png / record.mp4 of every look and the bins (arm/record.py)
+    passes: int  # looks at a synthetic still on the sim (1: once)
+    min_score: float  # detections below it stay on the table
+    dry_run: bool  # print the plan and its wire commands; open nothing
+    resume: bool  # continue the journal: a pick journalled done is not repeated
+    yes: bool  # a real port moves without asking first
+    scene: str | None  # the sim's ground truth: auto (the scene's meta), a file, or None
+    record: bool  # record.png / record.mp4 of every look and the bins (arm/record.py)
     truth: tuple | None = None  # scene='s objects, read (and checked) before anything opens
     workspace_given: bool = False  # workspace= or workspace.calibration= chosen: the cell keeps it
     confirmed: bool = False  # a real port was confirmed by the caller (the Cell page's dialog);

@@ -6,14 +6,16 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib.util import find_spec
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from pickplace.arm.cell import settings_for
+from pickplace.arm.cell import Options, settings_for
 from pickplace.arm.limits import LimitError, Limits, check_layout
 from pickplace.arm.planner import FitError, Heights, Transform, fit
 from pickplace.arm.protocols import NAMES, make_protocol
+from pickplace.arm.workspace import given
 from pickplace.detections import OTHER
 from pickplace.errors import UserError
 
@@ -121,3 +123,14 @@ def layout_from(cfg: DictConfig) -> Layout:
         raise UserError(str(e)) from None
     world = numbers(arm["transform"]) if arm["transform"].get("file") else transform
     return Layout(arm, transform, limits, heights, world)
+
+
+def options_from(cfg: DictConfig, truth: tuple | None, **over: Any) -> Options:
+    """A run's Options from its config (configs/cell/default.yaml, each key's one home);
+    `truth`: scene='s objects as the caller read them; `over`: what the caller decides itself
+    (the Cell page never dry-runs or records). A dry run records nothing."""
+    kw = {"out": Path(cfg.out), "passes": int(cfg.passes), "min_score": float(cfg.min_score),
+          "dry_run": bool(cfg.dry_run), "resume": bool(cfg.resume), "yes": bool(cfg["yes"]),
+          "scene": cfg.scene, "record": bool(cfg.record) and not cfg.dry_run, "truth": truth,
+          "workspace_given": given(cfg.workspace)}
+    return Options(**{**kw, **over})

@@ -82,16 +82,14 @@ def console_from(cfg: DictConfig) -> Console:
     """The Cell page's console from the studio's config: the arm's layout checked, the model
     loaded as deploy loads it (the export's own extractor: the studio's `extractor` proposes
     boxes, it is not the cell's), the source opened. UserError for the user's mistakes."""
-    from pickplace.arm.cell import Options
     from pickplace.arm.console import Console
-    from pickplace.arm.layout import layout_from
-    from pickplace.arm.sim.process import read_truth
-    from pickplace.arm.workspace import given
+    from pickplace.arm.layout import layout_from, options_from
+    from pickplace.arm.sim.process import truth_from
 
     if cfg.source is None:
         raise UserError(f"page={cfg.page} needs source=IMAGE|FOLDER|CAMERA_INDEX|VIDEO|"
                         "FILE.jsonl (the camera the cell watches)")
-    passes = cfg.passes
+    truth = truth_from(cfg)  # a bad scene= is said before anything opens
     lay = layout_from(cfg)
     predictor = None
     if not str(cfg.source).endswith(".jsonl") and cfg.weights is not None:
@@ -101,9 +99,6 @@ def console_from(cfg: DictConfig) -> Console:
         keys = ("weights", "threads", "classifier", "reject", "workspace", "arm")
         predictor = predictor_from(OmegaConf.create({k: cfg[k] for k in keys}), "studio")
         predictor.warm()
-    truth = read_truth(str(cfg.scene)) if cfg.scene not in (None, "auto") else None
-    opts = Options(Path(cfg.out), int(passes), float(cfg.min_score), False, bool(cfg.resume),
-                   bool(cfg["yes"]), cfg.scene, False, tuple(truth) if truth else None,
-                   given(cfg.workspace))
+    opts = options_from(cfg, truth, dry_run=False, record=False)
     return Console(lay, predictor, str(cfg.source), opts, cfg.split, int(cfg.frames),
                    int(cfg.studio.cell.tail))

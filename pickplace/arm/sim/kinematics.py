@@ -29,10 +29,11 @@ class Pose:
 
 
 class Arm:
-    """xArm 6 kinematics; `base` is where its base axis stands in the cell's frame (mm)."""
+    """xArm 6 kinematics; `base_mm` is where its base axis stands in the cell's frame and
+    `tool_mm` the flange to the tool point (configs/arm/sim.yaml's physics.arm_base, tool_mm)."""
 
-    def __init__(self, base_mm: tuple[float, float] = (0.0, -140.0), tool_mm: float = 120.0,
-                 tol_mm: float = 0.5, tol_deg: float = 0.5):
+    def __init__(self, base_mm: tuple[float, float], tool_mm: float, tol_mm: float = 0.5,
+                 tol_deg: float = 0.5):
         import pybullet
         import pybullet_data
         from pybullet_utils.bullet_client import BulletClient

@@ -39,6 +39,13 @@ def scene_objects(truth: Sequence[Mapping], transform: Transform, z: float, pref
     return out
 
 
+def truth_from(cfg) -> tuple | None:
+    """`scene=`'s objects when it names a file (read now, so a bad one is said before anything
+    opens), else None (`auto`: each scene's own meta; null: none)."""
+    scene = cfg["scene"]
+    return tuple(read_truth(str(scene))) if scene not in (None, "auto") else None
+
+
 def read_truth(scene: str | Path) -> list[dict]:
     """The objects of a scene file (`{"objects": [{"label", "center_cm": [x, y]}, ...]}`, the
     sim's ground truth); a UserError naming `scene=` when it is missing or not such a file."""

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from pickplace.arm.cell import Options, Session
-from pickplace.arm.layout import layout_from
+from pickplace.arm.cell import Session
+from pickplace.arm.layout import layout_from, options_from
 from tests.conftest import compose_cfg
 
 
@@ -27,5 +27,6 @@ def test_a_session_that_cannot_start_stops_its_controller(tmp_path):
     proc = stop.__self__.proc
     (tmp_path / "out").write_text("not a folder")
     with pytest.raises(OSError):
-        Session(lay.arm, Options(tmp_path / "out"), None, port, stop)
+        Session(lay.arm, options_from(compose_cfg("deploy", [f"out={tmp_path}/out"]), None),
+                None, port, stop)
     assert proc.poll() is not None and not port.is_open

@@ -73,7 +73,8 @@ def planned_points() -> list[tuple[float, float, float, float]]:
 
 
 def test_ik_reaches_every_planned_point_and_a_grid_inside_the_limits():
-    arm = Arm()
+    phys = physics_settings()  # the sim's own config: where the arm stands, its tool
+    arm = Arm(tuple(phys["arm_base"]), phys["tool_mm"])
     pts = planned_points()
     assert len(pts) > 3000
     for x, y, z, a in pts:
