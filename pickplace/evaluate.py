@@ -21,10 +21,11 @@ from pickplace.data.audit import read_audit, resolve_audit
 from pickplace.data.sources import list_source, read_names
 from pickplace.detections import read_jsonl
 from pickplace.errors import UserError
+from pickplace.evaluation.lines import summary
 from pickplace.evaluation.load import evaluate_split
 from pickplace.evaluation.montage import write_montages
 from pickplace.evaluation.pr import PR_THRESHOLDS
-from pickplace.evaluation.render import pct, write_outputs
+from pickplace.evaluation.render import write_outputs
 from pickplace.evaluation.score import summarize
 
 
@@ -43,31 +44,6 @@ def thresholds(cfg: DictConfig) -> list[float]:
     """`pr_thresholds` (the schema checked each is a share), sorted; the default when unset."""
     t = cfg.get("pr_thresholds")
     return sorted({float(v) for v in t}) if t else list(PR_THRESHOLDS)
-
-
-def sorting_line(s: dict) -> str:
-    return (
-        f"sorting: {s['picks']} picks, {s['sorted_right']} sorted right, {s['sorted_wrong']} "
-        f"wrong bin, {s['unchecked']} unchecked; {s['left']} left on the table "
-        f"({s['left_parts']} parts, {s['left_junk']} junk); {s['objects_left']} of "
-        f"{s['objects']} objects not sorted right"
-    )
-
-
-def summary(m: dict, out: Path) -> str:
-    p = m["paper"]
-    per = ", ".join(
-        f"{c} P {pct(v['precision'])} R {pct(v['recall'])}" for c, v in m["per_class"].items()
-    )
-    return (
-        f"evaluate: {m['images']} images, {m['objects']} objects, {m['found']} found, "
-        f"{m['detections']} detections ({m['false_detections']} false); partial {m['partial']}\n"
-        f"  FE accuracy {pct(m['fe_accuracy'])} (paper {pct(p['text']['fe_accuracy'])}), "
-        f"classifier {pct(m['classifier_accuracy'])}, whole system "
-        f"{pct(m['whole_system_accuracy'])} (paper {pct(p['text']['whole_system_accuracy'])})\n"
-        f"  {sorting_line(m['sorting'])}\n"
-        f"  {per} -> {out}/"
-    )
 
 
 def run(cfg: DictConfig) -> None:

@@ -19,7 +19,7 @@ from pickplace.errors import UserError
 from pickplace.runtime.predictor import workspace_from
 from pickplace.schema.given import notes, say, split_note
 from pickplace.vision.extractors import make_extractor
-from pickplace.vision.image import write_image
+from pickplace.vision.image import write_image, write_stages
 from pickplace.vision.locate import WorkspaceSpec, locate
 
 
@@ -36,18 +36,6 @@ def extractor_from(cfg: DictConfig, px_per_cm: float):
         return make_extractor(OmegaConf.to_container(cfg, resolve=True), px_per_cm)
     except (TypeError, ValueError) as e:
         raise UserError(f"extractor: {e}") from None
-
-
-def save_debug(stages: dict, folder: Path) -> list[Path]:
-    """Stage pictures as numbered PNGs, in pipeline order."""
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for k, (name, img) in enumerate(stages.items(), 1):
-        p = folder / f"{k:02d}_{name}.png"
-        im = img.astype("uint8") * 255 if img.dtype == bool else img
-        write_image(p, im)
-        paths.append(p)
-    return paths
 
 
 def debug_file(files: list[Path], index: int, what: str = "the source has") -> Path:
@@ -86,7 +74,7 @@ def run(cfg: DictConfig) -> None:
         if path == debug_path:
             _, stages = ex.debug(bgr)
             dbg = out.with_name(out.stem + "_debug")
-            save_debug(stages, dbg)
+            write_stages(stages, dbg)
             print(f"extract: stage pictures of {path} in {dbg}/")
     if not records:
         raise UserError(f"source={cfg.source}: no image could be read")

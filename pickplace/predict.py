@@ -16,25 +16,12 @@ from omegaconf import DictConfig
 
 from pickplace.cli import hydra_main
 from pickplace.data.sources import keep_only, list_source, read_each, read_names
-from pickplace.data.yolo import pixel_box, read_labels
+from pickplace.data.yolo import class_pixel_boxes
 from pickplace.detections import OTHER, draw, write_jsonl
 from pickplace.errors import UserError
-from pickplace.runtime.load import predictor_from
+from pickplace.runtime.load import decides, predictor_from
 from pickplace.schema.given import say, setting, split_note
 from pickplace.vision.image import write_image
-
-
-def _label_boxes(
-    root: Path, split: str, path: Path, w: int, h: int, classes: list[str], names: list[str],
-    audit=None,
-) -> list[tuple[int, int, int, int]]:
-    """The image's label boxes (the audit's, for a frame it lists) of the model's classes, in
-    whole pixels cut as in training."""
-    return [
-        pixel_box(b.bbox, w, h)
-        for b in read_labels(root, split, path, w, h, audit, names)
-        if b.class_name(names) in classes
-    ]
 
 
 def _labels_note(cfg: DictConfig) -> list[str]:
@@ -53,8 +40,6 @@ def run(cfg: DictConfig) -> None:
     if cfg.source is None:
         raise UserError("source=IMAGE|FOLDER|YOLO_ROOT is required")
     t_start = time.perf_counter()
-    if cfg.detector not in ("auto", "pipeline", "labels", "learned"):
-        raise UserError(f"detector={cfg.detector!r}: choose auto, pipeline, labels or learned")
     pred = predictor_from(cfg, "predict")
     files, root, split = list_source(cfg.source, cfg.split)
     files = keep_only(files, read_names(cfg.only) if cfg.only else None, f"only={cfg.only}")
@@ -83,7 +68,8 @@ def run(cfg: DictConfig) -> None:
             dets = pred.frame(bgr)
         else:
             try:
-                boxes = _label_boxes(root, split, path, w, h, pred.bundle.classes, names, audit)
+                boxes = class_pixel_boxes(root, split, path, w, h, pred.bundle.classes, names,
+                                          audit)
             except ValueError as e:  # a malformed label file: reported, that image skipped
                 if len(files) == 1:
                     raise UserError(str(e)) from None
@@ -102,19 +88,11 @@ def run(cfg: DictConfig) -> None:
     write_jsonl(out, records)
     n = sum(len(r["detections"]) for r in records)
     n_other = sum(d["label"] == OTHER for r in records for d in r["detections"])
-    learned = pred.bundle.task == "detect"
-    kind = ("learned" if learned else "pipeline") if cfg.detector == "auto" else cfg.detector
-    thr = pred.classifier.thresholds if learned and pred.classifier else pred.thresholds
-    rej = (f", {n_other} rejected as {OTHER} (below " + ", ".join(
-        f"{c} {v:.3f}" for c, v in thr.items()) + ")") if thr else ", no reject (argmax)"
-    if learned:
-        rej = ", heat peaks above " + ", ".join(
-            f"{c} {v:.2f}" for c, v in pred.thresholds.items()) + (
-            f", relabelled by classifier={cfg.classifier}{rej}" if pred.classifier else "")
     per_frame.sort()
     med = 1000 * per_frame[len(per_frame) // 2]
     print(
-        f"predict: {len(records)} images, {n} detections ({kind}){rej}, first result "
+        f"predict: {len(records)} images, {n} detections "
+        f"{decides(pred, cfg.detector, cfg.classifier, n_other)}, first result "
         f"{first:.2f} s after start, median {med:.1f} ms/frame -> {out}"
         + (f"; skipped {len(skipped)} unreadable file(s)" if skipped else "")
     )

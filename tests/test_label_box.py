@@ -8,9 +8,15 @@ import pytest
 
 from pickplace.data.crops import CropSpec, collect
 from pickplace.data.synth import SynthConfig, build, write
-from pickplace.data.yolo import format_label, parse_labels, pixel_box, read_data_yaml, split_images
+from pickplace.data.yolo import (
+    class_pixel_boxes,
+    format_label,
+    parse_labels,
+    pixel_box,
+    read_data_yaml,
+    split_images,
+)
 from pickplace.paper import PX_PER_CM_96DPI
-from pickplace.predict import _label_boxes
 from pickplace.runtime.bundle import Bundle
 from pickplace.runtime.predictor import Predictor
 from pickplace.vision.image import read_image
@@ -44,7 +50,7 @@ def test_a_label_box_is_served_the_crop_it_was_trained_on(tiny, split, method):
     for i, path in enumerate(split_images(tiny, split)):
         bgr = read_image(path)
         h, w = bgr.shape[:2]
-        boxes = _label_boxes(tiny, split, path, w, h, CLASSES, names)  # predict detector=labels
+        boxes = class_pixel_boxes(tiny, split, path, w, h, CLASSES, names)  # detector=labels
         mine = trained.image == i
         assert boxes == [tuple(b) for b in trained.box[mine].tolist()]  # the same pixels
         assert np.array_equal(pred.crops(bgr, boxes), trained.x[mine])  # the same 20x20 input

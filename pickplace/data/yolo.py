@@ -151,3 +151,14 @@ def data_yaml_text(names: list[str], splits: list[str], comment: str = "") -> st
         "names": {i: n for i, n in enumerate(names)},
     }
     return head + yaml.safe_dump(body, sort_keys=False)
+
+
+def class_pixel_boxes(root: Path, split: str, image: Path, width: int, height: int,
+                      classes: Sequence[str], names: Sequence[str],
+                      audit: Mapping[str, FrameAudit] | None = None
+                      ) -> list[tuple[int, int, int, int]]:
+    """An image's label boxes (the audit's, for a frame it lists) of `classes`, as whole pixels
+    cut as in training (`pixel_box`): what `predict detector=labels` classifies."""
+    return [pixel_box(b.bbox, width, height)
+            for b in read_labels(root, split, image, width, height, audit, names)
+            if b.class_name(names) in classes]

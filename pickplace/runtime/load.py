@@ -10,6 +10,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
+from pickplace.detections import OTHER
 from pickplace.errors import UserError
 from pickplace.runtime.bundle import BundleError, load_bundle
 from pickplace.runtime.detector import DetectPredictor
@@ -114,3 +115,19 @@ def _predictor(cfg: Any) -> Predictor | DetectPredictor:
         return DetectPredictor(bundle, _over(bundle, ws), thr, clf)
     except (BundleError, ValueError, TypeError) as e:
         raise UserError(str(e)) from None
+
+
+def decides(pred: Predictor | DetectPredictor, detector: str, classifier: str | None,
+            n_other: int) -> str:
+    """How `pred` found and labelled, as predict's last line says it: `(pipeline), 14 rejected
+    as OTHER (below CAP 0.261, RES 0.629)`, or a heatnet's peak thresholds and its classifier."""
+    learned = pred.bundle.task == "detect"
+    kind = ("learned" if learned else "pipeline") if detector == "auto" else detector
+    thr = pred.classifier.thresholds if learned and pred.classifier else pred.thresholds
+    rej = (f", {n_other} rejected as {OTHER} (below " + ", ".join(
+        f"{c} {v:.3f}" for c, v in thr.items()) + ")") if thr else ", no reject (argmax)"
+    if learned:
+        rej = ", heat peaks above " + ", ".join(
+            f"{c} {v:.2f}" for c, v in pred.thresholds.items()) + (
+            f", relabelled by classifier={classifier}{rej}" if pred.classifier else "")
+    return f"({kind}){rej}"

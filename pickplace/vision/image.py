@@ -91,3 +91,15 @@ def write_image(path: str | Path, img: np.ndarray, params: tuple[int, ...] = ())
     if not ok:
         raise ValueError(f"{path}: OpenCV cannot encode this picture")
     return write_file(path, buf.tobytes())
+
+
+def write_stages(stages: dict[str, np.ndarray], folder: Path) -> list[Path]:
+    """An extractor's stage pictures (`debug()`) as numbered PNGs in pipeline order, masks as
+    black and white."""
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for k, (name, img) in enumerate(stages.items(), 1):
+        p = folder / f"{k:02d}_{name}.png"
+        write_image(p, img.astype("uint8") * 255 if img.dtype == bool else img)
+        paths.append(p)
+    return paths
