@@ -43,6 +43,18 @@ class MLP(nn.Module):
                 else:
                     raise ValueError(f"init={init!r}: choose 'ex4' or 'torch'")
 
+    @classmethod
+    def of(cls, theta1: torch.Tensor, theta2: torch.Tensor) -> MLP:
+        """The MLP whose weight matrices these are (ex4's Theta1 (H, n_in + 1), Theta2
+        (K, H + 1)), in their dtype and on their device: a trained net, or the reference loop's
+        starting point."""
+        net = cls(theta1.shape[1] - 1, theta1.shape[0], theta2.shape[0])
+        net = net.to(theta1.device, theta1.dtype)
+        with torch.no_grad():
+            net.theta1.copy_(theta1)
+            net.theta2.copy_(theta2)
+        return net
+
     @property
     def hidden(self) -> int:
         return self.theta1.shape[0]

@@ -10,10 +10,12 @@ before this module; it still loads, its `arch` read from the keys it has.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 import torch
+from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
 from pickplace.atomic import write_file
@@ -78,3 +80,19 @@ def network(ck: dict[str, Any]) -> nn.Module:
     net = build(arch_of(ck))
     net.load_state_dict(ck["state_dict"])
     return net.eval().float()
+
+
+def finished(run_dir: Path, cfg: DictConfig) -> bool:
+    """A previous run of exactly this config completed in `run_dir` (either task: its
+    metrics.json is written last, after model.pt), so train skips it."""
+    p = run_dir / "metrics.json"
+    if not p.is_file() or (cfg.final_model and not path_of(run_dir).is_file()):
+        return False
+    try:
+        old = json.loads(p.read_text())["config"]
+    except (ValueError, KeyError):
+        return False
+    new = OmegaConf.to_container(cfg, resolve=True)
+    return {k: v for k, v in old.items() if k != "progress"} == {
+        k: v for k, v in new.items() if k != "progress"
+    }

@@ -145,11 +145,10 @@ def run_grid(cfg: DictConfig, datas: dict[str, TrainData], hiddens: list[int]) -
 
 def _predict_mlp(theta1, theta2, x: torch.Tensor) -> np.ndarray:
     """(n, K) sigmoid outputs of one trained MLP."""
-    net = MLP(theta1.shape[1] - 1, theta1.shape[0], theta2.shape[0]).to(theta1.dtype)
+    net = MLP.of(theta1, theta2)
     with torch.no_grad():
-        net.theta1.copy_(theta1)
-        net.theta2.copy_(theta2)
-        return torch.sigmoid(net(x.flatten(1).to(theta1.dtype))).double().numpy()
+        out = torch.sigmoid(net(x.flatten(1).to(theta1.device, theta1.dtype)))
+    return out.double().cpu().numpy()
 
 
 def _mlp_state(theta1, theta2) -> dict:
@@ -255,10 +254,7 @@ def fit_final(cfg: DictConfig, data: TrainData, hidden: int | None = None) -> Fi
                      log_every=int(cfg.log_every), dtype=dt, device=dev)[0]
         hist = r.history
         _check_finite(hist, what)
-        model = MLP(n_in, h, n_out).to(dev, dt)
-        with torch.no_grad():
-            model.theta1.copy_(r.theta1)
-            model.theta2.copy_(r.theta2)
+        model = MLP.of(r.theta1, r.theta2).to(dev, dt)
     else:
         model = make_model(cfg, h, n_in, n_out, seed).to(dev, dt)
         hist = _fit(cfg, model, data.x.to(dev, dt), data.t.to(dev, dt), None, None)

@@ -18,10 +18,7 @@ def gd_one(
     iters: int,
 ) -> MLP:
     """Full-batch gradient descent from the given weights, exactly as the paper describes."""
-    net = MLP(theta1.shape[1] - 1, theta1.shape[0], theta2.shape[0]).to(theta1.dtype)
-    with torch.no_grad():
-        net.theta1.copy_(theta1)
-        net.theta2.copy_(theta2)
+    net = MLP.of(theta1, theta2)
     opt = torch.optim.SGD(net.parameters(), lr=lr)
     for _ in range(iters):
         opt.zero_grad(set_to_none=True)
