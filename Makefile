@@ -164,7 +164,7 @@ bench: $(VENV) checkpoints/demo/pickplace.json
 sim2real: $(VENV)
 	$(PY) benchmarks/sim2real.py --out experiments/results/sim2real.md
 
-# The learned detector against the robust extractor (issue 13, item 5): the robust extractor + CNN
+# The learned detector against the robust extractor: the robust extractor + CNN
 # (tray + real, 3-fold CV), heatnet (task=detect) and heatnet's boxes relabelled by that CNN, each
 # trained, exported and run by predict/evaluate on the held-out real capture runs and the tray
 # scenes. Run folders under experiments/detect/ (a finished training is reused on a rerun);
@@ -174,7 +174,7 @@ detect: $(VENV)
 	$(PY) benchmarks/detect.py --folds 3 --out experiments/results/detect.md
 	$(PY) benchmarks/detect_errors.py
 
-# The physical cell (issue 14): the 32 synthetic scenes sorted in the pybullet world (oriented
+# The physical cell: the 32 synthetic scenes sorted in the pybullet world (oriented
 # and fixed-yaw grips) and the point world, with the demo export (passes=3) and with true
 # detections; grasps per part kind, disturbed parts, wall and simulated time per scene, and the
 # tilted-camera calibration table. ~45 min on 2 free cores. Needs `make data` and `make demo`.

@@ -1,4 +1,4 @@
-"""Calibration by markers on tilted synthetic frames (issue 14, item 4; target: median <= 0.2 cm).
+"""Calibration by markers on tilted synthetic frames (target: median <= 0.2 cm).
 
     .venv/bin/python benchmarks/calibrate.py [--tilt 10] [--out experiments/results/calibrate.md]
 

@@ -1,4 +1,4 @@
-"""The physical cell (issue 14): synthetic scenes sorted in the pybullet world and the point one.
+"""The physical cell: synthetic scenes sorted in the pybullet world and the point one.
 
     .venv/bin/python benchmarks/cell.py [--weights checkpoints/demo] [--scenes 32] [--out FILE]
 

@@ -1,4 +1,4 @@
-"""The learned detector (heatnet) against the robust extractor + CNN: issue 13, item 5, one table.
+"""The learned detector (heatnet) against the robust extractor + CNN, in one table.
 
     .venv/bin/python benchmarks/detect.py [--steps N] [--set KEY=VALUE ...] [--cnn-epochs N]
         [--folds K] [--core C] [--rows cnn,heatnet,both] [--workdir experiments/detect]
@@ -69,7 +69,7 @@ from pickplace.evaluation.score import one_detection  # noqa: E402
 
 ROWS = {"cnn": "1: robust extractor + CNN", "heatnet": "2: heatnet",
         "both": "3: heatnet + open-set CNN"}
-TARGETS = {  # issue 13's targets, shown beside the figures
+TARGETS = {  # the targets heatnet was built to meet, shown beside the figures
     "real": {"found": "≥ 95", "whole": "≥ 92", "CAP": "≥ 90", "RES": "≥ 90", "ms": "≤ 20"},
     "tray": {"found": "≥ 97", "touch": "≥ 90", "cm": "≤ 0.1", "ms": "≤ 20"},
 }
@@ -236,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ppcm = float(real.px_per_cm)
     t = TARGETS["real"]
-    md = ["# Learned detector vs robust extractor + CNN (issue 13, item 5)", "",
+    md = ["# Learned detector vs robust extractor + CNN", "",
           f"Measured at {state} on {os.cpu_count()} cores (`nproc`; load average {load:.1f} at "
           f"the start), {time.perf_counter() - t_all:.0f} s in all: `{command}`", "",
           f"## Real held-out capture runs ({real.root}), trained on the labels "
@@ -244,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
           "| row | found % | whole system % | CAP precision % | RES precision % "
           "| median centre error cm | ms / frame | train s |",
           "|---|---:|---:|---:|---:|---:|---:|---:|",
-          f"| target (issue 13) | {t['found']} | {t['whole']} | {t['CAP']} | {t['RES']} | — "
+          f"| target | {t['found']} | {t['whole']} | {t['CAP']} | {t['RES']} | — "
           f"| {t['ms']} | — |"]
     scorings = [("real", "labels as shipped")] + (
         [("real_audited", f"audited labels ({audit})")] if audit is not None else [])
@@ -274,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
            "nearest rule % | whole system % | CAP precision % | RES precision % | median centre "
            "error cm | (evaluate's, one 40 px/cm scale) | ms / frame | train s |",
            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
-           f"| target (issue 13) | {t['found']} | {t['touch']} | — | — | — | — | — | {t['cm']} "
+           f"| target | {t['found']} | {t['touch']} | — | — | — | — | — | {t['cm']} "
            f"| — | {t['ms']} | — |"]
     ceil = tray_extras(None, tray_root, str(tray.scene_split), classes)
     n_tray = res[(rows[0], "tray")]["objects"]

@@ -1,4 +1,4 @@
-"""Faint parts (issue 22, item 3): the found rate by how far a part stands out from its surround.
+"""Faint parts: the found rate by how far a part stands out from its surround.
 
     .venv/bin/python benchmarks/faint.py NAME=PREDICTIONS.jsonl [NAME=...] \
         [--source ../shared/data/partscounter] [--split train] \

@@ -1,4 +1,4 @@
-"""Grasp rules compared in the physics cell (issue 22, item 5): grasps held per part kind.
+"""Grasp rules compared in the physics cell: grasps held per part kind.
 
     .venv/bin/python benchmarks/grasps.py [--scenes 32] [--jobs 2] [--out FILE]
 

@@ -1,5 +1,5 @@
 """`make real`'s four cells: the CNN trained on partscounter's labels as shipped or audited, scored
-on either, on the same held-out capture runs (issue 21, item 8).
+on either, on the same held-out capture runs.
 
     .venv/bin/python benchmarks/real_labels.py [--out experiments/results/real_labels.md]
 
