@@ -155,6 +155,7 @@ bench: $(VENV) checkpoints/demo/pickplace.json
 	$(PY) benchmarks/preprocess.py
 	$(PY) benchmarks/seeds.py
 	@if [ -d $(PC) ] && [ -f data/tray/data.yaml ]; then $(PY) benchmarks/gap.py; fi
+	@if [ -d $(PC) ]; then $(PY) benchmarks/audit.py; fi
 
 # Sim-to-real transfer: the paper's MLP and the small CNN trained on synthetic look=paper, on the
 # tray look, on the real frames and on tray + real, each tested on the real label boxes (all, and
