@@ -14,8 +14,12 @@ $(VENV): pyproject.toml
 	$(PY) -m pip install -q -e '.[dev]'
 	touch $(VENV)
 
+# The whole flow on the built-in data (pickplace/demo.py), then its Table 2 copied to where the
+# predict page shows it.
 demo: $(VENV)
 	$(PY) -m pickplace.demo $(PYFLAGS)
+	cp experiments/demo/scenes_eval/table2.md experiments/results/table2_synthetic.md
+	cp experiments/demo/scenes_eval/table2.png experiments/results/figures/table2_synthetic.png
 
 # The suite on every core (pytest-xdist) and, beside it in a process of its own, the tests marked
 # `alone` one at a time: they time an abort or a kill against a moving arm, so the parallel part

@@ -4,8 +4,10 @@ and the calibration written, then the sim arm jogged onto the four workspace cor
 noted ("here"), the fit and its residuals shown.
 
     .venv/bin/python benchmarks/calibrate_page.py [--shot FILE.png]
+        [--out experiments/results/calibrate_page.md]
 
-It prints the page's reprojection error and the hand-eye fit as the page shows them. The
+It prints the page's reprojection error and the hand-eye fit as the page shows them, and writes
+them to `--out` for the Calibrate page's docs. The
 corners are where `configs/arm/grbl.yaml`'s transform puts them (the sim's truth), reached with
 the page's go-to fields, as a person types coordinates read off a ruler.
 """
@@ -28,6 +30,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--shot", default=str(REPO / "experiments" / "results" / "figures" /
                                           "calibrate_page.png"))
+    ap.add_argument("--out", type=Path,
+                    default=REPO / "experiments" / "results" / "calibrate_page.md")
     a = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
@@ -72,8 +76,10 @@ def main() -> None:
             pg.evaluate("window.scrollTo(0, 0)")
             Path(a.shot).parent.mkdir(parents=True, exist_ok=True)
             pg.screenshot(path=a.shot)
-            print("calibration:", pg.text_content("#error"), "|", pg.text_content("#cal-msg"))
-            print("hand-eye:", pg.text_content("#fit"))
+            shown = [f"calibration: {pg.text_content('#error')} | {pg.text_content('#cal-msg')}",
+                     f"hand-eye: {pg.text_content('#fit')}"]
+            shown = [line.replace(str(tmp), "$TMP") for line in shown]  # a new folder each run
+            print("\n".join(shown))
             pg.click("#disconnect")
             b.close()
     finally:
@@ -81,6 +87,12 @@ def main() -> None:
         p.wait(15)
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"wrote {a.shot}")
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    from results import write
+
+    write(a.out, "*`.venv/bin/python benchmarks/calibrate_page.py` (what the page shows once the "
+          "markers are found and the four corners noted):*\n\n```text\n" + "\n".join(shown)
+          + "\n```\n")
 
 
 if __name__ == "__main__":
