@@ -21,18 +21,23 @@ from pickplace.data.bake import changes
 AUDITS = {"first pass (the default, `data=partscounter`)": "partscounter.audit.json",
           "first pass + the second look at the held-out runs (pass2)":
               "partscounter.pass2.audit.json"}
-CLASSES = ("CAP", "RES", "OTHER")
 
 
-def cells(c: dict) -> list[str]:
+def cells(c: dict, classes: list[str]) -> list[str]:
     """A row's cells: frames audited and changed, boxes added per class, relabelled, removed,
     junk regions."""
     def many(d: dict) -> str:
-        return ", ".join(f"{k} {v}" for k, v in d.items()) or "—"
+        return ", ".join(f"{k} {v}" for k, v in d.items() if v) or "—"
 
     return [str(c["frames_audited"]), str(c["frames_changed"]),
-            *(str(c["added"].get(k, 0)) for k in CLASSES), many(c["relabelled"]),
+            *(str(c["added"].get(k, 0)) for k in classes), many(c["relabelled"]),
             many(c["removed"]), str(c["rejected"])]
+
+
+def minus(b: dict, a: dict) -> dict:
+    """`changes` b less a, count by count (what the second look added to the first pass)."""
+    return {k: ({n: v.get(n, 0) - a[k].get(n, 0) for n in sorted({*v, *a[k]})}
+                if isinstance(v, dict) else v - a[k]) for k, v in b.items()}
 
 
 def main() -> None:
@@ -44,18 +49,16 @@ def main() -> None:
         sys.exit(f"audit: {args.root} is not the partscounter dataset (no data.yaml)")
     got = {name: changes(args.root, read_audit(ROOT / "data/audits" / f))
            for name, f in AUDITS.items()}
-    rows = [f"| {name} | " + " | ".join(cells(c)) + " |" for name, c in got.items()]
+    classes = sorted({k for c in got.values() for k in c["added"]})
     first, second = got.values()
-    beyond = [str(second["added"].get(k, 0) - first["added"].get(k, 0)) for k in CLASSES]
-    rows.append("| the second look beyond the first | — | "
-                f"{second['frames_changed'] - first['frames_changed']} | " + " | ".join(beyond)
-                + f" | — | — | {second['rejected'] - first['rejected']} |")
+    got["pass2 minus the first pass"] = minus(second, first)
+    rows = [f"| {name} | " + " | ".join(cells(c, classes)) + " |" for name, c in got.items()]
     for r in rows:
         print(r)
     write(args.out, table(
         "`.venv/bin/python benchmarks/audit.py` (each audit against the label files as shipped, "
         "as `pickplace.data.bake` counts it):",
-        ["audit", "frames audited", "frames changed", "CAP added", "RES added", "OTHER added",
+        ["audit", "frames audited", "frames changed", *(f"{k} added" for k in classes),
          "relabelled", "removed", "junk regions"], rows))
 
 

@@ -78,7 +78,8 @@ def main() -> None:
             pg.screenshot(path=a.shot)
             shown = [f"calibration: {pg.text_content('#error')} | {pg.text_content('#cal-msg')}",
                      f"hand-eye: {pg.text_content('#fit')}"]
-            shown = [line.replace(str(tmp), "$TMP") for line in shown]  # a new folder each run
+            # the files lie in a new temp folder each run: said as such, so reruns compare
+            shown = [line.replace(str(tmp), "<a temp folder>") for line in shown]
             print("\n".join(shown))
             pg.click("#disconnect")
             b.close()

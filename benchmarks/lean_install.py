@@ -118,9 +118,10 @@ def main() -> None:
         first = statistics.median(t[1] for t in ts)
         print(f"{name}: spawn to exit {wall:.2f} s, first result {first:.2f} s after start")
         rows.append(f"| {name} | {wall:.2f} s | {first:.2f} s |")
-    cap = (f".venv/bin/python benchmarks/lean_install.py --weights {shown(args.weights)}` "
-           f"(`pickplace predict` on {shown(args.source)}, medians of {args.starts} starts, "
-           "the installs alternating")
+    cap = (f".venv/bin/python benchmarks/lean_install.py --weights {shown(args.weights)} "
+           f"--source {shown(args.source)} --starts {args.starts}` (`pickplace predict` on that "
+           "frame, each install's median, the two alternating; the full install is this "
+           "checkout's .venv")
     text = table(f"`{cap}):", ["install", "spawn to exit", "first result after start"], rows,
                  f"\nThe base venv: {mb} MB, without "
                  f"{', '.join(m for m in LEFT_OUT if m not in there)}"

@@ -29,7 +29,7 @@ def fail(prog: str, message: str) -> None:
 
 # Flags after which Hydra prints something, or reads other configs, instead of running the task.
 _NOT_A_RUN = ("help", "hydra_help", "cfg", "info", "shell_completion", "config_path", "config_name",
-              "config_dir", "experimental_rerun")
+              "config_dir", "experimental_rerun", "resolve")
 SWEEP_FULL = 64  # a sweep of more jobs checks each swept value once, not every combination
 
 
@@ -204,15 +204,21 @@ def _drop_empty_run_dir() -> None:
         up = up.parent
 
 
+def _other_rank() -> bool:
+    """A torchrun process but the first (rank 0 writes the run folder)."""
+    import os
+
+    return int(os.environ.get("WORLD_SIZE", "1")) > 1 and int(os.environ.get("RANK", "0")) != 0
+
+
 def _scratch_for_other_ranks() -> None:
     """Under torchrun only rank 0 writes the run folder: the other ranks get a scratch folder,
     removed at exit, so a `${now:...}` that ticks between the ranks' starts leaves no stray run."""
     import atexit
-    import os
     import shutil
     import tempfile
 
-    if int(os.environ.get("WORLD_SIZE", "1")) <= 1 or int(os.environ.get("RANK", "0")) == 0:
+    if not _other_rank():
         return
     d = tempfile.mkdtemp(prefix="pickplace-rank")
     atexit.register(shutil.rmtree, d, True)
@@ -256,8 +262,9 @@ def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str
 
 def _run_once(config_name: str, main, prog: str) -> bool:
     """A plain run (no `-m`, no flag of Hydra's own) composed once, checked, and run as Hydra's
-    main would run it; False where Hydra's main must do it (a sweep the config asks for, or a
-    command line that does not compose: Hydra's main then says why).
+    main would run it; False where Hydra's main must do it (a sweep the config asks for, a
+    command line that does not compose: Hydra's main then says why; a torchrun rank but the
+    first, which checks the command line as rank 0 does, then runs in a scratch folder).
 
     Hydra's main composes the config twice (once only to read `hydra.mode`) and the check
     before it once more: ~0.1 s each, most of a command's start after its imports."""
@@ -274,14 +281,13 @@ def _run_once(config_name: str, main, prog: str) -> bool:
     from hydra.types import HydraContext, RunMode
 
     ns = _hydra_args(sys.argv[1:])
-    if ns is None or ns.multirun:
-        return False
-    _scratch_for_other_ranks()
-    overrides = _hydra_args(sys.argv[1:]).overrides
+    if ns is None or ns.multirun or _other_rank():
+        return False  # a torchrun rank but the first checks what rank 0 checks, then a scratch run
+    overrides = ns.overrides
     file, module = detect_calling_file_or_module_from_task_function(main)
     search = create_automatic_config_search_path(file, module, CONFIG_DIR)
+    app = run_and_report(lambda: Hydra.create_main_hydra2(detect_task_name(file, module), search))
     try:
-        app = Hydra.create_main_hydra2(detect_task_name(file, module), search)
         try:
             cfg = app.compose_config(config_name, overrides, RunMode.RUN,
                                      with_log_configuration=True)

@@ -424,6 +424,16 @@ def test_a_sweep_or_a_bad_override_goes_through_hydras_main(tmp_path, monkeypatc
     assert len(r.stderr.splitlines()) == 1 and list(tmp_path.iterdir()) == []
 
 
+def test_a_torchrun_rank_but_the_first_checks_as_rank_0_does(tmp_path, monkeypatch):
+    """Rank 1 checks the command line it was given (not its scratch folder's), so every rank
+    stops on a bad value with rank 0's line; it goes through Hydra's main, as before."""
+    monkeypatch.setenv("WORLD_SIZE", "2")
+    monkeypatch.setenv("RANK", "1")
+    r = run_module("pickplace.train", "hidden=-5", cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr == "train: error: hidden=-5: expected an integer >= 1\n"
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_each_job_checks_again_when_the_first_check_is_skipped(tmp_path):
     """--config-dir adds configs the first check cannot see; the job's own check still stops."""
     extra = tmp_path / "extra"

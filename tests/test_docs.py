@@ -11,34 +11,42 @@ import pytest
 
 from tests.conftest import ROOT
 
-INCLUDE = re.compile(r'^--8<-- "([^":]+)(?::([0-9:,]+))?"\s*$', re.M)
+INCLUDE = re.compile(r'^--8<-- "([^":]+)(?::([0-9:,]+))?"\s*$')
 # A commit hash, or issue talk: history goes to CHANGELOG.md, not the user's pages.
 HISTORY = re.compile(r"\b(?:commit|at) [0-9a-f]{7,40}\b|\bissue \d+|\bissue_\d+")
 
 
 def included(text: str, ranges: str | None) -> list[str]:
-    """The lines of `text` an include with these ranges pulls in (1-based, `a:b` inclusive,
-    `a:` to the end, `a` that line alone), as pymdownx.snippets reads them."""
+    """The lines of `text` an include with these ranges pulls in, as pymdownx.snippets 14 reads
+    them (`parse_snippet_target`, `extract_lines`): 1-based, `a:b` lines a to b, `a:` and a bare
+    `a` from line a to the end, `:b` from the start to b."""
     lines = text.splitlines()
     if not ranges:
         return lines
     out = []
     for part in ranges.split(","):
         a, _, b = part.partition(":")
-        start = int(a)
-        end = len(lines) if _ and not b else int(b or a)
-        out += lines[start - 1:end]
+        out += lines[max(0, int(a) - 1) if a else None:int(b) if b else None]
     return out
 
 
 def includes() -> list[tuple[str, str, str | None]]:
-    return [(page.name, m.group(1), m.group(2)) for page in sorted((ROOT / "docs").glob("*.md"))
-            for m in INCLUDE.finditer(page.read_text())]
+    """(page, file, ranges) of every include on the pages; an include in another form (a
+    section, negative lines, indented) fails here, so the check below cannot pass it over."""
+    out = []
+    for page in sorted((ROOT / "docs").glob("*.md")):
+        for line in page.read_text().splitlines():
+            if line.lstrip().startswith("--8<--"):
+                m = INCLUDE.match(line)
+                assert m, f"{page.name}: an include this test cannot read: {line!r}"
+                out.append((page.name, m.group(1), m.group(2)))
+    return out
 
 
 def test_the_line_ranges_read_as_snippets_reads_them():
     text = "\n".join(f"l{i}" for i in range(1, 11))
-    assert included(text, "2:3,5,9:") == ["l2", "l3", "l5", "l9", "l10"]
+    assert included(text, "2:3,5:5,9:") == ["l2", "l3", "l5", "l9", "l10"]
+    assert included(text, "8") == ["l8", "l9", "l10"] and included(text, ":2") == ["l1", "l2"]
     assert included(text, None) == text.splitlines()
 
 

@@ -5,6 +5,7 @@ simulated arm) gives on an export exactly what the full install gives."""
 from __future__ import annotations
 
 import json
+import select
 import subprocess
 import sys
 import urllib.request
@@ -15,8 +16,24 @@ import pytest
 
 from tests.conftest import ROOT, built_once, run_module
 
-sys.path.insert(0, str(ROOT / "benchmarks"))
-import lean_install  # the build, and the measures its benchmark reports
+
+def _benchmark():
+    """benchmarks/lean_install.py as a module (the build, and the measures it reports), loaded
+    by path: putting benchmarks/ on sys.path would shadow names for the whole worker."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("lean_install", ROOT / "benchmarks" /
+                                                  "lean_install.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(ROOT / "benchmarks"))  # its own `from results import ...`, only now
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    return mod
+
+
+lean_install = _benchmark()
 
 LIMIT_MB = 500  # the robot PC's venv at most (the full one is ~6.5 GB)
 
@@ -40,6 +57,7 @@ def test_the_base_install_is_small_and_has_no_torch(lean):
     assert lean_install.present(lean["venv"], lean["work"]) == []
     r = _run(lean["venv"] / "bin" / "python", "-c", "import pickplace; print(pickplace.CONFIG_DIR)",
              cwd=lean["work"])
+    assert r.returncode == 0, r.stderr
     config_dir = r.stdout.strip()
     assert "site-packages" in config_dir and (Path(config_dir) / "predict.yaml").is_file()
     mb = lean_install.size_mb(lean["venv"])
@@ -86,8 +104,11 @@ def test_calibrate_and_the_studio_run_there(lean, small_export):
                          cwd=lean["work"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     try:
-        line = p.stdout.readline()
-        assert line.startswith(f"studio: {root} ("), p.stderr.read() if p.poll() else line
+        ready, _, _ = select.select([p.stdout], [], [], 60)  # its line once it listens
+        line = p.stdout.readline() if ready else ""
+        if not line.startswith(f"studio: {root} ("):
+            p.terminate()
+            pytest.fail(f"no studio line: {line!r}; stderr: {p.communicate(timeout=30)[1]}")
         url = line.split(" at ")[1].strip()
         with urllib.request.urlopen(url, timeout=30) as page:
             assert page.status == 200 and b"<html" in page.read().lower()
