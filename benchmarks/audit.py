@@ -13,10 +13,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from omegaconf import OmegaConf
 from results import ROOT, table, write
 
+from pickplace import CONFIG_DIR
 from pickplace.data.audit import read_audit
 from pickplace.data.bake import changes
+from pickplace.data.exhaustive import rule_for
 
 AUDITS = {"first pass (the default, `data=partscounter`)": "partscounter.audit.json",
           "first pass + the second look at the held-out runs (pass2)":
@@ -30,14 +33,34 @@ def cells(c: dict, classes: list[str]) -> list[str]:
         return ", ".join(f"{k} {v}" for k, v in d.items() if v) or "—"
 
     return [str(c["frames_audited"]), str(c["frames_changed"]),
-            *(str(c["added"].get(k, 0)) for k in classes), many(c["relabelled"]),
-            many(c["removed"]), str(c["rejected"])]
+            *(str(c["added"].get(k, 0)) for k in classes), many(c["off"]),
+            many(c["relabelled"]), many(c["removed"]), str(c["rejected"])]
 
 
 def minus(b: dict, a: dict) -> dict:
     """`changes` b less a, count by count (what the second look added to the first pass)."""
     return {k: ({n: v.get(n, 0) - a[k].get(n, 0) for n in sorted({*v, *a[k]})}
                 if isinstance(v, dict) else v - a[k]) for k, v in b.items()}
+
+
+def compose_cfg(name: str, overrides: list[str]):
+    """`name`'s config with these overrides, as the command line composes it."""
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose(name, overrides=overrides)
+
+
+def off_frame(root: Path, audit: dict, rule: dict) -> dict:
+    """Boxes added of a class on frames that label another (`data.exhaustive`'s rule: a `1_*`
+    frame boxes every resistor, so a capacitor added there is one the model also found)."""
+    out: dict = {}
+    for key, fa in audit.items():
+        labels = rule_for(Path(key).stem, rule) or ()
+        for c, n in changes(root, {key: fa})["added"].items():
+            if labels and c not in labels and c != "OTHER":
+                out[c] = out.get(c, 0) + n
+    return dict(sorted(out.items()))
 
 
 def main() -> None:
@@ -47,8 +70,10 @@ def main() -> None:
     args = ap.parse_args()
     if not (args.root / "data.yaml").is_file():
         sys.exit(f"audit: {args.root} is not the partscounter dataset (no data.yaml)")
-    got = {name: changes(args.root, read_audit(ROOT / "data/audits" / f))
-           for name, f in AUDITS.items()}
+    audits = {name: read_audit(ROOT / "data/audits" / f) for name, f in AUDITS.items()}
+    rule = OmegaConf.to_container(compose_cfg("train", ["data=partscounter"]).data.exhaustive)
+    got = {name: {**changes(args.root, a), "off": off_frame(args.root, a, rule)}
+           for name, a in audits.items()}
     classes = sorted({k for c in got.values() for k in c["added"]})
     first, second = got.values()
     got["pass2 minus the first pass"] = minus(second, first)
@@ -59,7 +84,8 @@ def main() -> None:
         "`.venv/bin/python benchmarks/audit.py` (each audit against the label files as shipped, "
         "as `pickplace.data.bake` counts it):",
         ["audit", "frames audited", "frames changed", *(f"{k} added" for k in classes),
-         "relabelled", "removed", "junk regions"], rows))
+         "of those, on the other class's frames", "relabelled", "removed", "junk regions"],
+        rows))
 
 
 if __name__ == "__main__":
