@@ -7,7 +7,8 @@ what it leaves out, and `pickplace predict`'s start-up there beside the full ins
 Start-up is timed two ways on one frame: from spawning the process to its exit (imports,
 composing the config, loading the export, the frame, writing the JSONL), and as the command
 prints it ("first result N s after start": from the command's start, its config composed, to
-the frame's detections). The two installs alternate, so a busy moment hits both. The venv is
+the frame's detections). The two installs alternate, so a busy moment hits both. Beside them,
+the floor: a Python in the base venv that only imports the deployed path's libraries. The venv is
 built in a temp folder and removed; tests/test_lean_install.py builds it the same way (`build`).
 """
 
@@ -72,6 +73,19 @@ def present(venv: Path, work: Path) -> list[str]:
     return r.stdout.split()
 
 
+# What any start of the deployed path pays before its first line runs: its libraries' imports.
+FLOORS = {"OpenCV, numpy and onnxruntime": "cv2, numpy, onnxruntime",
+          "those, Hydra and omegaconf": "cv2, numpy, onnxruntime, hydra, omegaconf"}
+
+
+def imports(venv: Path, mods: str, work: Path) -> float:
+    """Seconds from spawning the venv's Python to its exit, having imported `mods`."""
+    t0 = time.perf_counter()
+    r = _run(venv / "bin" / "python", "-c", f"import {mods}", cwd=work)
+    assert r.returncode == 0, r.stderr
+    return time.perf_counter() - t0
+
+
 def start(cmd: list, work: Path) -> tuple[float, float]:
     """(spawn to exit, the printed first result after start), in s, of one predict."""
     t0 = time.perf_counter()
@@ -106,12 +120,19 @@ def main() -> None:
         opts = [f"weights={args.weights.resolve()}", f"source={args.source.resolve()}"]
         cmds = {"base install": [venv / "bin" / "pickplace", "predict", *opts],
                 "full install (.venv)": [ROOT / ".venv" / "bin" / "pickplace", "predict", *opts]}
-        times: dict[str, list] = {k: [] for k in cmds}
+        times: dict[str, list] = {k: [] for k in [*cmds, *FLOORS]}
         for i in range(args.starts + 1):  # the first of each warms the disk cache: not counted
             for name, cmd in cmds.items():
                 t = start([*cmd, f"out={work}/{i}.jsonl"], work)
                 if i:
                     times[name].append(t)
+            for name, mods in FLOORS.items():
+                t = imports(venv, mods, work)
+                if i:
+                    times[name].append(t)
+    floors = {name: statistics.median(times.pop(name)) for name in FLOORS}
+    for name, t in floors.items():
+        print(f"{name}: {t:.2f} s")
     rows = []
     for name, ts in times.items():
         wall = statistics.median(t[0] for t in ts)
@@ -125,7 +146,9 @@ def main() -> None:
     text = table(f"`{cap}):", ["install", "spawn to exit", "first result after start"], rows,
                  f"\nThe base venv: {mb} MB, without "
                  f"{', '.join(m for m in LEFT_OUT if m not in there)}"
-                 + (f"; but with {', '.join(there)}" if there else "") + ".\n")
+                 + (f"; but with {', '.join(there)}" if there else "") + ". In it, from spawn "
+                 "to exit, a Python that only imports "
+                 + "; ".join(f"{name}: {t:.2f} s" for name, t in floors.items()) + ".\n")
     write(args.out, text)
 
 
