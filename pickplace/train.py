@@ -19,7 +19,7 @@ from pickplace.errors import require
 from pickplace.schema.given import notes, say
 
 require("train", "torch")  # the lean install: one line naming the extra, not a traceback
-from pickplace.training import checkpoint, classify  # noqa: E402
+from pickplace.training import checkpoint  # noqa: E402
 
 
 def run(cfg: DictConfig) -> float:
@@ -28,9 +28,9 @@ def run(cfg: DictConfig) -> float:
     done = checkpoint.finished(run_dir, cfg)
     if cfg.task.name == "detect":  # heatnet on whole frames, one process or several (torchrun)
         from pickplace.training.detect import run_task
-
-        return run_task(cfg, run_dir, done)
-    return classify.run_task(cfg, run_dir, done)
+    else:  # each task imports only its own (the classifier's trainers: ~0.6 s)
+        from pickplace.training.classify import run_task
+    return run_task(cfg, run_dir, done)
 
 
 def main() -> None:
