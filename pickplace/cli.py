@@ -6,6 +6,7 @@ culprit and a non-zero exit, never a traceback; a bug in our code still shows it
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import sys
@@ -237,9 +238,10 @@ def hydra_main(config_name: str, task: Callable[[DictConfig], object], prog: str
     the first check).
     """
     @hydra.main(config_path=CONFIG_DIR, config_name=config_name, version_base="1.3")
-    def _run(cfg: DictConfig):
+    def _run(cfg: DictConfig, checked: bool = False):
         try:
-            check(config_name, cfg)
+            if not checked:  # `_run_once` checked this very config before Hydra's folder
+                check(config_name, cfg)
             check_outputs(config_name, cfg)  # Hydra's own folder exists by now: the rest
             return task(cfg)
         except (UserError, FileNotFoundError, PermissionError) as e:
@@ -309,8 +311,8 @@ def _run_once(config_name: str, main, prog: str) -> bool:
         def job() -> None:
             callbacks = Callbacks(cfg)
             callbacks.on_run_start(config=cfg, config_name=config_name)
-            ret = run_job(task_function=main.__wrapped__, config=cfg,
-                          job_dir_key="hydra.run.dir", job_subdir_key=None,
+            ret = run_job(task_function=functools.partial(main.__wrapped__, checked=True),
+                          config=cfg, job_dir_key="hydra.run.dir", job_subdir_key=None,
                           hydra_context=HydraContext(config_loader=app.config_loader,
                                                      callbacks=callbacks))
             callbacks.on_run_end(config=cfg, config_name=config_name, job_return=ret)
