@@ -14,9 +14,8 @@ import sys
 from pathlib import Path
 
 from omegaconf import OmegaConf
-from results import ROOT, table, write
+from results import ROOT, compose, table, write
 
-from pickplace import CONFIG_DIR
 from pickplace.data.audit import read_audit
 from pickplace.data.bake import changes
 from pickplace.data.exhaustive import rule_for
@@ -43,14 +42,6 @@ def minus(b: dict, a: dict) -> dict:
                 if isinstance(v, dict) else v - a[k]) for k, v in b.items()}
 
 
-def compose_cfg(name: str, overrides: list[str]):
-    """`name`'s config with these overrides, as the command line composes it."""
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        return compose(name, overrides=overrides)
-
-
 def off_frame(root: Path, audit: dict, rule: dict) -> dict:
     """Boxes added of a class on frames that label another (`data.exhaustive`'s rule: a `1_*`
     frame boxes every resistor, so a capacitor added there is one the model also found)."""
@@ -71,7 +62,7 @@ def main() -> None:
     if not (args.root / "data.yaml").is_file():
         sys.exit(f"audit: {args.root} is not the partscounter dataset (no data.yaml)")
     audits = {name: read_audit(ROOT / "data/audits" / f) for name, f in AUDITS.items()}
-    rule = OmegaConf.to_container(compose_cfg("train", ["data=partscounter"]).data.exhaustive)
+    rule = OmegaConf.to_container(compose("train", ["data=partscounter"]).data.exhaustive)
     got = {name: {**changes(args.root, a), "off": off_frame(args.root, a, rule)}
            for name, a in audits.items()}
     classes = sorted({k for c in got.values() for k in c["added"]})

@@ -51,6 +51,18 @@ def write(out: Path, text: str) -> None:
     print(f"wrote {out}")
 
 
+def compose(name: str, overrides: list[str]):
+    """configs/<name>.yaml with `overrides`, as `python -m pickplace.<name>` composes it (Hydra's
+    Compose API; the `hydra` node left out)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    from pickplace import CONFIG_DIR
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return hydra_compose(name, overrides=overrides)
+
+
 def command(prog: str, module: str, *args: str) -> str:
     """`python -m module args` in the repo as a user runs it; its stdout. A failure ends the
     benchmark `prog` with the command and the tail of its stderr."""

@@ -44,17 +44,15 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from results import pct  # noqa: E402
+from results import compose, pct  # noqa: E402
 
 from pickplace.atomic import write_file  # noqa: E402
-from pickplace.cli import CONFIG_DIR  # noqa: E402
 from pickplace.data.crops import CropSet, load  # noqa: E402
 from pickplace.data.folds import capture_runs  # noqa: E402
 from pickplace.data.sources import resolve_root  # noqa: E402
@@ -91,8 +89,7 @@ def model_overrides(model: str, iters: int, epochs: int) -> list[str]:
 
 def compose_train(overrides: list[str]) -> DictConfig:
     """configs/train.yaml with `overrides`, checked as `python -m pickplace.train` checks it."""
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose("train", overrides=overrides)
+    cfg = compose("train", overrides)
     check("train", cfg)
     return cfg
 

@@ -33,10 +33,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from hydra import compose, initialize_config_dir
-from results import command, table, write
+from results import command, compose, table, write
 
-from pickplace.cli import CONFIG_DIR
 from pickplace.training.batched_gd import Job, ex4_init, matmul_flops, train_gd
 from pickplace.training.data import load_train_data
 from pickplace.training.kfold import job_seed, make_folds
@@ -81,8 +79,7 @@ def run_command(args: list[str]) -> tuple[float, float | None, str]:
 
 def table1_work(iters: int):
     """The sweep's jobs (10 configurations x (5 folds + final)) on the sweep's own crops."""
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose("train", overrides=["+experiment=table1"])
+    cfg = compose("train", ["+experiment=table1"])
     datas = [load_train_data(cfg, p) for p in PRE]
     folds = make_folds(cfg, datas[0])
     n = len(datas[0].y)
