@@ -32,8 +32,8 @@ def detections(n: int = 6) -> list[dict]:
              "center_cm": [2.0 + 4.3 * k, 3.0 + 2.1 * k]} for k in range(n)]
 
 
-def picks_for(dets):
-    return plan(dets, TRANSFORM, BINS, HEIGHTS, 3000.0, 3000.0)[0]
+def picks_for(dets, speed: float = 3000.0):
+    return plan(dets, TRANSFORM, BINS, HEIGHTS, speed, speed)[0]
 
 
 class Sim:

@@ -27,15 +27,19 @@ def controller_lines(state):
     return [c["line"] for c in state["commands"] if "n" in c]
 
 
-# Four parts (six made the physics world step through two more picks for nothing), the fault on
-# the 41st command: grbl's third pick, acl's second (its picks take ~35 lines), so picks are
-# done both before and after it.
-PARTS, FAULT_AFTER = 4, 40
+# Three parts, the fault on the second pick's command that lowers a held part into its bin (grbl's
+# 27th; a pick is 14 lines after 3 of set-up) or on acl's 41st (its picks take 35), so one pick
+# is done before it and one after. Each pick more is one more the physics world steps through:
+# four parts (the fault in grbl's third pick) gave the same cases for a quarter more time.
+PARTS, FAULT_AFTER = 3, {"grbl": 26, "acl": 40}
+# The jobs run at the sim's max feed (mm/min; the slow moves near parts and bins at half): the
+# physics world steps through a third fewer seconds, and a grasp must hold at the highest speed.
+FEED = 6000.0
 
 
 def run_until_fault(tmp_path, protocol, fault, n, world="point"):
     dets = detections(PARTS)
-    picks = picks_for(dets)
+    picks = picks_for(dets, FEED)
     sim = Sim(tmp_path, protocol, dets, None, f"--{fault}-after", str(n), "--world", world,
               *(["--echo"] if protocol == "acl" else []))
     r, link = runner_for(sim, protocol, tmp_path / "j.jsonl")
@@ -52,7 +56,8 @@ def run_until_fault(tmp_path, protocol, fault, n, world="point"):
 @pytest.mark.parametrize("fault", FAULTS)
 def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault, world):
     """In both worlds: the point one, and pybullet's (where the grasps are real contacts)."""
-    picks, sim, state, reason = run_until_fault(tmp_path, protocol, fault, FAULT_AFTER, world)
+    picks, sim, state, reason = run_until_fault(tmp_path, protocol, fault, FAULT_AFTER[protocol],
+                                                  world)
     assert "\n" not in reason
     recs = jr.read(tmp_path / "j.jsonl")
     sent, got = sent_lines(recs), controller_lines(state)
@@ -84,7 +89,7 @@ def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault, world):
     r2, link2 = runner_for(sim2, protocol, tmp_path / "j.jsonl")
     r2.connect()
     if u["may_hold"]:
-        assert r2.run_job("job#jaws", [jaws_pick(u, HEIGHTS, 3000.0, 3000.0, 0.5)])
+        assert r2.run_job("job#jaws", [jaws_pick(u, HEIGHTS, FEED, FEED, 0.5)])
     done = r2.run_job("job", picks, done_before, unknown={u["pick"]})
     link2.close()
     r2.journal.close()
