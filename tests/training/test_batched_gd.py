@@ -18,8 +18,10 @@ def _data(n=40, d=16, seed=0):
 LAYOUTS = [(lay, st) for lay in ("fold", "shared") for st in ("gram", "direct")]
 
 
-@pytest.mark.parametrize("layout,step", LAYOUTS + [("auto", "auto")])
-def test_batched_equals_per_model_loop_float64(layout, step):
+@pytest.fixture(scope="module")
+def five_jobs():
+    """Two datasets, five jobs (folds of different rows, hidden sizes, seeds), and each job's
+    model from the plain per-model loop: the reference every layout is held to, trained once."""
     x1, y1 = _data(seed=0)
     x2, y2 = _data(seed=1)
     rng = np.random.default_rng(0)
@@ -37,14 +39,23 @@ def test_batched_equals_per_model_loop_float64(layout, step):
             ]
         )
     ]
-    res = train_gd(
-        [x1, x2], [y1, y2], jobs, n_out=2, lam=0.7, lr=0.5, iters=300, dtype=torch.float64,
-        layout=layout, step=step,
-    )
-    for job, r in zip(jobs, res, strict=True):
+    refs = []
+    for job in jobs:
         xs, ys = (x1, y1) if job.data == 0 else (x2, y2)
         t1, t2 = ex4_init(job, 16, 2)
-        ref = gd_one(xs[job.train], ys[job.train], t1, t2, lam=0.7, lr=0.5, iters=300)
+        refs.append(gd_one(xs[job.train], ys[job.train], t1, t2, lam=0.7, lr=0.5, iters=300))
+    return [x1, x2], [y1, y2], jobs, refs
+
+
+@pytest.mark.parametrize("layout,step", LAYOUTS + [("auto", "auto")])
+def test_batched_equals_per_model_loop_float64(five_jobs, layout, step):
+    xs, ys, jobs, refs = five_jobs
+    res = train_gd(
+        xs, ys, jobs, n_out=2, lam=0.7, lr=0.5, iters=300, dtype=torch.float64,
+        layout=layout, step=step,
+    )
+    for job, r, ref in zip(jobs, res, refs, strict=True):
+        t1, _ = ex4_init(job, 16, 2)
         assert torch.allclose(r.theta1, ref.theta1.detach(), atol=1e-10, rtol=0)
         assert torch.allclose(r.theta2, ref.theta2.detach(), atol=1e-10, rtol=0)
         assert not torch.allclose(r.theta1, t1)  # it did train
