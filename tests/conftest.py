@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import copy
+import functools
 import os
 import signal
 import subprocess
@@ -36,9 +38,18 @@ PARTSCOUNTER = ROOT.parent / "shared" / "data" / "partscounter"
 
 
 def compose_cfg(name: str, overrides: list[str] | None = None) -> DictConfig:
-    """The config `python -m ...` would run with these overrides (Hydra's Compose API)."""
+    """The config `python -m ...` would run with these overrides (Hydra's Compose API): a copy
+    of its first compose in this worker, so a test may change it."""
+    return copy.deepcopy(_composed(name, tuple(overrides or []), os.getcwd()))
+
+
+@functools.cache
+def _composed(name: str, overrides: tuple[str, ...], cwd: str) -> DictConfig:
+    """A quarter of the suite's composes repeat one (~0.13 s each; a copy is ~0.01 s). The
+    configs do not change while the tests run; the working folder is part of what Hydra
+    records (`hydra.runtime.cwd`), so it is part of the key. A compose that fails is not kept."""
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        return compose(name, overrides=overrides or [], return_hydra_config=True)
+        return compose(name, overrides=list(overrides), return_hydra_config=True)
 
 
 def run_module(module: str, *args: str, cwd: Path | None = None, timeout: float = 300,
