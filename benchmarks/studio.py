@@ -125,22 +125,27 @@ def untrained_exports(base: Path) -> dict[str, Path]:
     """{"classifier", "heatnet"}: real exports (written by the export code) of untrained nets;
     tests/conftest.py's recipe, but the heatnet at its configured size."""
     import torch
+    from omegaconf import OmegaConf
 
     from pickplace.models import MLP
     from pickplace.models.heatnet import HeatNet
+    from pickplace.training import checkpoint
     from pickplace.training.export import export, export_checkpoint
+    from pickplace.training.kfold import classify_arch
 
     torch.manual_seed(0)
     torch.set_num_threads(1)
     cfg = _train_config([])
     size, classes = int(cfg["preprocess"]["size"]), list(cfg["data"]["classes"])
     hidden = int(cfg["hidden"])
-    ck = {"model": "mlp", "state_dict": MLP(size * size, hidden, len(classes)).state_dict(),
+    ck = {"task": "classify", "model": "mlp",
+          "arch": classify_arch(OmegaConf.create(cfg), hidden, size * size, len(classes)),
+          "state_dict": MLP(size * size, hidden, len(classes)).state_dict(),
           "hidden": hidden, "input_size": size, "preprocess": dict(cfg["preprocess"]),
           "classes": classes, "thresholds": {c: 0.5 for c in classes}, "config": cfg,
           "metrics": {"cv_accuracy_mean": 0.5}}
     (base / "run").mkdir(parents=True)
-    torch.save(ck, base / "run" / "model.pt")
+    checkpoint.save(base / "run" / "model.pt", ck)  # the one writer, its format
     mlp = export(base / "run", base / "classifier")
     dcfg = _train_config(["task=detect"])
     m = dcfg["model"]

@@ -271,17 +271,21 @@ def untrained_exports(base: Path) -> dict[str, Path]:
 
     from pickplace.models import MLP
     from pickplace.models.heatnet import HeatNet
+    from pickplace.training import checkpoint
     from pickplace.training.export import export, export_checkpoint
+    from pickplace.training.kfold import classify_arch
 
     torch.manual_seed(0)
     cfg = _train_config([])
     size, classes = int(cfg["preprocess"]["size"]), list(cfg["data"]["classes"])
-    ck = {"model": "mlp", "state_dict": MLP(size * size, 5, len(classes)).state_dict(),
+    ck = {"task": "classify", "model": "mlp",
+          "arch": classify_arch(OmegaConf.create(cfg), 5, size * size, len(classes)),
+          "state_dict": MLP(size * size, 5, len(classes)).state_dict(),
           "hidden": 5, "input_size": size, "preprocess": dict(cfg["preprocess"]),
           "classes": classes, "thresholds": {c: 0.5 for c in classes}, "config": cfg,
           "metrics": {"cv_accuracy_mean": 0.5}}
     (base / "run").mkdir(parents=True)
-    torch.save(ck, base / "run" / "model.pt")
+    checkpoint.save(base / "run" / "model.pt", ck)  # the one writer, its format
     mlp = export(base / "run", base / "mlp")
     dcfg = _train_config(["task=detect", "model.channels=[4,8,8,8]", "model.blocks=0",
                           "model.other=false"])  # the two channels of this state_dict
