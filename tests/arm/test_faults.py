@@ -27,13 +27,16 @@ def controller_lines(state):
     return [c["line"] for c in state["commands"] if "n" in c]
 
 
-# Three parts, the fault on the second pick's command that lowers a held part into its bin (grbl's
-# 27th; a pick is 14 lines after 3 of set-up) or on acl's 41st (its picks take 35), so one pick
-# is done before it and one after. Each pick more is one more the physics world steps through:
-# four parts (the fault in grbl's third pick) gave the same cases for a quarter more time.
-PARTS, FAULT_AFTER = 3, {"grbl": 26, "acl": 40}
-# The jobs run at the sim's max feed (mm/min; the slow moves near parts and bins at half): the
-# physics world steps through a third fewer seconds, and a grasp must hold at the highest speed.
+# Three parts, the fault in the second pick as it lowers the part it holds into its bin: grbl's
+# 27th command (3 of set-up, then 14 a pick), acl's 68th (its picks take 35), or the alarm after
+# the command before it, the carry. So the jaws may hold the part in flight (the resume empties
+# them over its bin first), one pick is done before the fault and one after. (acl's 41st, used
+# until now, fell in the second pick's rise, before its jaws closed; four parts, the fault in
+# grbl's third pick, gave the same cases for a quarter more physics.)
+PARTS, FAULT_AFTER = 3, {"grbl": 26, "acl": 67}
+# The sim's max feed (mm/min; the slow moves near parts and bins at half), twice the deployed
+# configs' speed_cap: the physics world steps through a third fewer seconds, and a grasp must hold
+# at the higher speed. The configured speeds are sorted in tests/test_deploy.py's physics test.
 FEED = 6000.0
 
 
@@ -88,8 +91,8 @@ def test_fault_stops_and_resume_finishes(tmp_path, protocol, fault, world):
     sim2 = Sim(tmp_path, protocol, None, sim.state, "--world", world)
     r2, link2 = runner_for(sim2, protocol, tmp_path / "j.jsonl")
     r2.connect()
-    if u["may_hold"]:
-        assert r2.run_job("job#jaws", [jaws_pick(u, HEIGHTS, FEED, FEED, 0.5)])
+    assert u["may_hold"]  # the fault came after its jaws closed: they are emptied first
+    assert r2.run_job("job#jaws", [jaws_pick(u, HEIGHTS, FEED, FEED, 0.5)])
     done = r2.run_job("job", picks, done_before, unknown={u["pick"]})
     link2.close()
     r2.journal.close()
