@@ -2,7 +2,7 @@
 # heatnet's recipe for a GPU: longer, wider, mixed precision, larger batches (device=auto finds it).
 #   python -m pickplace.train +experiment=heatnet_long
 #   torchrun --nproc_per_node=N -m pickplace.train +experiment=heatnet_long   # N GPUs (DDP)
-# On 2 CPU cores this is ~40x the default's 13 min: the default (task=detect) is the CPU recipe.
+# On a CPU it runs many times the default's time: the default (task=detect) is the CPU recipe.
 defaults:
   - override /task: detect   # data=mix, model=heatnet, optim=adamw, as task=detect sets them
   - override /model: heatnet

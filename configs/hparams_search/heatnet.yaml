@@ -3,7 +3,7 @@
 # found (the held-out capture runs' `found`, which `train task=detect` returns; metrics.json's
 # held_out.found):
 #   python -m pickplace.train hparams_search=heatnet            # 12 trials (task=detect implied)
-# Each trial is a whole training (optim.steps below); on 2 cores that is ~4 min a trial.
+# Each trial is a whole training (optim.steps below), and each prints how long it took.
 # The trials and the best settings: experiments/sweeps/<time>/optimization_results.yaml.
 defaults:
   - override /task: detect       # data=mix, model=heatnet, optim=adamw

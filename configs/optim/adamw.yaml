@@ -2,6 +2,6 @@
 name: adamw
 lr: 0.003            # peak step size
 weight_decay: 0.0001 # decoupled weight decay
-steps: 3000          # batches of random crops (~13 min on 2 free cores, 0.26 s each)
+steps: 3000          # batches of random crops (train prints how long they took)
 warmup: 100          # steps of linear warm-up from 0
 batch: 16            # crops per step
