@@ -7,13 +7,11 @@ few run as real subprocesses to prove the command line itself.
 
 from __future__ import annotations
 
-import functools
 import importlib
 import sys
 from pathlib import Path
 
 import pytest
-from omegaconf import DictConfig
 
 from pickplace import schema
 from pickplace.errors import ConfigError
@@ -270,13 +268,6 @@ def _options():
         yield "train", "+experiment", f.stem
 
 
-@functools.cache
-def _composed(command: str, overrides: tuple[str, ...] = ()) -> DictConfig:
-    """compose_cfg, once per command line: the group tests and the two key-and-rule tests below
-    compose the same ~100 configs (treat the result as read-only)."""
-    return compose_cfg(command, list(overrides))
-
-
 def _runs(command: str) -> list[tuple[str, ...]]:
     """The command's default config and each of its group options (with what it needs)."""
     return [()] + [(f"{g}={o}", *NEEDS.get((g, o), [])) for c, g, o in _options() if c == command]
@@ -284,13 +275,13 @@ def _runs(command: str) -> list[tuple[str, ...]]:
 
 @pytest.mark.parametrize("command", COMMANDS)
 def test_every_default_config_passes(command):
-    schema.check(command, _composed(command))
+    schema.check(command, compose_cfg(command))
 
 
 @pytest.mark.parametrize("command, group, option", list(_options()))
 def test_every_group_option_passes(command, group, option):
     overrides = (f"{group}={option}", *NEEDS.get((group, option), []))
-    schema.check(command, _composed(command, overrides))
+    schema.check(command, compose_cfg(command, list(overrides)))
 
 
 @pytest.mark.parametrize("overrides", [
@@ -333,7 +324,7 @@ def test_every_key_of_every_config_file_has_a_rule():
     missing = set()
     for command in COMMANDS:
         for o in _runs(command):
-            cfg = schema.plain(_composed(command, o))
+            cfg = schema.plain(compose_cfg(command, list(o)))
             missing |= {f"{command}: {k}" for k in keys(schema.COMMANDS[command], cfg)}
     assert not missing, sorted(missing)
 
@@ -368,7 +359,7 @@ def test_every_rule_has_a_key_of_some_config_file():
 
     missing = set()
     for command in COMMANDS:
-        cfgs = [schema.plain(_composed(command, o)) for o in _runs(command)]
+        cfgs = [schema.plain(compose_cfg(command, list(o))) for o in _runs(command)]
         missing |= {f"{command}: {p}" for p, ok in paths(schema.COMMANDS[command], cfgs)
                     if not ok}
     assert not missing, "\n".join(sorted(missing))
