@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from pickplace.data.yolo import meta_path
+from pickplace.evaluation.lines import per_class_line
 from pickplace.evaluation.render import pct
 from pickplace.paper import TABLE1_CHOICE_ACCURACY, TEXT
 
@@ -41,10 +42,9 @@ def flow_summary(at: Mapping[str, Path], t: Mapping[str, float], total_s: float)
         f"{pct(e['whole_system_accuracy'])} (paper {pct(TEXT['whole_system_accuracy'])}), "
         f"centre error {e['center_error_cm_median']:.3f} cm")
     so = e["sorting"]
-    per = ", ".join(f"{c} P {pct(v['precision'])} R {pct(v['recall'])}"
-                    for c, v in e["per_class"].items())
-    say(f"  sorting      {per}; {so['sorted_right']} sorted right, {so['sorted_wrong']} "
-        f"wrong bin, {so['left']} left on the table ({so['left_junk']} not a part of a class)")
+    say(f"  sorting      {per_class_line(e['per_class'])}; {so['sorted_right']} sorted right, "
+        f"{so['sorted_wrong']} wrong bin, {so['left']} left on the table ({so['left_junk']} not "
+        "a part of a class)")
     say(f"  label boxes  classifier {pct(lab['classifier_accuracy'])} on the scenes' "
         f"{lab['objects']} label boxes (paper {100 * TEXT['classifier_accuracy']:.2f} %) "
         f"({t['labels']:.1f} s)")

@@ -18,13 +18,17 @@ def sorting_line(s: dict) -> str:
     )
 
 
+def per_class_line(per_class: dict) -> str:
+    """Each class's precision and recall (`metrics.json`'s `per_class`): `CAP P 96.1 % R 88.1 %`."""
+    return ", ".join(f"{c} P {pct(v['precision'])} R {pct(v['recall'])}"
+                     for c, v in per_class.items())
+
+
 def summary(m: dict, out: Path) -> str:
     """Evaluate's summary of metrics `m`, written to `out`: counts, the paper's accuracies beside
     ours, sorting, and each class's precision and recall."""
     p = m["paper"]
-    per = ", ".join(
-        f"{c} P {pct(v['precision'])} R {pct(v['recall'])}" for c, v in m["per_class"].items()
-    )
+    per = per_class_line(m["per_class"])
     return (
         f"evaluate: {m['images']} images, {m['objects']} objects, {m['found']} found, "
         f"{m['detections']} detections ({m['false_detections']} false); partial {m['partial']}\n"
